@@ -1,0 +1,47 @@
+//! Errors of the plant crate.
+
+/// Everything that can be wrong with a plant, a noise model or a lifting request.
+///
+/// Every variant names the offending quantity so a caller can print it as is.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A matrix or vector has the wrong shape.
+    #[error("{what} has shape {got}, expected {expected}")]
+    Shape {
+        /// The quantity, e.g. `"B"` or `"u"`.
+        what: String,
+        /// The shape that was required, e.g. `"2×2"`.
+        expected: String,
+        /// The shape that was given.
+        got: String,
+    },
+    /// A matrix or vector entry is NaN or infinite.
+    #[error("{what}[{index}] = {value} is not finite")]
+    NonFinite {
+        /// The quantity.
+        what: String,
+        /// The entry, `"i"` for vectors or `"i,j"` for matrices.
+        index: String,
+        /// The bad value.
+        value: f64,
+    },
+    /// A scalar parameter is outside its admissible range.
+    #[error("{name} = {value} is invalid: {reason}")]
+    Invalid {
+        /// The parameter, e.g. `"kappa"`.
+        name: String,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        reason: String,
+    },
+}
+
+/// Result with [`PlantError`].
+pub type Result<T> = std::result::Result<T, PlantError>;
+
+impl PlantError {
+    pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {
+        Self::Invalid { name: name.to_owned(), value, reason: reason.to_owned() }
+    }
+}

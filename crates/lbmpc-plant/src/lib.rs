@@ -1,0 +1,56 @@
+//! # lbmpc-plant — the linear plant, its noise and its κ-step lifting
+//!
+//! The system of the paper (SPEC §1):
+//!
+//! ```text
+//! x_{t+1} = A x_t + B u_t + w_t,   x ∈ ℝⁿ, u ∈ ℝᵐ,   ‖u_t‖∞ ≤ u_max,
+//! ```
+//!
+//! with w_t i.i.d. zero-mean noise ([`NoiseModel`]). The controller acts
+//! every κ steps on the lifted system
+//!
+//! ```text
+//! x̄_{τ+1} = A^κ x̄_τ + R_κ(A,B) ū_τ + R_κ(A,I) w̄_τ,
+//! R_κ(A,B) = [A^{κ−1}B, …, AB, B],
+//! ```
+//!
+//! computed by [`Lifted`]. [`reachability_index`] gives the smallest κ with
+//! rank R_κ(A,B) = n and [`assumption2`] reports the paper's Assumption 2
+//! (‖A‖₂ ≤ 1, σ_min(R_κ(A,B)) > 0).
+//!
+//! This crate depends on no other lbmpc crate; its [`matrix`] helpers are
+//! shared by the others.
+//!
+//! # Example
+//! ```
+//! use lbmpc_plant::{LinearPlant, Noise, NoiseModel, mat_from_rows, reachability_index};
+//! use rand::SeedableRng;
+//!
+//! // A 3-state chain driven by one input is reachable in κ = 3 steps.
+//! let a = mat_from_rows("A", &[vec![0.0, 1.0, 0.0], vec![0.0, 0.0, 1.0], vec![0.0, 0.0, 0.0]]).unwrap();
+//! let b = mat_from_rows("B", &[vec![0.0], vec![0.0], vec![1.0]]).unwrap();
+//! assert_eq!(reachability_index(a.as_ref(), b.as_ref()).unwrap(), Some(3));
+//!
+//! let plant = LinearPlant::new(a, b).unwrap();
+//! let noise = NoiseModel::gaussian(vec![1.0; 3]).unwrap();
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+//! let mut w = [0.0; 3];
+//! noise.sample(&mut rng, &mut w);
+//! let mut x = [0.0; 3];
+//! plant.step(&[1.0, 2.0, 3.0], &[0.5], &w, &mut x).unwrap();
+//! ```
+
+mod error;
+mod lifting;
+pub mod matrix;
+mod noise;
+mod plant;
+
+pub use error::{PlantError, Result};
+pub use lifting::{Assumption2Report, Lifted, assumption2, reachability_index};
+pub use matrix::{mat_from_rows, mat_to_rows};
+pub use noise::{Noise, NoiseModel};
+pub use plant::LinearPlant;
+
+#[cfg(test)]
+mod tests;

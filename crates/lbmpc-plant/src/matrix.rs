@@ -1,0 +1,158 @@
+//! Small helpers around `faer::Mat` shared by all lbmpc crates: building
+//! matrices from rows, validating shapes and finiteness, norms.
+
+use faer::{Mat, MatRef};
+
+use crate::error::{PlantError, Result};
+
+/// Builds a matrix from an array of rows (the TOML layout), checking that all
+/// rows have the same length and every entry is finite.
+///
+/// # Example
+/// ```
+/// let a = lbmpc_plant::mat_from_rows("A", &[vec![1.0, 2.0], vec![3.0, 4.0]]).unwrap();
+/// assert_eq!(a[(1, 0)], 3.0);
+/// ```
+pub fn mat_from_rows(what: &str, rows: &[Vec<f64>]) -> Result<Mat<f64>> {
+    let nrows = rows.len();
+    let ncols = rows.first().map_or(0, Vec::len);
+    if let Some((i, row)) = rows.iter().enumerate().find(|(_, r)| r.len() != ncols) {
+        return Err(PlantError::Shape {
+            what: format!("{what} row {i}"),
+            expected: format!("{ncols} entries (as row 0)"),
+            got: format!("{} entries", row.len()),
+        });
+    }
+    let m = Mat::from_fn(nrows, ncols, |i, j| rows[i][j]);
+    check_finite_mat(what, m.as_ref())?;
+    Ok(m)
+}
+
+/// The rows of a matrix, the inverse of [`mat_from_rows`].
+pub fn mat_to_rows(m: MatRef<'_, f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
+}
+
+/// Errors unless `m` is `nrows × ncols`.
+pub fn check_shape(what: &str, m: MatRef<'_, f64>, nrows: usize, ncols: usize) -> Result<()> {
+    if m.nrows() != nrows || m.ncols() != ncols {
+        return Err(PlantError::Shape {
+            what: what.to_owned(),
+            expected: format!("{nrows}×{ncols}"),
+            got: format!("{}×{}", m.nrows(), m.ncols()),
+        });
+    }
+    Ok(())
+}
+
+/// Errors unless `v` has length `len`.
+pub fn check_len(what: &str, v: &[f64], len: usize) -> Result<()> {
+    if v.len() != len {
+        return Err(PlantError::Shape {
+            what: what.to_owned(),
+            expected: format!("length {len}"),
+            got: format!("length {}", v.len()),
+        });
+    }
+    Ok(())
+}
+
+/// Errors on the first non-finite entry of `m`.
+pub fn check_finite_mat(what: &str, m: MatRef<'_, f64>) -> Result<()> {
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            let value = m[(i, j)];
+            if !value.is_finite() {
+                return Err(PlantError::NonFinite {
+                    what: what.to_owned(),
+                    index: format!("{i},{j}"),
+                    value,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Errors on the first non-finite entry of `v`.
+pub fn check_finite_vec(what: &str, v: &[f64]) -> Result<()> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(PlantError::NonFinite { what: what.to_owned(), index: i.to_string(), value: v[i] }),
+        None => Ok(()),
+    }
+}
+
+/// Singular values of `m`, in non-increasing order (empty for an empty matrix).
+///
+/// The SVD of a finite matrix does not fail in practice; if faer reports
+/// non-convergence the values are returned as NaN so callers see it.
+pub fn singular_values(m: MatRef<'_, f64>) -> Vec<f64> {
+    if m.nrows() == 0 || m.ncols() == 0 {
+        return Vec::new();
+    }
+    m.singular_values().unwrap_or_else(|_| vec![f64::NAN; m.nrows().min(m.ncols())])
+}
+
+/// Spectral norm ‖m‖₂ (largest singular value).
+pub fn spectral_norm(m: MatRef<'_, f64>) -> f64 {
+    singular_values(m).first().copied().unwrap_or(0.0)
+}
+
+/// Smallest singular value σ_min(m) among the min(rows, cols) values.
+pub fn sigma_min(m: MatRef<'_, f64>) -> f64 {
+    singular_values(m).last().copied().unwrap_or(0.0)
+}
+
+/// Numerical rank with the pseudo-inverse tolerance of SPEC §3:
+/// singular values ≤ max(rows, cols)·ε·σ_max count as zero.
+pub fn numerical_rank(m: MatRef<'_, f64>) -> usize {
+    let s = singular_values(m);
+    let tol = rank_tolerance(m.nrows(), m.ncols(), s.first().copied().unwrap_or(0.0));
+    s.iter().filter(|&&v| v > tol).count()
+}
+
+/// The rank cut-off max(rows, cols)·ε·σ_max used throughout lbmpc.
+pub fn rank_tolerance(nrows: usize, ncols: usize, sigma_max: f64) -> f64 {
+    nrows.max(ncols) as f64 * f64::EPSILON * sigma_max
+}
+
+/// y = m·x for a dense matrix and slices (no allocation).
+pub fn mat_vec(m: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
+    debug_assert_eq!(m.ncols(), x.len());
+    debug_assert_eq!(m.nrows(), y.len());
+    y.fill(0.0);
+    for (j, &xj) in x.iter().enumerate() {
+        if xj != 0.0 {
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi += m[(i, j)] * xj;
+            }
+        }
+    }
+}
+
+/// y += m·x.
+pub fn mat_vec_add(m: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
+    debug_assert_eq!(m.ncols(), x.len());
+    debug_assert_eq!(m.nrows(), y.len());
+    for (j, &xj) in x.iter().enumerate() {
+        if xj != 0.0 {
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi += m[(i, j)] * xj;
+            }
+        }
+    }
+}
+
+/// Euclidean norm of a slice, robust to overflow of the squares.
+pub fn norm2(x: &[f64]) -> f64 {
+    let scale = x.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return scale;
+    }
+    scale * x.iter().map(|v| (v / scale) * (v / scale)).sum::<f64>().sqrt()
+}
+
+/// Max-norm ‖x‖∞ of a slice.
+pub fn norm_inf(x: &[f64]) -> f64 {
+    x.iter().fold(0.0_f64, |s, v| s.max(v.abs()))
+}

@@ -1,0 +1,102 @@
+use faer::Mat;
+use proptest::prelude::*;
+
+use crate::{Lifted, LinearPlant, PlantError, assumption2, mat_from_rows, reachability_index};
+
+fn mat(rows: &[&[f64]]) -> Mat<f64> {
+    mat_from_rows("M", &rows.iter().map(|r| r.to_vec()).collect::<Vec<_>>()).unwrap()
+}
+
+fn paper_plant() -> LinearPlant {
+    let c = std::f64::consts::FRAC_1_SQRT_2;
+    LinearPlant::new(mat(&[&[c, c], &[-c, c]]), mat(&[&[1.0, 0.2], &[-0.3, 1.0]])).unwrap()
+}
+
+proptest! {
+    /// The lifted step equals κ single steps, for random systems, inputs and noise.
+    #[test]
+    fn lifted_step_equals_kappa_single_steps(
+        n in 1usize..4, m in 1usize..3, kappa in 1usize..5,
+        seed in proptest::collection::vec(-1.0f64..1.0, 200),
+    ) {
+        let mut it = seed.iter().copied().cycle();
+        let a = Mat::from_fn(n, n, |_, _| it.next().unwrap());
+        let b = Mat::from_fn(n, m, |_, _| it.next().unwrap());
+        let x0: Vec<f64> = (0..n).map(|_| 5.0 * it.next().unwrap()).collect();
+        let u: Vec<f64> = (0..kappa * m).map(|_| 3.0 * it.next().unwrap()).collect();
+        let w: Vec<f64> = (0..kappa * n).map(|_| it.next().unwrap()).collect();
+        let plant = LinearPlant::new(a, b).unwrap();
+        let mut x = x0.clone();
+        let mut next = vec![0.0; n];
+        for i in 0..kappa {
+            plant.step(&x, &u[i * m..(i + 1) * m], &w[i * n..(i + 1) * n], &mut next).unwrap();
+            x.copy_from_slice(&next);
+        }
+        let lifted = plant.lift(kappa).unwrap();
+        let mut xl = vec![0.0; n];
+        lifted.step(&x0, &u, &w, &mut xl);
+        for (p, q) in x.iter().zip(&xl) {
+            prop_assert!((p - q).abs() <= 1e-12 * (1.0 + p.abs()), "{p} vs {q}");
+        }
+    }
+}
+
+#[test]
+fn reachability_index_of_known_systems() {
+    // 3-state chain with one input: κ = 3.
+    let chain = mat(&[&[0.0, 1.0, 0.0], &[0.0, 0.0, 1.0], &[0.0, 0.0, 0.0]]);
+    let b1 = mat(&[&[0.0], &[0.0], &[1.0]]);
+    assert_eq!(reachability_index(chain.as_ref(), b1.as_ref()).unwrap(), Some(3));
+    // Paper system: B is invertible, κ = 1.
+    let p = paper_plant();
+    assert_eq!(reachability_index(p.a(), p.b()).unwrap(), Some(1));
+    // Uncontrollable: a decoupled state with no input.
+    let a = mat(&[&[1.0, 0.0], &[0.0, 1.0]]);
+    let b = mat(&[&[1.0], &[0.0]]);
+    assert_eq!(reachability_index(a.as_ref(), b.as_ref()).unwrap(), None);
+    // Scalar integrator.
+    assert_eq!(reachability_index(mat(&[&[1.0]]).as_ref(), mat(&[&[1.0]]).as_ref()).unwrap(), Some(1));
+}
+
+#[test]
+fn lifting_block_order_is_dynamics_consistent() {
+    let a = mat(&[&[2.0]]);
+    let b = mat(&[&[1.0]]);
+    let l = Lifted::new(a.as_ref(), b.as_ref(), 3).unwrap();
+    // R_3 = [A²B, AB, B] = [4, 2, 1], A³ = 8.
+    assert_eq!((l.r_b()[(0, 0)], l.r_b()[(0, 1)], l.r_b()[(0, 2)]), (4.0, 2.0, 1.0));
+    assert_eq!(l.a_pow()[(0, 0)], 8.0);
+    assert_eq!((l.r_i()[(0, 0)], l.r_i()[(0, 2)]), (4.0, 1.0));
+}
+
+#[test]
+fn assumption2_on_the_paper_system() {
+    let p = paper_plant();
+    let r = assumption2(p.a(), p.b(), 1).unwrap();
+    assert!(r.holds, "{r:?}");
+    assert!((r.a_norm - 1.0).abs() < 1e-12);
+    // SPEC §6: σ_min(R*) ≈ 0.980776.
+    assert!((r.sigma_min - 0.980776).abs() < 1e-6, "{}", r.sigma_min);
+    // An unstable A is reported, not rejected.
+    let r = assumption2(mat(&[&[1.5]]).as_ref(), mat(&[&[1.0]]).as_ref(), 1).unwrap();
+    assert!(!r.a_norm_ok && r.full_rank && !r.holds);
+}
+
+#[test]
+fn bad_input_is_a_typed_error_naming_the_quantity() {
+    let e = LinearPlant::new(mat(&[&[1.0, 0.0]]), mat(&[&[1.0]])).unwrap_err();
+    assert!(matches!(&e, PlantError::Shape { what, .. } if what == "A"), "{e}");
+    let e = LinearPlant::new(mat(&[&[1.0]]), mat(&[&[1.0], &[2.0]])).unwrap_err();
+    assert!(e.to_string().starts_with("B has shape 2×1"), "{e}");
+    let e = LinearPlant::new(Mat::from_fn(1, 1, |_, _| f64::NAN), mat(&[&[1.0]])).unwrap_err();
+    assert!(matches!(e, PlantError::NonFinite { .. }), "{e}");
+    let e = mat_from_rows("system.a", &[vec![1.0, 2.0], vec![3.0]]).unwrap_err();
+    assert!(e.to_string().contains("system.a row 1"), "{e}");
+    let e = Lifted::new(mat(&[&[1.0]]).as_ref(), mat(&[&[1.0]]).as_ref(), 0).unwrap_err();
+    assert!(e.to_string().contains("kappa"), "{e}");
+    let p = paper_plant();
+    let mut out = [0.0; 2];
+    let e = p.step(&[1.0, f64::INFINITY], &[0.0, 0.0], &[0.0, 0.0], &mut out).unwrap_err();
+    assert!(e.to_string().contains("x[1]"), "{e}");
+    assert!(p.step(&[1.0], &[0.0, 0.0], &[0.0, 0.0], &mut out).is_err());
+}
