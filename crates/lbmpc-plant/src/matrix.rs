@@ -63,11 +63,7 @@ pub fn check_finite_mat(what: &str, m: MatRef<'_, f64>) -> Result<()> {
         for i in 0..m.nrows() {
             let value = m[(i, j)];
             if !value.is_finite() {
-                return Err(PlantError::NonFinite {
-                    what: what.to_owned(),
-                    index: format!("{i},{j}"),
-                    value,
-                });
+                return Err(PlantError::NonFinite { what: what.to_owned(), index: format!("{i},{j}"), value });
             }
         }
     }

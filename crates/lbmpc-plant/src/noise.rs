@@ -147,10 +147,9 @@ impl Noise for NoiseModel {
             Self::Gaussian { std } => std.iter().map(|s| s * s).collect(),
             Self::Uniform { half_width } => half_width.iter().map(|h| h * h / 3.0).collect(),
             Self::Rademacher { scale } => scale.iter().map(|s| s * s).collect(),
-            Self::StudentT { dof, scale } => scale
-                .iter()
-                .map(|s| if *dof > 2.0 { s * s * dof / (dof - 2.0) } else { f64::INFINITY })
-                .collect(),
+            Self::StudentT { dof, scale } => {
+                scale.iter().map(|s| if *dof > 2.0 { s * s * dof / (dof - 2.0) } else { f64::INFINITY }).collect()
+            }
         }
     }
 

@@ -1,0 +1,112 @@
+//! The saturated deadbeat law π_DB (eq. `controllaw_sat`).
+
+use faer::{Mat, MatRef};
+use lbmpc_plant::Lifted;
+use lbmpc_plant::matrix::{check_finite_vec, check_len, norm2};
+
+use crate::error::{DeadbeatError, Result};
+use crate::pinv::pinv;
+
+/// Euclidean saturation sat_r(y) = y if |y|₂ ≤ r, else r·y/|y|₂, in place.
+///
+/// The result satisfies |sat_r(y)|₂ ≤ r exactly as a floating-point
+/// statement: after scaling, any excess from round-off is removed by one
+/// more (tiny) shrink.
+pub fn saturate(y: &mut [f64], r: f64) {
+    let norm = norm2(y);
+    if norm <= r {
+        return;
+    }
+    let scale = r / norm;
+    y.iter_mut().for_each(|v| *v *= scale);
+    // r/‖y‖ rounds; make sure we never exceed r (the box ‖·‖∞ ≤ r relies on it).
+    while norm2(y) > r {
+        y.iter_mut().for_each(|v| *v *= 1.0 - f64::EPSILON);
+    }
+}
+
+/// π_DB(x, θ̂, C) = sat_{u_max−C}(−R_κ(Â,B̂)^† Â^κ x) for one estimate.
+///
+/// The gain K = R_κ(Â,B̂)^† Â^κ (κm × n) is computed once at construction;
+/// [`input`](Self::input) is then one matrix–vector product and a saturation.
+/// With the true model and no saturation, π_DB drives x to 0 in exactly κ
+/// steps (R K = I on the range of A^κ when rank R = n).
+///
+/// # Example
+/// ```
+/// use lbmpc_deadbeat::DeadbeatLaw;
+/// use lbmpc_plant::{Lifted, mat_from_rows};
+/// let c = std::f64::consts::FRAC_1_SQRT_2;
+/// let a = mat_from_rows("A", &[vec![c, c], vec![-c, c]]).unwrap();
+/// let b = mat_from_rows("B", &[vec![1.0, 0.2], vec![-0.3, 1.0]]).unwrap();
+/// let law = DeadbeatLaw::new(&Lifted::new(a.as_ref(), b.as_ref(), 1).unwrap(), 3.0).unwrap();
+/// // SPEC §3: R^†A^κ = [[0.80, 0.53], [−0.47, 0.87]] for the paper's system.
+/// assert!((law.gain()[(0, 1)] - 0.53).abs() < 0.005);
+/// let mut u = [0.0; 2];
+/// law.input(&[0.1, -0.1], &mut u);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeadbeatLaw {
+    gain: Mat<f64>,
+    radius: f64,
+}
+
+impl DeadbeatLaw {
+    /// The law for the lifted estimate `lifted` with saturation radius
+    /// `radius` = u_max − C > 0.
+    pub fn new(lifted: &Lifted, radius: f64) -> Result<Self> {
+        if !radius.is_finite() || radius <= 0.0 {
+            return Err(DeadbeatError::Radius(radius));
+        }
+        let gain = pinv(lifted.r_b()) * lifted.a_pow();
+        Ok(Self { gain, radius })
+    }
+
+    /// The law for (Â, B̂) lifted over κ steps.
+    pub fn from_model(a_hat: MatRef<'_, f64>, b_hat: MatRef<'_, f64>, kappa: usize, radius: f64) -> Result<Self> {
+        Self::new(&Lifted::new(a_hat, b_hat, kappa)?, radius)
+    }
+
+    /// K = R_κ(Â,B̂)^† Â^κ (κm × n).
+    pub fn gain(&self) -> MatRef<'_, f64> {
+        self.gain.as_ref()
+    }
+
+    /// The saturation radius r = u_max − C.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// State dimension n.
+    pub fn n(&self) -> usize {
+        self.gain.ncols()
+    }
+
+    /// Lifted input dimension κm.
+    pub fn input_dim(&self) -> usize {
+        self.gain.nrows()
+    }
+
+    /// Writes π_DB(x) into `u` (length κm). No allocation; lengths are
+    /// debug-asserted (use [`try_input`](Self::try_input) for checked input).
+    pub fn input(&self, x: &[f64], u: &mut [f64]) {
+        debug_assert_eq!(x.len(), self.n());
+        debug_assert_eq!(u.len(), self.input_dim());
+        u.fill(0.0);
+        for (j, &xj) in x.iter().enumerate() {
+            for (i, ui) in u.iter_mut().enumerate() {
+                *ui -= self.gain[(i, j)] * xj;
+            }
+        }
+        saturate(u, self.radius);
+    }
+
+    /// [`input`](Self::input) with length and finiteness checks.
+    pub fn try_input(&self, x: &[f64], u: &mut [f64]) -> Result<()> {
+        check_len("x", x, self.n())?;
+        check_len("u", u, self.input_dim())?;
+        check_finite_vec("x", x)?;
+        self.input(x, u);
+        Ok(())
+    }
+}

@@ -1,0 +1,126 @@
+use faer::Mat;
+use lbmpc_plant::{Lifted, LinearPlant, mat_from_rows, matrix::norm2};
+use proptest::prelude::*;
+
+use crate::{DeadbeatError, DeadbeatLaw, pinv, saturate};
+
+fn mat(rows: &[&[f64]]) -> Mat<f64> {
+    mat_from_rows("M", &rows.iter().map(|r| r.to_vec()).collect::<Vec<_>>()).unwrap()
+}
+
+fn paper() -> (Mat<f64>, Mat<f64>) {
+    let c = std::f64::consts::FRAC_1_SQRT_2;
+    (mat(&[&[c, c], &[-c, c]]), mat(&[&[1.0, 0.2], &[-0.3, 1.0]]))
+}
+
+/// Runs κ single steps of the true plant with the deadbeat inputs, no noise.
+fn deadbeat_residual(a: Mat<f64>, b: Mat<f64>, kappa: usize, x0: &[f64]) -> f64 {
+    let plant = LinearPlant::new(a, b).unwrap();
+    let law = DeadbeatLaw::new(&plant.lift(kappa).unwrap(), 1e9).unwrap();
+    let (n, m) = (plant.n(), plant.m());
+    let mut u = vec![0.0; kappa * m];
+    law.input(x0, &mut u);
+    let mut x = x0.to_vec();
+    let mut next = vec![0.0; n];
+    for i in 0..kappa {
+        plant.step(&x, &u[i * m..(i + 1) * m], &vec![0.0; n], &mut next).unwrap();
+        x.copy_from_slice(&next);
+    }
+    norm2(&x)
+}
+
+#[test]
+fn true_model_without_saturation_reaches_zero_in_kappa_steps() {
+    let (a, b) = paper();
+    assert!(deadbeat_residual(a, b, 1, &[0.7, -0.4]) < 1e-12);
+    // κ = 2: a double-integrator chain with one input.
+    let a2 = mat(&[&[1.0, 1.0], &[0.0, 1.0]]);
+    let b2 = mat(&[&[0.0], &[1.0]]);
+    assert!(deadbeat_residual(a2, b2, 2, &[0.5, 0.25]) < 1e-12);
+    // κ = 3: a 3-state rotation-like chain with one input.
+    let a3 = mat(&[&[0.0, 1.0, 0.0], &[0.0, 0.0, 1.0], &[1.0, 0.0, 0.0]]);
+    let b3 = mat(&[&[0.0], &[0.0], &[1.0]]);
+    assert!(deadbeat_residual(a3, b3, 3, &[0.3, -0.6, 0.9]) < 1e-12);
+}
+
+#[test]
+fn paper_gain_matches_spec() {
+    let (a, b) = paper();
+    let law = DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), 1, 3.0).unwrap();
+    let expected = [[0.80, 0.53], [-0.47, 0.87]];
+    for i in 0..2 {
+        for j in 0..2 {
+            let g = law.gain()[(i, j)];
+            assert!((g - expected[i][j]).abs() < 0.005, "K[{i},{j}] = {g}");
+        }
+    }
+}
+
+#[test]
+fn zero_b_hat_gives_zero_input() {
+    let (a, _) = paper();
+    let b0 = Mat::<f64>::zeros(2, 2);
+    let law = DeadbeatLaw::from_model(a.as_ref(), b0.as_ref(), 1, 3.0).unwrap();
+    let mut u = [1.0; 2];
+    law.input(&[100.0, -50.0], &mut u);
+    assert_eq!(u, [0.0, 0.0]);
+}
+
+#[test]
+fn rank_deficient_estimate_gives_least_norm_solution() {
+    // B̂ with two equal columns: rank 1. pinv satisfies the Penrose identities.
+    let b = mat(&[&[1.0, 1.0], &[2.0, 2.0]]);
+    let p = pinv(b.as_ref());
+    let bpb = &b * &p * &b;
+    let pbp = &p * &b * &p;
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!((bpb[(i, j)] - b[(i, j)]).abs() < 1e-12);
+            assert!((pbp[(i, j)] - p[(i, j)]).abs() < 1e-12);
+        }
+    }
+    assert!((p[(0, 0)] - 0.1).abs() < 1e-12 && (p[(0, 1)] - 0.2).abs() < 1e-12);
+}
+
+#[test]
+fn bad_radius_and_shapes_are_errors() {
+    let (a, b) = paper();
+    assert_eq!(DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), 1, 0.0), Err(DeadbeatError::Radius(0.0)));
+    assert!(DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), 1, f64::NAN).is_err());
+    let e = DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), 0, 1.0).unwrap_err();
+    assert!(e.to_string().contains("kappa"), "{e}");
+    let b_bad = mat(&[&[1.0, 0.0, 0.0]]);
+    assert!(DeadbeatLaw::from_model(a.as_ref(), b_bad.as_ref(), 1, 1.0).is_err());
+    let law = DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), 1, 1.0).unwrap();
+    let mut u = [0.0; 2];
+    assert!(law.try_input(&[1.0], &mut u).is_err());
+    assert!(law.try_input(&[1.0, f64::NAN], &mut u).is_err());
+}
+
+proptest! {
+    /// |π_DB(x)|₂ ≤ r for every state and every (even wild) estimate.
+    #[test]
+    fn deadbeat_input_is_within_the_radius(
+        entries in proptest::collection::vec(-1e3f64..1e3, 8),
+        x in proptest::collection::vec(-1e6f64..1e6, 2),
+        r in 1e-3f64..10.0,
+        kappa in 1usize..4,
+    ) {
+        let a = Mat::from_fn(2, 2, |i, j| entries[2 * i + j] * 1e-3);
+        let b = Mat::from_fn(2, 2, |i, j| entries[4 + 2 * i + j]);
+        let law = DeadbeatLaw::new(&Lifted::new(a.as_ref(), b.as_ref(), kappa).unwrap(), r).unwrap();
+        let mut u = vec![0.0; 2 * kappa];
+        law.input(&x, &mut u);
+        prop_assert!(norm2(&u) <= r, "|u| = {} > r = {r}", norm2(&u));
+    }
+
+    /// sat_r is the identity inside the ball and radial projection outside.
+    #[test]
+    fn saturation_is_radial(y in proptest::collection::vec(-100.0f64..100.0, 1..6), r in 0.01f64..50.0) {
+        let mut s = y.clone();
+        saturate(&mut s, r);
+        prop_assert!(norm2(&s) <= r || s == y);
+        if norm2(&y) <= r { prop_assert_eq!(&s, &y); }
+        else { prop_assert!((norm2(&s) - r).abs() <= 1e-12 * r); }
+    }
+}
