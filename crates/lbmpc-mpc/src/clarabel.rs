@@ -1,0 +1,181 @@
+//! The reference solver: P_N as a conic program for Clarabel.
+//!
+//! Variables z = [û_0..û_{N−1}, x̂_1..x̂_N, t_1..t_N, s_1..s_N] and
+//!
+//! ```text
+//! min  Σ û_iᵀRû_i + Q Σ s_i²  (+ Qσ(x̂_0), a constant)
+//! s.t. x̂_{i+1} = Â^κ x̂_i + R_κ(Â,B̂) û_i            (zero cone)
+//!      (t_i, x̂_i) ∈ SOC           ⇒ t_i ≥ |x̂_i|
+//!      (t_i, 1, s_i + 1) ∈ K_exp   ⇒ s_i + 1 ≥ e^{t_i}
+//!      −b ≤ û ≤ b                 (nonnegative cone)
+//! ```
+//!
+//! At the optimum s_i = e^{|x̂_i|} − 1, so Q s_i² = Qσ(x̂_i). Clarabel 0.11
+//! has no warm start; each solve builds the problem afresh. The returned
+//! inputs are clipped to the box (interior-point iterates may overshoot by
+//! ~1e-9) and the reported value is the exact cost of the clipped inputs.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+
+use crate::error::Result;
+use crate::problem::MpcProblem;
+use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
+
+/// Clarabel-based reference solver (slow; for validation).
+#[derive(Debug, Clone, Default)]
+pub struct ClarabelSolver {
+    u: Vec<f64>,
+    /// The last Clarabel status, verbatim (e.g. `AlmostPrimalInfeasible`).
+    pub last_status: Option<String>,
+}
+
+struct Triplets {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+}
+
+impl Triplets {
+    fn push(&mut self, r: usize, c: usize, v: f64) {
+        if v != 0.0 {
+            self.rows.push(r);
+            self.cols.push(c);
+            self.vals.push(v);
+        }
+    }
+}
+
+impl ClarabelSolver {
+    /// Solves P_N(x0); see [`MpcSolver::solve`].
+    pub fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
+        problem.check_state(x0)?;
+        let (n, p, nh) = (problem.n(), problem.input_dim(), problem.horizon());
+        let b = problem.cost().bound();
+        let q = problem.cost().q();
+        let (iu, ix, it, is) = (0, nh * p, nh * p + nh * n, nh * p + nh * n + nh);
+        let nz = is + nh;
+
+        // Objective ½zᵀPz with P upper triangular: 2R per stage, 2Q per s_i.
+        let mut pt = Triplets { rows: vec![], cols: vec![], vals: vec![] };
+        for i in 0..nh {
+            for j in 0..p {
+                for k in j..p {
+                    pt.push(iu + i * p + j, iu + i * p + k, 2.0 * problem.r_w[j * p + k]);
+                }
+            }
+            pt.push(is + i, is + i, 2.0 * q);
+        }
+        let pmat = CscMatrix::new_from_triplets(nz, nz, pt.rows, pt.cols, pt.vals);
+        let qvec = vec![0.0; nz];
+
+        let mut at = Triplets { rows: vec![], cols: vec![], vals: vec![] };
+        let mut rhs = Vec::new();
+        let mut cones = Vec::new();
+        let mut row = 0;
+        // Dynamics: x̂_{i+1} − Āx̂_i − R̄û_i = (Āx̂_0 for i = 0).
+        for i in 0..nh {
+            for r in 0..n {
+                at.push(row + r, ix + i * n + r, 1.0);
+                for c in 0..p {
+                    at.push(row + r, iu + i * p + c, -problem.r_bar[r * p + c]);
+                }
+                if i == 0 {
+                    rhs.push((0..n).map(|c| problem.a_bar[r * n + c] * x0[c]).sum());
+                } else {
+                    for c in 0..n {
+                        at.push(row + r, ix + (i - 1) * n + c, -problem.a_bar[r * n + c]);
+                    }
+                    rhs.push(0.0);
+                }
+            }
+            row += n;
+        }
+        cones.push(SupportedConeT::ZeroConeT(nh * n));
+        for i in 0..nh {
+            // (t_i, x̂_i) ∈ SOC.
+            at.push(row, it + i, -1.0);
+            rhs.push(0.0);
+            for r in 0..n {
+                at.push(row + 1 + r, ix + i * n + r, -1.0);
+                rhs.push(0.0);
+            }
+            row += n + 1;
+            cones.push(SupportedConeT::SecondOrderConeT(n + 1));
+        }
+        for i in 0..nh {
+            // (t_i, 1, s_i + 1) ∈ K_exp.
+            at.push(row, it + i, -1.0);
+            at.push(row + 2, is + i, -1.0);
+            rhs.extend([0.0, 1.0, 1.0]);
+            row += 3;
+            cones.push(SupportedConeT::ExponentialConeT());
+        }
+        for j in 0..nh * p {
+            at.push(row, iu + j, 1.0);
+            at.push(row + 1, iu + j, -1.0);
+            rhs.extend([b, b]);
+            row += 2;
+        }
+        cones.push(SupportedConeT::NonnegativeConeT(2 * nh * p));
+        let amat = CscMatrix::new_from_triplets(row, nz, at.rows, at.cols, at.vals);
+
+        let settings = DefaultSettings { verbose: false, ..DefaultSettings::default() };
+        self.u = vec![0.0; nh * p];
+        let mut solver = match DefaultSolver::new(&pmat, &qvec, &amat, &rhs, &cones, settings) {
+            Ok(s) => s,
+            Err(e) => {
+                self.last_status = Some(format!("setup error: {e}"));
+                self.u = problem.deadbeat_sequence(x0)?;
+                let log_value = problem.cost_of(x0, &self.u)?.log_value;
+                return Ok(MpcInfo { status: SolveStatus::SolverFailed, iterations: 0, log_value });
+            }
+        };
+        solver.solve();
+        let sol = &solver.solution;
+        self.last_status = Some(format!("{:?}", sol.status));
+        let status = match sol.status {
+            SolverStatus::Solved => SolveStatus::Solved,
+            SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
+            SolverStatus::PrimalInfeasible
+            | SolverStatus::DualInfeasible
+            | SolverStatus::AlmostPrimalInfeasible
+            | SolverStatus::AlmostDualInfeasible => SolveStatus::AlmostInfeasible,
+            SolverStatus::MaxIterations => SolveStatus::MaxIterations,
+            SolverStatus::NumericalError => SolveStatus::NumericalError,
+            _ => SolveStatus::SolverFailed,
+        };
+        let usable = matches!(status, SolveStatus::Solved | SolveStatus::AlmostSolved)
+            && sol.x[..nh * p].iter().all(|v| v.is_finite());
+        if usable {
+            for (u, x) in self.u.iter_mut().zip(&sol.x[..nh * p]) {
+                *u = x.clamp(-b, b);
+            }
+        } else {
+            // Keep the contract "inputs are always feasible": the deadbeat sequence.
+            self.u = problem.deadbeat_sequence(x0)?;
+        }
+        let log_value = problem.cost_of(x0, &self.u)?.log_value;
+        let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
+            SolveStatus::ValueOverflow
+        } else {
+            status
+        };
+        Ok(MpcInfo { status, iterations: sol.iterations as usize, log_value })
+    }
+
+    /// π_MPC = û_0*, the first lifted input of the last solution.
+    pub fn first_input(&self, problem: &MpcProblem) -> &[f64] {
+        &self.u[..problem.input_dim()]
+    }
+}
+
+impl MpcSolver for ClarabelSolver {
+    fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
+        ClarabelSolver::solve(self, problem, x0)
+    }
+    fn inputs(&self) -> &[f64] {
+        &self.u
+    }
+    fn reset(&mut self) {}
+}

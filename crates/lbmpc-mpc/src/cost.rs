@@ -1,0 +1,187 @@
+//! The stage cost of eq. `MPCProblem` and its safe evaluation.
+//!
+//! σ(x) = (e^{|x|} − 1)² grows like e^{2|x|} and overflows f64 near
+//! |x| ≈ 354. Costs are therefore carried as natural logarithms
+//! ([`CostValue::log_value`]); the plain value is `exp(log_value)` and may be
+//! +∞ when f64 cannot hold it — comparisons against thresholds go through
+//! the logarithm and stay exact.
+
+use faer::{Mat, MatRef};
+use lbmpc_plant::matrix::{check_finite_mat, check_shape};
+
+use crate::error::{MpcError, Result, invalid};
+
+/// A cost value Y ≥ 0 held as ln Y (−∞ for Y = 0), so that it survives
+/// beyond the range of f64.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CostValue {
+    /// ln Y.
+    pub log_value: f64,
+}
+
+impl CostValue {
+    /// Y = 0.
+    pub const ZERO: Self = Self { log_value: f64::NEG_INFINITY };
+
+    /// Y = e^{log_value}; +∞ when f64 cannot hold it.
+    pub fn value(self) -> f64 {
+        self.log_value.exp()
+    }
+
+    /// Whether f64 can hold Y.
+    pub fn is_representable(self) -> bool {
+        self.value().is_finite()
+    }
+
+    /// Y < threshold, exact even when Y overflows f64.
+    pub fn lt(self, threshold: f64) -> bool {
+        self.log_value < threshold.ln()
+    }
+
+    /// Y ≥ threshold, exact even when Y overflows f64.
+    pub fn ge(self, threshold: f64) -> bool {
+        !self.lt(threshold)
+    }
+}
+
+/// σ(x) = (e^{|x|} − 1)² (+∞ beyond |x| ≈ 354).
+pub fn sigma(x: &[f64]) -> f64 {
+    let e = crate::dense::norm(x).exp_m1();
+    e * e
+}
+
+/// ln σ(x) = 2 ln(e^{|x|} − 1), finite for every finite nonzero x.
+pub fn ln_sigma(x: &[f64]) -> f64 {
+    2.0 * ln_expm1(crate::dense::norm(x))
+}
+
+/// ln(e^r − 1) without overflow.
+pub(crate) fn ln_expm1(r: f64) -> f64 {
+    if r > 30.0 { r + (-(-r).exp()).ln_1p() } else { r.exp_m1().ln() }
+}
+
+/// (e^r − 1)·e^{−h}, the scaled square root of σ used by the solver, finite
+/// whenever r − h is moderate even if e^r alone overflows.
+#[inline]
+pub(crate) fn scaled_expm1(r: f64, h: f64) -> f64 {
+    if r < 700.0 { r.exp_m1() * (-h).exp() } else { (r - h).exp() * -(-r).exp_m1() }
+}
+
+/// (e^r − 1)/r, continuous at r = 0.
+#[inline]
+pub(crate) fn expm1_over_r(r: f64) -> f64 {
+    if r < 1e-5 { 1.0 + r * (0.5 + r / 6.0) } else { r.exp_m1() / r }
+}
+
+/// The weights and constraint of the MPC problem P_N (SPEC §4): Q > 0, R
+/// (κm × κm, symmetric positive definite), the horizon N ≥ 2 and the box
+/// ‖û_i‖∞ ≤ `bound` = u_max − C.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcCost {
+    q: f64,
+    r: Mat<f64>,
+    horizon: usize,
+    bound: f64,
+}
+
+impl MpcCost {
+    /// Validates and stores the weights.
+    pub fn new(q: f64, r: Mat<f64>, horizon: usize, bound: f64) -> Result<Self> {
+        if !q.is_finite() || q <= 0.0 {
+            return Err(invalid("Q", q, "must be finite and > 0"));
+        }
+        if horizon < 2 {
+            return Err(invalid("horizon", horizon as f64, "the horizon N must be ≥ 2"));
+        }
+        if !bound.is_finite() || bound <= 0.0 {
+            return Err(invalid("bound", bound, "the input bound u_max − C must be finite and > 0"));
+        }
+        let p = r.nrows();
+        check_shape("R", r.as_ref(), p, p)?;
+        check_finite_mat("R", r.as_ref())?;
+        check_spd(r.as_ref())?;
+        Ok(Self { q, r, horizon, bound })
+    }
+
+    /// Q.
+    pub fn q(&self) -> f64 {
+        self.q
+    }
+
+    /// R (κm × κm).
+    pub fn r(&self) -> MatRef<'_, f64> {
+        self.r.as_ref()
+    }
+
+    /// N.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// u_max − C.
+    pub fn bound(&self) -> f64 {
+        self.bound
+    }
+}
+
+fn check_spd(r: MatRef<'_, f64>) -> Result<()> {
+    let p = r.nrows();
+    if p == 0 {
+        return Err(MpcError::NotSpd { reason: "R is empty".into() });
+    }
+    let scale = (0..p).map(|i| r[(i, i)].abs()).fold(0.0, f64::max);
+    for i in 0..p {
+        for j in 0..i {
+            if (r[(i, j)] - r[(j, i)]).abs() > 1e-12 * scale.max(f64::MIN_POSITIVE) {
+                return Err(MpcError::NotSpd {
+                    reason: format!("R[{i},{j}] = {} differs from R[{j},{i}] = {}", r[(i, j)], r[(j, i)]),
+                });
+            }
+        }
+    }
+    let mut l: Vec<f64> = (0..p * p).map(|k| r[(k / p, k % p)]).collect();
+    if !crate::dense::cholesky(&mut l, p) {
+        return Err(MpcError::NotSpd { reason: "Cholesky found a non-positive pivot".into() });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_domain_sigma_is_exact_where_sigma_is_finite_and_finite_beyond() {
+        for r in [1e-8, 0.1, 1.0, 10.0, 100.0, 300.0] {
+            let x = [r];
+            let rel = (ln_sigma(&x) - sigma(&x).ln()).abs() / sigma(&x).ln().abs().max(1.0);
+            assert!(rel < 1e-13, "r = {r}: {rel}");
+        }
+        assert!(sigma(&[400.0]).is_infinite());
+        assert!((ln_sigma(&[400.0]) - 800.0).abs() < 1e-12);
+        assert_eq!(ln_sigma(&[0.0]), f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn threshold_comparisons_survive_overflow() {
+        let big = CostValue { log_value: 2.0 * 400.0 };
+        assert!(big.ge(200.0) && !big.lt(1e300) && !big.is_representable());
+        assert!(CostValue::ZERO.lt(1e-300));
+        assert!(CostValue { log_value: 100f64.ln() }.lt(100.0 + 1e-12));
+    }
+
+    #[test]
+    fn weights_are_validated() {
+        let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+        assert!(MpcCost::new(1.0, r.clone(), 5, 3.0).is_ok());
+        let e = MpcCost::new(0.0, r.clone(), 5, 3.0).unwrap_err();
+        assert!(e.to_string().starts_with("Q = 0"), "{e}");
+        assert!(MpcCost::new(1.0, r.clone(), 1, 3.0).unwrap_err().to_string().contains("horizon"));
+        assert!(MpcCost::new(1.0, r.clone(), 5, -1.0).unwrap_err().to_string().contains("bound"));
+        let indefinite = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
+        assert!(matches!(MpcCost::new(1.0, indefinite, 5, 3.0), Err(MpcError::NotSpd { .. })));
+        let asym = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { i as f64 * 0.1 });
+        assert!(MpcCost::new(1.0, asym, 5, 3.0).unwrap_err().to_string().contains("differs"));
+        assert!(MpcCost::new(1.0, Mat::zeros(2, 3), 5, 3.0).is_err());
+    }
+}

@@ -1,0 +1,160 @@
+//! Tiny row-major dense kernels for the solver's hot loop.
+//!
+//! The matrices here are a few rows wide (n, κm ≤ ~10), where a generic
+//! library's dispatch costs more than the arithmetic; these loops allocate
+//! nothing and the compiler unrolls them well.
+
+/// y = A x, A is `rows × cols` row-major.
+#[inline]
+pub(crate) fn matvec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    for i in 0..rows {
+        let row = &a[i * cols..(i + 1) * cols];
+        y[i] = row.iter().zip(x).map(|(r, v)| r * v).sum();
+    }
+}
+
+/// y += A x.
+#[inline]
+pub(crate) fn matvec_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    for i in 0..rows {
+        let row = &a[i * cols..(i + 1) * cols];
+        y[i] += row.iter().zip(x).map(|(r, v)| r * v).sum::<f64>();
+    }
+}
+
+/// y += Aᵀ x, A is `rows × cols` (so x has `rows` entries, y has `cols`).
+#[inline]
+pub(crate) fn matvec_t_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    for i in 0..rows {
+        let xi = x[i];
+        let row = &a[i * cols..(i + 1) * cols];
+        for (yj, r) in y.iter_mut().zip(row) {
+            *yj += r * xi;
+        }
+    }
+}
+
+/// C = Aᵀ B with A `k × m`, B `k × n`, C `m × n`.
+#[inline]
+pub(crate) fn mat_t_mat(a: &[f64], b: &[f64], k: usize, m: usize, n: usize, c: &mut [f64]) {
+    c[..m * n].fill(0.0);
+    for l in 0..k {
+        let arow = &a[l * m..(l + 1) * m];
+        let brow = &b[l * n..(l + 1) * n];
+        for i in 0..m {
+            let ai = arow[i];
+            if ai != 0.0 {
+                let crow = &mut c[i * n..(i + 1) * n];
+                for (cij, bj) in crow.iter_mut().zip(brow) {
+                    *cij += ai * bj;
+                }
+            }
+        }
+    }
+}
+
+/// C = A B with A `m × k`, B `k × n`.
+#[inline]
+pub(crate) fn mat_mat(a: &[f64], b: &[f64], m: usize, k: usize, n: usize, c: &mut [f64]) {
+    c[..m * n].fill(0.0);
+    for i in 0..m {
+        for l in 0..k {
+            let ail = a[i * k + l];
+            if ail != 0.0 {
+                let brow = &b[l * n..(l + 1) * n];
+                let crow = &mut c[i * n..(i + 1) * n];
+                for (cij, bj) in crow.iter_mut().zip(brow) {
+                    *cij += ail * bj;
+                }
+            }
+        }
+    }
+}
+
+/// In-place Cholesky A = L Lᵀ of an `n × n` SPD matrix (lower triangle
+/// overwritten with L). Returns false on a non-positive or non-finite pivot.
+pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place for `cols` right-hand sides stored as the
+/// columns of the row-major `n × cols` matrix `b`.
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64], cols: usize) {
+    for c in 0..cols {
+        for i in 0..n {
+            let mut s = b[i * cols + c];
+            for k in 0..i {
+                s -= l[i * n + k] * b[k * cols + c];
+            }
+            b[i * cols + c] = s / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i * cols + c];
+            for k in i + 1..n {
+                s -= l[k * n + i] * b[k * cols + c];
+            }
+            b[i * cols + c] = s / l[i * n + i];
+        }
+    }
+}
+
+/// Euclidean norm (the states the solver sees are finite; squares of
+/// |x| ≤ 1e150 do not overflow, and larger states overflow σ long before).
+#[inline]
+pub(crate) fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solves_a_small_spd_system() {
+        let a = [4.0, 2.0, 0.4, 2.0, 5.0, 1.0, 0.4, 1.0, 3.0];
+        let mut l = a;
+        assert!(cholesky(&mut l, 3));
+        let mut b = [1.0, 2.0, 3.0];
+        cholesky_solve(&l, 3, &mut b, 1);
+        let mut r = [0.0; 3];
+        matvec(&a, 3, 3, &b, &mut r);
+        for (ri, bi) in r.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((ri - bi).abs() < 1e-14);
+        }
+        let mut not_pd = [1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky(&mut not_pd, 2));
+    }
+
+    #[test]
+    fn products_agree_with_their_definitions() {
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2×3
+        let b = [1.0, 0.0, 2.0, 1.0]; // 2×2
+        let mut c = [0.0; 6];
+        mat_t_mat(&a, &b, 2, 3, 2, &mut c); // Aᵀ B: 3×2
+        assert_eq!(c, [9.0, 4.0, 12.0, 5.0, 15.0, 6.0]);
+        let mut d = [0.0; 6];
+        mat_mat(&b, &a, 2, 2, 3, &mut d); // B A: 2×3
+        assert_eq!(d, [1.0, 2.0, 3.0, 6.0, 9.0, 12.0]);
+        let mut y = [1.0, 1.0, 1.0];
+        matvec_t_add(&a, 2, 3, &[1.0, -1.0], &mut y);
+        assert_eq!(y, [-2.0, -2.0, -2.0]);
+    }
+}

@@ -1,0 +1,469 @@
+//! The dedicated solver: projected Newton with a Riccati-structured step.
+//!
+//! The objective J(û) = Σ Qσ(x̂_i) + û_iᵀRû_i is smooth and strongly convex
+//! in û (σ is convex, x̂ is affine in û, R ≻ 0) and the only constraints are
+//! the box ‖û_i‖∞ ≤ b. Each iteration
+//!
+//! 1. rolls the model out and forms the stage gradients/Hessians of Qσ,
+//!    W_i = Q[c₁I + (c₂ − c₁)x̂x̂ᵀ/|x̂|²] with c₁ = f'(r)/r, c₂ = f''(r),
+//!    f(r) = (e^r − 1)²;
+//! 2. finds the ε-active set (Bertsekas' projected Newton): inputs at or
+//!    within ε of a bound whose gradient pushes outward are moved onto that
+//!    bound and held there;
+//! 3. computes the Newton step on the free inputs by a backward Riccati
+//!    recursion over the stages (cost O(N(n³ + n²κm + (κm)³)), linear in N;
+//!    no condensed N·κm × N·κm Hessian is ever formed);
+//! 4. backtracks along the projection arc P(û + αd) with an Armijo test.
+//!
+//! It stops when a step moves no input by more than `step_tol·b`, or when a
+//! full Newton step changes J only at round-off level. The objective is
+//! scaled by e^{−2h}, h = max_i |x̂_i| of the starting point, so that it is
+//! O(1) even when J itself overflows f64 (|x| ≳ 354).
+//!
+//! Starting point: the better (lower cost) of the deadbeat sequence and the
+//! shifted previous solution. Since every accepted step decreases J, the
+//! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
+
+use crate::cost::{expm1_over_r, scaled_expm1};
+use crate::dense::{cholesky, cholesky_solve, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm};
+use crate::error::{Result, invalid};
+use crate::problem::MpcProblem;
+use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
+
+/// Settings of [`FastSolver`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FastSettings {
+    /// Newton iteration limit (≥ 1).
+    pub max_iter: usize,
+    /// Stop when no input moves by more than `step_tol·(u_max − C)`.
+    pub step_tol: f64,
+    /// Start from the shifted previous solution when it is cheaper than the
+    /// deadbeat sequence.
+    pub warm_start: bool,
+}
+
+impl Default for FastSettings {
+    fn default() -> Self {
+        Self { max_iter: 100, step_tol: 1e-11, warm_start: true }
+    }
+}
+
+impl FastSettings {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<()> {
+        if self.max_iter == 0 {
+            return Err(invalid("max_iter", 0.0, "must be ≥ 1"));
+        }
+        if !self.step_tol.is_finite() || self.step_tol <= 0.0 {
+            return Err(invalid("step_tol", self.step_tol, "must be finite and > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// The dedicated MPC solver. Holds its workspace: after the first solve for
+/// given (n, κm, N) a solve allocates nothing. The workspace holds
+/// about 2Nκm(n + 3) + (N+1)(n² + 4n) + 5n² + 4(κm)² + 2nκm + κm(n+1) + 5n
+/// doubles plus 3Nκm bytes — 1.2 KiB for the paper problem (n = κm = 2,
+/// N = 5). It is re-sized when the dimensions change.
+///
+/// # Example
+/// ```
+/// use faer::Mat;
+/// use lbmpc_mpc::{FastSolver, MpcCost, MpcProblem};
+/// let c = std::f64::consts::FRAC_1_SQRT_2;
+/// let a = Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]);
+/// let b = Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]);
+/// let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+/// let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, 5, 3.0).unwrap()).unwrap();
+/// let mut solver = FastSolver::default();
+/// let info = solver.solve(&problem, &[0.5, -0.3]).unwrap();
+/// assert!(info.status.is_ok());
+/// assert!((info.value() - 0.654535412).abs() < 1e-8);
+/// assert!((solver.first_input(&problem)[0] + 0.225499).abs() < 1e-6);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct FastSolver {
+    settings: FastSettings,
+    n: usize,
+    p: usize,
+    horizon: usize,
+    u: Vec<f64>,
+    u_try: Vec<f64>,
+    d: Vec<f64>,
+    g: Vec<f64>,
+    xs: Vec<f64>,
+    xs_try: Vec<f64>,
+    qx: Vec<f64>,
+    w: Vec<f64>,
+    kgain: Vec<f64>,
+    kff: Vec<f64>,
+    active: Vec<i8>,
+    idx: Vec<usize>,
+    pm: Vec<f64>,
+    pv: Vec<f64>,
+    pa: Vec<f64>,
+    pb: Vec<f64>,
+    tmp_nn: Vec<f64>,
+    tmp_n: Vec<f64>,
+    huu: Vec<f64>,
+    hux: Vec<f64>,
+    hu: Vec<f64>,
+    mred: Vec<f64>,
+    mback: Vec<f64>,
+    rhs: Vec<f64>,
+    dx: Vec<f64>,
+    dx_next: Vec<f64>,
+    warm: Vec<f64>,
+    has_warm: bool,
+}
+
+impl FastSolver {
+    /// A solver with the given settings.
+    pub fn new(settings: FastSettings) -> Result<Self> {
+        settings.validate()?;
+        Ok(Self { settings, ..Self::default() })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &FastSettings {
+        &self.settings
+    }
+
+    /// π_MPC = û_0*, the first lifted input of the last solution.
+    pub fn first_input(&self, problem: &MpcProblem) -> &[f64] {
+        &self.u[..problem.input_dim()]
+    }
+
+    fn ensure(&mut self, problem: &MpcProblem) {
+        let (n, p, nh) = (problem.n(), problem.input_dim(), problem.horizon());
+        if (n, p, nh) == (self.n, self.p, self.horizon) {
+            return;
+        }
+        (self.n, self.p, self.horizon) = (n, p, nh);
+        let z = |len: usize| vec![0.0; len];
+        self.u = z(nh * p);
+        self.u_try = z(nh * p);
+        self.d = z(nh * p);
+        self.g = z(nh * p);
+        self.xs = z((nh + 1) * n);
+        self.xs_try = z((nh + 1) * n);
+        self.qx = z((nh + 1) * n);
+        self.w = z((nh + 1) * n * n);
+        self.kgain = z(nh * p * n);
+        self.kff = z(nh * p);
+        self.active = vec![0; nh * p];
+        self.idx = vec![0; p];
+        self.pm = z(n * n);
+        self.pv = z(n);
+        self.pa = z(n * n);
+        self.pb = z(n * p);
+        self.tmp_nn = z(n * n);
+        self.tmp_n = z(n);
+        self.huu = z(p * p);
+        self.hux = z(p * n);
+        self.hu = z(p);
+        self.mred = z(p * p);
+        self.mback = z(p * p);
+        self.rhs = z(p * (n + 1));
+        self.dx = z(n);
+        self.dx_next = z(n);
+        self.warm = z(nh * p);
+        self.has_warm = false;
+    }
+
+    /// Solves P_N(x0); see [`MpcSolver::solve`].
+    pub fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
+        problem.check_state(x0)?;
+        self.ensure(problem);
+        let b = problem.cost().bound();
+        let p = self.p;
+        let nh = self.horizon;
+
+        // Starting point: deadbeat sequence, or the shifted warm start if cheaper.
+        problem.deadbeat_rollout(x0, &mut self.u, &mut self.xs);
+        let mut log_j = problem.log_cost_with(x0, &self.u, &mut self.xs);
+        if self.settings.warm_start && self.has_warm {
+            self.u_try[..(nh - 1) * p].copy_from_slice(&self.warm[p..]);
+            self.u_try[(nh - 1) * p..].copy_from_slice(&self.warm[(nh - 1) * p..]);
+            let log_w = problem.log_cost_with(x0, &self.u_try, &mut self.xs_try);
+            if log_w < log_j || log_j.is_nan() {
+                std::mem::swap(&mut self.u, &mut self.u_try);
+                std::mem::swap(&mut self.xs, &mut self.xs_try);
+                log_j = log_w;
+            }
+        }
+        if !(log_j < f64::INFINITY) {
+            // Predicted states overflow: no meaningful optimization possible.
+            problem.deadbeat_rollout(x0, &mut self.u, &mut self.xs);
+            self.has_warm = false;
+            return Ok(MpcInfo { status: SolveStatus::NumericalError, iterations: 0, log_value: f64::INFINITY });
+        }
+        if log_j == f64::NEG_INFINITY {
+            // J = 0: x0 = 0 and û = 0 is optimal.
+            return Ok(self.finish(problem, x0, SolveStatus::Solved, 0));
+        }
+
+        let h = (0..=nh).map(|i| norm(&self.xs[i * self.n..(i + 1) * self.n])).fold(0.0, f64::max);
+        let mut jt = problem.scaled_cost(&self.xs, &self.u, h);
+        let mut status = SolveStatus::MaxIterations;
+        let mut iterations = 0;
+        while iterations < self.settings.max_iter {
+            self.stage_derivatives(problem, h);
+            self.gradient(problem, h);
+            let pg = self.u.iter().zip(&self.g).map(|(u, g)| (u - (u - g).clamp(-b, b)).abs()).fold(0.0, f64::max);
+            if pg == 0.0 {
+                status = SolveStatus::Solved;
+                break;
+            }
+            let eps = pg.min(1e-3 * b);
+            for ((a, u), g) in self.active.iter_mut().zip(&self.u).zip(&self.g) {
+                *a = if *u <= -b + eps && *g > 0.0 {
+                    -1
+                } else if *u >= b - eps && *g < 0.0 {
+                    1
+                } else {
+                    0
+                };
+            }
+            if !self.newton_direction(problem, h, b) {
+                status = SolveStatus::NumericalError;
+                break;
+            }
+            let mut slope: f64 = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
+            if !(slope < 0.0) {
+                // Not a descent direction (only possible through the ε-active
+                // moves): fall back to a projected-gradient step.
+                let gmax = self.g.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
+                for (d, g) in self.d.iter_mut().zip(&self.g) {
+                    *d = -g * (b / gmax);
+                }
+                slope = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
+            }
+            debug_assert!(slope < 0.0);
+
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..60 {
+                for ((t, u), d) in self.u_try.iter_mut().zip(&self.u).zip(&self.d) {
+                    *t = (u + alpha * d).clamp(-b, b);
+                }
+                problem.rollout(x0, &self.u_try, &mut self.xs_try);
+                let jt_try = problem.scaled_cost(&self.xs_try, &self.u_try, h);
+                let pred: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
+                let round_off = -pred <= 1e-15 * jt && jt_try <= jt * (1.0 + 1e-15);
+                if jt_try <= jt + 1e-4 * pred || round_off {
+                    accepted = Some((jt_try, round_off));
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let Some((jt_try, round_off)) = accepted else {
+                status = SolveStatus::Stalled;
+                break;
+            };
+            let step = self.u_try.iter().zip(&self.u).map(|(t, u)| (t - u).abs()).fold(0.0, f64::max);
+            std::mem::swap(&mut self.u, &mut self.u_try);
+            std::mem::swap(&mut self.xs, &mut self.xs_try);
+            let decrease = jt - jt_try;
+            jt = jt_try;
+            iterations += 1;
+            if step <= self.settings.step_tol * b || (alpha == 1.0 && (round_off || decrease <= 1e-15 * jt)) {
+                status = SolveStatus::Solved;
+                break;
+            }
+        }
+        Ok(self.finish(problem, x0, status, iterations))
+    }
+
+    fn finish(&mut self, problem: &MpcProblem, x0: &[f64], status: SolveStatus, iterations: usize) -> MpcInfo {
+        let log_value = problem.log_cost_with(x0, &self.u, &mut self.xs);
+        self.warm.copy_from_slice(&self.u);
+        self.has_warm = true;
+        let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
+            SolveStatus::ValueOverflow
+        } else {
+            status
+        };
+        MpcInfo { status, iterations, log_value }
+    }
+
+    /// Gradients q_i and Hessians W_i of e^{−2h}Qσ at x̂_1..x̂_N.
+    fn stage_derivatives(&mut self, problem: &MpcProblem, h: f64) {
+        let n = self.n;
+        let q = problem.cost().q();
+        for i in 1..=self.horizon {
+            let x = &self.xs[i * n..(i + 1) * n];
+            let r = norm(x);
+            let a = scaled_expm1(r, h);
+            let bb = (r - h).exp();
+            // c1 = e^{−2h} f'(r)/r, c2 = e^{−2h} f''(r), f = (e^r − 1)².
+            let c1 = if r > 1.0 { 2.0 * a * bb / r } else { 2.0 * expm1_over_r(r) * (-h).exp() * bb };
+            let c2 = 2.0 * bb * (bb + a);
+            let qx = &mut self.qx[i * n..(i + 1) * n];
+            for (o, xv) in qx.iter_mut().zip(x) {
+                *o = q * c1 * xv;
+            }
+            let w = &mut self.w[i * n * n..(i + 1) * n * n];
+            let rank1 = if r > 0.0 { q * (c2 - c1).max(0.0) / (r * r) } else { 0.0 };
+            for j in 0..n {
+                for k in 0..n {
+                    w[j * n + k] = rank1 * x[j] * x[k] + if j == k { q * c1 } else { 0.0 };
+                }
+            }
+        }
+    }
+
+    /// ∇J̃(û) by the adjoint recursion.
+    fn gradient(&mut self, problem: &MpcProblem, h: f64) {
+        let (n, p, nh) = (self.n, self.p, self.horizon);
+        let two_e = 2.0 * (-2.0 * h).exp();
+        let lam = &mut self.pv;
+        lam.copy_from_slice(&self.qx[nh * n..]);
+        for i in (0..nh).rev() {
+            let gi = &mut self.g[i * p..(i + 1) * p];
+            matvec(&problem.r_w, p, p, &self.u[i * p..(i + 1) * p], gi);
+            gi.iter_mut().for_each(|v| *v *= two_e);
+            matvec_t_add(&problem.r_bar, n, p, lam, gi);
+            if i > 0 {
+                self.tmp_n.copy_from_slice(&self.qx[i * n..(i + 1) * n]);
+                matvec_t_add(&problem.a_bar, n, n, lam, &mut self.tmp_n);
+                lam.copy_from_slice(&self.tmp_n);
+            }
+        }
+    }
+
+    /// The projected-Newton direction by a backward Riccati recursion with
+    /// the active inputs held at their bounds. Returns false if a reduced
+    /// Hessian is not positive definite even after regularization.
+    fn newton_direction(&mut self, problem: &MpcProblem, h: f64, b: f64) -> bool {
+        let (n, p, nh) = (self.n, self.p, self.horizon);
+        let two_e = 2.0 * (-2.0 * h).exp();
+        let (abar, rbar) = (&problem.a_bar, &problem.r_bar);
+        self.pm.copy_from_slice(&self.w[nh * n * n..]);
+        self.pv.copy_from_slice(&self.qx[nh * n..]);
+        for i in (0..nh).rev() {
+            let ui = &self.u[i * p..(i + 1) * p];
+            let act = &self.active[i * p..(i + 1) * p];
+            mat_mat(&self.pm, abar, n, n, n, &mut self.pa);
+            mat_mat(&self.pm, rbar, n, n, p, &mut self.pb);
+            mat_t_mat(rbar, &self.pb, n, p, p, &mut self.huu);
+            for (hv, rv) in self.huu.iter_mut().zip(&problem.r_w) {
+                *hv += two_e * rv;
+            }
+            mat_t_mat(rbar, &self.pa, n, p, n, &mut self.hux);
+            matvec(&problem.r_w, p, p, ui, &mut self.hu);
+            self.hu.iter_mut().for_each(|v| *v *= two_e);
+            matvec_t_add(rbar, n, p, &self.pv, &mut self.hu);
+
+            // Fixed moves of the active inputs onto their bounds.
+            let kff = &mut self.kff[i * p..(i + 1) * p];
+            let mut f = 0;
+            for j in 0..p {
+                kff[j] = match act[j] {
+                    0 => {
+                        self.idx[f] = j;
+                        f += 1;
+                        0.0
+                    }
+                    s => f64::from(s) * b - ui[j],
+                };
+            }
+            let cols = n + 1;
+            for (l, &j) in self.idx[..f].iter().enumerate() {
+                for (l2, &j2) in self.idx[..f].iter().enumerate() {
+                    self.mred[l * f + l2] = self.huu[j * p + j2];
+                }
+                self.rhs[l * cols..l * cols + n].copy_from_slice(&self.hux[j * n..(j + 1) * n]);
+                let coupling: f64 = (0..p).filter(|&a| act[a] != 0).map(|a| self.huu[j * p + a] * kff[a]).sum();
+                self.rhs[l * cols + n] = self.hu[j] + coupling;
+            }
+            if !factor(&mut self.mred[..f * f], &mut self.mback[..f * f], f) {
+                return false;
+            }
+            cholesky_solve(&self.mred[..f * f], f, &mut self.rhs[..f * cols], cols);
+            let kg = &mut self.kgain[i * p * n..(i + 1) * p * n];
+            kg.fill(0.0);
+            for (l, &j) in self.idx[..f].iter().enumerate() {
+                for c in 0..n {
+                    kg[j * n + c] = -self.rhs[l * cols + c];
+                }
+                kff[j] = -self.rhs[l * cols + n];
+            }
+            if i == 0 {
+                break; // x̂_0 is fixed: P_0 is not needed.
+            }
+            // P ← W_i + ĀᵀPĀ − Hux_Fᵀ X_K,  p ← q_i + Āᵀp + Hux_Aᵀ d_A − Hux_Fᵀ X_k.
+            mat_t_mat(abar, &self.pa, n, n, n, &mut self.tmp_nn);
+            self.tmp_n.copy_from_slice(&self.qx[i * n..(i + 1) * n]);
+            matvec_t_add(abar, n, n, &self.pv, &mut self.tmp_n);
+            for j in 0..p {
+                let hrow = &self.hux[j * n..(j + 1) * n];
+                if act[j] != 0 {
+                    for c in 0..n {
+                        self.tmp_n[c] += hrow[c] * kff[j];
+                    }
+                } else {
+                    // K_j = −X_K row, k_j = −X_k: P += Hux_jᵀ K_j, p += Hux_jᵀ k_j.
+                    let kj = &kg[j * n..(j + 1) * n];
+                    for r in 0..n {
+                        let hr = hrow[r];
+                        self.tmp_n[r] += hr * kff[j];
+                        for c in 0..n {
+                            self.tmp_nn[r * n + c] += hr * kj[c];
+                        }
+                    }
+                }
+            }
+            let wi = &self.w[i * n * n..(i + 1) * n * n];
+            for r in 0..n {
+                for c in 0..n {
+                    let v = 0.5 * (self.tmp_nn[r * n + c] + self.tmp_nn[c * n + r]);
+                    self.pm[r * n + c] = wi[r * n + c] + v;
+                }
+            }
+            self.pv.copy_from_slice(&self.tmp_n);
+        }
+        // Forward pass: d_i = K_i dx_i + k_i, dx_{i+1} = Ā dx_i + R̄ d_i.
+        self.dx.fill(0.0);
+        for i in 0..nh {
+            let di = &mut self.d[i * p..(i + 1) * p];
+            matvec(&self.kgain[i * p * n..(i + 1) * p * n], p, n, &self.dx, di);
+            for (dv, kv) in di.iter_mut().zip(&self.kff[i * p..(i + 1) * p]) {
+                *dv += kv;
+            }
+            matvec(abar, n, n, &self.dx, &mut self.dx_next);
+            matvec_add(rbar, n, p, di, &mut self.dx_next);
+            std::mem::swap(&mut self.dx, &mut self.dx_next);
+        }
+        self.d.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Cholesky with one regularized retry for nearly singular reduced Hessians
+/// (only when e^{−2h}R underflows at huge states).
+fn factor(m: &mut [f64], backup: &mut [f64], f: usize) -> bool {
+    backup.copy_from_slice(m);
+    if cholesky(m, f) {
+        return true;
+    }
+    m.copy_from_slice(backup);
+    let scale = (0..f).map(|j| m[j * f + j].abs()).fold(0.0, f64::max);
+    for j in 0..f {
+        m[j * f + j] += 1e-12 * scale + f64::MIN_POSITIVE;
+    }
+    cholesky(m, f)
+}
+
+impl MpcSolver for FastSolver {
+    fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
+        FastSolver::solve(self, problem, x0)
+    }
+    fn inputs(&self) -> &[f64] {
+        &self.u
+    }
+    fn reset(&mut self) {
+        self.has_warm = false;
+    }
+}

@@ -1,0 +1,224 @@
+//! The problem P_N(x, Â, B̂) on the lifted estimated model, and Y_DB.
+
+use faer::MatRef;
+use lbmpc_deadbeat::DeadbeatLaw;
+use lbmpc_plant::Lifted;
+use lbmpc_plant::matrix::{check_finite_vec, check_len};
+
+use crate::cost::{CostValue, MpcCost, scaled_expm1};
+use crate::dense::{matvec, matvec_add, norm};
+use crate::error::{MpcError, Result};
+
+/// P_N(x, Â, B̂) of eq. `MPCProblem` (SPEC §4) without its initial state:
+///
+/// ```text
+/// min_{û_0..û_{N−1}} Σ_{i=0}^{N−1} [Qσ(x̂_i) + û_iᵀRû_i] + Qσ(x̂_N)
+///   s.t. x̂_0 = x,  x̂_{i+1} = Â^κ x̂_i + R_κ(Â,B̂) û_i,  ‖û_i‖∞ ≤ u_max − C,
+/// ```
+///
+/// together with the saturated deadbeat law of the same estimate, whose
+/// N-step rollout gives Y_DB (eq. `eq:Y2hat`) and a feasible starting point.
+/// Inputs are stage-major: û = [û_0; û_1; …], each of length κm.
+#[derive(Debug, Clone)]
+pub struct MpcProblem {
+    cost: MpcCost,
+    kappa: usize,
+    n: usize,
+    p: usize,
+    /// Â^κ, row-major n × n.
+    pub(crate) a_bar: Vec<f64>,
+    /// R_κ(Â,B̂), row-major n × κm.
+    pub(crate) r_bar: Vec<f64>,
+    /// R, row-major κm × κm.
+    pub(crate) r_w: Vec<f64>,
+    deadbeat: DeadbeatLaw,
+}
+
+impl MpcProblem {
+    /// The problem for the estimate (Â, B̂) lifted over κ steps. `cost.r()`
+    /// must be κm × κm.
+    pub fn new(a_hat: MatRef<'_, f64>, b_hat: MatRef<'_, f64>, kappa: usize, cost: MpcCost) -> Result<Self> {
+        let lifted = Lifted::new(a_hat, b_hat, kappa)?;
+        Self::from_lifted(&lifted, cost)
+    }
+
+    /// The problem for an already lifted model.
+    pub fn from_lifted(lifted: &Lifted, cost: MpcCost) -> Result<Self> {
+        let n = lifted.a_pow().nrows();
+        let p = lifted.r_b().ncols();
+        if cost.r().nrows() != p {
+            return Err(MpcError::Plant(lbmpc_plant::PlantError::Shape {
+                what: "R".into(),
+                expected: format!("{p}×{p} (κm × κm, it weights the lifted input)"),
+                got: format!("{}×{}", cost.r().nrows(), cost.r().ncols()),
+            }));
+        }
+        let deadbeat = DeadbeatLaw::new(lifted, cost.bound())?;
+        let r = cost.r();
+        let mut problem = Self {
+            kappa: lifted.kappa(),
+            n,
+            p,
+            a_bar: Vec::new(),
+            r_bar: Vec::new(),
+            r_w: (0..p * p).map(|k| r[(k / p, k % p)]).collect(),
+            deadbeat,
+            cost,
+        };
+        problem.store_model(lifted);
+        Ok(problem)
+    }
+
+    /// Replaces the model by a new estimate (same n, m, κ), keeping the cost.
+    pub fn set_model(&mut self, a_hat: MatRef<'_, f64>, b_hat: MatRef<'_, f64>) -> Result<()> {
+        let lifted = Lifted::new(a_hat, b_hat, self.kappa)?;
+        if lifted.a_pow().nrows() != self.n || lifted.r_b().ncols() != self.p {
+            return Err(MpcError::Plant(lbmpc_plant::PlantError::Shape {
+                what: "[Â B̂]".into(),
+                expected: format!("n = {}, κm = {}", self.n, self.p),
+                got: format!("n = {}, κm = {}", lifted.a_pow().nrows(), lifted.r_b().ncols()),
+            }));
+        }
+        self.deadbeat = DeadbeatLaw::new(&lifted, self.cost.bound())?;
+        self.store_model(&lifted);
+        Ok(())
+    }
+
+    fn store_model(&mut self, lifted: &Lifted) {
+        let (n, p) = (self.n, self.p);
+        let (a, b) = (lifted.a_pow(), lifted.r_b());
+        self.a_bar = (0..n * n).map(|k| a[(k / n, k % n)]).collect();
+        self.r_bar = (0..n * p).map(|k| b[(k / p, k % p)]).collect();
+    }
+
+    /// The weights.
+    pub fn cost(&self) -> &MpcCost {
+        &self.cost
+    }
+
+    /// State dimension n.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Lifted input dimension κm.
+    pub fn input_dim(&self) -> usize {
+        self.p
+    }
+
+    /// κ.
+    pub fn kappa(&self) -> usize {
+        self.kappa
+    }
+
+    /// N.
+    pub fn horizon(&self) -> usize {
+        self.cost.horizon()
+    }
+
+    /// The deadbeat law of this estimate.
+    pub fn deadbeat(&self) -> &DeadbeatLaw {
+        &self.deadbeat
+    }
+
+    pub(crate) fn check_state(&self, x0: &[f64]) -> Result<()> {
+        check_len("x", x0, self.n)?;
+        check_finite_vec("x", x0)?;
+        Ok(())
+    }
+
+    /// The exact lower bound Y_MPC(x) ≥ Qσ(x) (SPEC §4, §5): the i = 0 term.
+    /// A caller comparing Y_MPC against c_MPC can skip the solve when this is
+    /// already ≥ c_MPC.
+    pub fn lower_bound(&self, x0: &[f64]) -> Result<CostValue> {
+        self.check_state(x0)?;
+        Ok(CostValue { log_value: self.cost.q().ln() + crate::cost::ln_sigma(x0) })
+    }
+
+    /// Rolls the estimated model out from `x0` under `u` (N·κm) into `xs`
+    /// ((N+1)·n); returns the largest |x̂_i|.
+    pub(crate) fn rollout(&self, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
+        let (n, p) = (self.n, self.p);
+        xs[..n].copy_from_slice(x0);
+        let mut r_max = norm(x0);
+        for i in 0..self.horizon() {
+            let (head, tail) = xs.split_at_mut((i + 1) * n);
+            let next = &mut tail[..n];
+            matvec(&self.a_bar, n, n, &head[i * n..], next);
+            matvec_add(&self.r_bar, n, p, &u[i * p..(i + 1) * p], next);
+            r_max = r_max.max(norm(next));
+        }
+        r_max
+    }
+
+    /// e^{−2h}·J(u) for a rolled-out trajectory: the objective scaled so that
+    /// it is O(1) when h ≈ max|x̂_i|.
+    pub(crate) fn scaled_cost(&self, xs: &[f64], u: &[f64], h: f64) -> f64 {
+        let (n, p) = (self.n, self.p);
+        let q = self.cost.q();
+        let mut state = 0.0;
+        for i in 0..=self.horizon() {
+            let a = scaled_expm1(norm(&xs[i * n..(i + 1) * n]), h);
+            state += a * a;
+        }
+        let mut input = 0.0;
+        for i in 0..self.horizon() {
+            let ui = &u[i * p..(i + 1) * p];
+            for (j, uj) in ui.iter().enumerate() {
+                input += uj * self.r_w[j * p..(j + 1) * p].iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
+            }
+        }
+        q * state + (-2.0 * h).exp() * input
+    }
+
+    /// ln J(u) with the trajectory in `xs` (NaN if the rollout is not finite).
+    pub(crate) fn log_cost_with(&self, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
+        let h = self.rollout(x0, u, xs);
+        if !h.is_finite() {
+            return f64::NAN;
+        }
+        let j = self.scaled_cost(xs, u, h);
+        if j > 0.0 { j.ln() + 2.0 * h } else { f64::NEG_INFINITY }
+    }
+
+    /// The cost J(u) = Σ ℓ(x̂_i, û_i) + ℓ_f(x̂_N) of an input sequence (N·κm,
+    /// stage-major) from `x0`, in log form. `u` need not be feasible.
+    pub fn cost_of(&self, x0: &[f64], u: &[f64]) -> Result<CostValue> {
+        self.check_state(x0)?;
+        check_len("u", u, self.horizon() * self.p)?;
+        check_finite_vec("u", u)?;
+        let mut xs = vec![0.0; (self.horizon() + 1) * self.n];
+        Ok(CostValue { log_value: self.log_cost_with(x0, u, &mut xs) })
+    }
+
+    /// The deadbeat input sequence: û_i = π_DB(x̂_i) along the estimated
+    /// model, written into `u` (N·κm), the trajectory into `xs` ((N+1)·n).
+    pub(crate) fn deadbeat_rollout(&self, x0: &[f64], u: &mut [f64], xs: &mut [f64]) {
+        let (n, p) = (self.n, self.p);
+        xs[..n].copy_from_slice(x0);
+        for i in 0..self.horizon() {
+            let (head, tail) = xs.split_at_mut((i + 1) * n);
+            let xi = &head[i * n..];
+            let ui = &mut u[i * p..(i + 1) * p];
+            self.deadbeat.input(xi, ui);
+            matvec(&self.a_bar, n, n, xi, &mut tail[..n]);
+            matvec_add(&self.r_bar, n, p, ui, &mut tail[..n]);
+        }
+    }
+
+    /// The deadbeat input sequence from `x0` (N·κm, stage-major).
+    pub fn deadbeat_sequence(&self, x0: &[f64]) -> Result<Vec<f64>> {
+        self.check_state(x0)?;
+        let mut u = vec![0.0; self.horizon() * self.p];
+        let mut xs = vec![0.0; (self.horizon() + 1) * self.n];
+        self.deadbeat_rollout(x0, &mut u, &mut xs);
+        Ok(u)
+    }
+
+    /// Y_DB(θ̂, x) (eq. `eq:Y2hat`): the MPC cost along the N-step rollout of
+    /// π_DB under the estimated lifted model. Always Y_MPC ≤ Y_DB.
+    pub fn deadbeat_cost(&self, x0: &[f64]) -> Result<CostValue> {
+        let u = self.deadbeat_sequence(x0)?;
+        self.cost_of(x0, &u)
+    }
+}
