@@ -40,4 +40,5 @@ pub use law::{DeadbeatLaw, saturate};
 pub use pinv::pinv;
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;

@@ -23,11 +23,23 @@ use crate::problem::MpcProblem;
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 
 /// Clarabel-based reference solver (slow; for validation).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct ClarabelSolver {
+    /// Clarabel's gap and feasibility tolerances (its default is 1e-8; ours
+    /// is 1e-10, tight enough to pin the inputs to ~1e-7 as a reference).
+    pub tolerance: f64,
     u: Vec<f64>,
     /// The last Clarabel status, verbatim (e.g. `AlmostPrimalInfeasible`).
     pub last_status: Option<String>,
+    /// The tolerance of the attempt whose answer was kept (`tolerance`, or
+    /// 1e-8 after a retry).
+    pub last_tolerance: f64,
+}
+
+impl Default for ClarabelSolver {
+    fn default() -> Self {
+        Self { tolerance: 1e-10, u: Vec::new(), last_status: None, last_tolerance: 1e-10 }
+    }
 }
 
 struct Triplets {
@@ -120,19 +132,38 @@ impl ClarabelSolver {
         cones.push(SupportedConeT::NonnegativeConeT(2 * nh * p));
         let amat = CscMatrix::new_from_triplets(row, nz, at.rows, at.cols, at.vals);
 
-        let settings = DefaultSettings { verbose: false, ..DefaultSettings::default() };
         self.u = vec![0.0; nh * p];
-        let mut solver = match DefaultSolver::new(&pmat, &qvec, &amat, &rhs, &cones, settings) {
-            Ok(s) => s,
-            Err(e) => {
-                self.last_status = Some(format!("setup error: {e}"));
-                self.u = problem.deadbeat_sequence(x0)?;
-                let log_value = problem.cost_of(x0, &self.u)?.log_value;
-                return Ok(MpcInfo { status: SolveStatus::SolverFailed, iterations: 0, log_value });
+        // First at our tight tolerance; if Clarabel only gets "almost" there,
+        // once more at its own default (1e-8), and keep whichever solved.
+        let mut attempt = None;
+        let mut iterations = 0;
+        for tol in [self.tolerance, 1e-8_f64.max(self.tolerance)] {
+            let settings = DefaultSettings {
+                verbose: false,
+                tol_gap_abs: tol,
+                tol_gap_rel: tol,
+                tol_feas: tol,
+                ..DefaultSettings::default()
+            };
+            let mut solver = match DefaultSolver::new(&pmat, &qvec, &amat, &rhs, &cones, settings) {
+                Ok(s) => s,
+                Err(e) => {
+                    self.last_status = Some(format!("setup error: {e}"));
+                    self.u = problem.deadbeat_sequence(x0)?;
+                    let log_value = problem.cost_of(x0, &self.u)?.log_value;
+                    return Ok(MpcInfo { status: SolveStatus::SolverFailed, iterations, log_value });
+                }
+            };
+            solver.solve();
+            iterations += solver.solution.iterations as usize;
+            let solved = solver.solution.status == SolverStatus::Solved;
+            self.last_tolerance = tol;
+            attempt = Some(solver.solution);
+            if solved {
+                break;
             }
-        };
-        solver.solve();
-        let sol = &solver.solution;
+        }
+        let Some(sol) = attempt else { unreachable!("the loop runs at least once") };
         self.last_status = Some(format!("{:?}", sol.status));
         let status = match sol.status {
             SolverStatus::Solved => SolveStatus::Solved,
@@ -161,7 +192,7 @@ impl ClarabelSolver {
         } else {
             status
         };
-        Ok(MpcInfo { status, iterations: sol.iterations as usize, log_value })
+        Ok(MpcInfo { status, iterations, log_value })
     }
 
     /// π_MPC = û_0*, the first lifted input of the last solution.

@@ -60,11 +60,18 @@ pub(crate) fn ln_expm1(r: f64) -> f64 {
     if r > 30.0 { r + (-(-r).exp()).ln_1p() } else { r.exp_m1().ln() }
 }
 
-/// (e^r − 1)·e^{−h}, the scaled square root of σ used by the solver, finite
-/// whenever r − h is moderate even if e^r alone overflows.
+/// ((e^r − 1)·e^{−h}, e^r·e^{−h}) with `eh` = e^{−h}: the scaled square
+/// root of σ and its companion, finite whenever r − h is moderate even if
+/// e^r alone overflows. One `exp_m1` per call.
 #[inline]
-pub(crate) fn scaled_expm1(r: f64, h: f64) -> f64 {
-    if r < 700.0 { r.exp_m1() * (-h).exp() } else { (r - h).exp() * -(-r).exp_m1() }
+pub(crate) fn scaled_exp(r: f64, h: f64, eh: f64) -> (f64, f64) {
+    if r < 700.0 {
+        let em1 = r.exp_m1();
+        (em1 * eh, (em1 + 1.0) * eh)
+    } else {
+        let e = (r - h).exp();
+        (e * -(-r).exp_m1(), e)
+    }
 }
 
 /// (e^r − 1)/r, continuous at r = 0.
@@ -147,6 +154,7 @@ fn check_spd(r: MatRef<'_, f64>) -> Result<()> {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests {
     use super::*;
 

@@ -124,6 +124,7 @@ pub(crate) fn norm(x: &[f64]) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests {
     use super::*;
 

@@ -24,7 +24,7 @@
 //! shifted previous solution. Since every accepted step decreases J, the
 //! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
 
-use crate::cost::{expm1_over_r, scaled_expm1};
+use crate::cost::{expm1_over_r, scaled_exp};
 use crate::dense::{cholesky, cholesky_solve, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm};
 use crate::error::{Result, invalid};
 use crate::problem::MpcProblem;
@@ -38,6 +38,10 @@ pub struct FastSettings {
     pub max_iter: usize,
     /// Stop when no input moves by more than `step_tol·(u_max − C)`.
     pub step_tol: f64,
+    /// Also stop after a full Newton step (α = 1, active set unchanged)
+    /// that moved no input by more than `newton_tol·(u_max − C)`: Newton
+    /// converges quadratically, so the error after it is O(newton_tol²).
+    pub newton_tol: f64,
     /// Start from the shifted previous solution when it is cheaper than the
     /// deadbeat sequence.
     pub warm_start: bool,
@@ -45,7 +49,7 @@ pub struct FastSettings {
 
 impl Default for FastSettings {
     fn default() -> Self {
-        Self { max_iter: 100, step_tol: 1e-11, warm_start: true }
+        Self { max_iter: 100, step_tol: 1e-11, newton_tol: 1e-6, warm_start: true }
     }
 }
 
@@ -57,6 +61,9 @@ impl FastSettings {
         }
         if !self.step_tol.is_finite() || self.step_tol <= 0.0 {
             return Err(invalid("step_tol", self.step_tol, "must be finite and > 0"));
+        }
+        if !self.newton_tol.is_finite() || self.newton_tol < 0.0 {
+            return Err(invalid("newton_tol", self.newton_tol, "must be finite and ≥ 0"));
         }
         Ok(())
     }
@@ -194,7 +201,7 @@ impl FastSolver {
                 log_j = log_w;
             }
         }
-        if !(log_j < f64::INFINITY) {
+        if log_j.is_nan() || log_j == f64::INFINITY {
             // Predicted states overflow: no meaningful optimization possible.
             problem.deadbeat_rollout(x0, &mut self.u, &mut self.xs);
             self.has_warm = false;
@@ -218,7 +225,9 @@ impl FastSolver {
                 break;
             }
             let eps = pg.min(1e-3 * b);
+            let mut same_active = true;
             for ((a, u), g) in self.active.iter_mut().zip(&self.u).zip(&self.g) {
+                let old = *a;
                 *a = if *u <= -b + eps && *g > 0.0 {
                     -1
                 } else if *u >= b - eps && *g < 0.0 {
@@ -226,13 +235,14 @@ impl FastSolver {
                 } else {
                     0
                 };
+                same_active &= old == *a;
             }
             if !self.newton_direction(problem, h, b) {
                 status = SolveStatus::NumericalError;
                 break;
             }
             let mut slope: f64 = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
-            if !(slope < 0.0) {
+            if slope.is_nan() || slope >= 0.0 {
                 // Not a descent direction (only possible through the ε-active
                 // moves): fall back to a projected-gradient step.
                 let gmax = self.g.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
@@ -245,6 +255,7 @@ impl FastSolver {
 
             let mut alpha = 1.0;
             let mut accepted = None;
+            let mut full = true; // the accepted step is the full (Newton) step
             for _ in 0..60 {
                 for ((t, u), d) in self.u_try.iter_mut().zip(&self.u).zip(&self.d) {
                     *t = (u + alpha * d).clamp(-b, b);
@@ -258,6 +269,7 @@ impl FastSolver {
                     break;
                 }
                 alpha *= 0.5;
+                full = false;
             }
             let Some((jt_try, round_off)) = accepted else {
                 status = SolveStatus::Stalled;
@@ -269,7 +281,10 @@ impl FastSolver {
             let decrease = jt - jt_try;
             jt = jt_try;
             iterations += 1;
-            if step <= self.settings.step_tol * b || (alpha == 1.0 && (round_off || decrease <= 1e-15 * jt)) {
+            if step <= self.settings.step_tol * b
+                || (full && (round_off || decrease <= 1e-15 * jt))
+                || (full && same_active && iterations > 1 && step <= self.settings.newton_tol * b)
+            {
                 status = SolveStatus::Solved;
                 break;
             }
@@ -293,13 +308,13 @@ impl FastSolver {
     fn stage_derivatives(&mut self, problem: &MpcProblem, h: f64) {
         let n = self.n;
         let q = problem.cost().q();
+        let eh = (-h).exp();
         for i in 1..=self.horizon {
             let x = &self.xs[i * n..(i + 1) * n];
             let r = norm(x);
-            let a = scaled_expm1(r, h);
-            let bb = (r - h).exp();
+            let (a, bb) = scaled_exp(r, h, eh);
             // c1 = e^{−2h} f'(r)/r, c2 = e^{−2h} f''(r), f = (e^r − 1)².
-            let c1 = if r > 1.0 { 2.0 * a * bb / r } else { 2.0 * expm1_over_r(r) * (-h).exp() * bb };
+            let c1 = if r > 1.0 { 2.0 * a * bb / r } else { 2.0 * expm1_over_r(r) * eh * bb };
             let c2 = 2.0 * bb * (bb + a);
             let qx = &mut self.qx[i * n..(i + 1) * n];
             for (o, xv) in qx.iter_mut().zip(x) {

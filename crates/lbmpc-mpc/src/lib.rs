@@ -63,4 +63,5 @@ pub use problem::MpcProblem;
 pub use solver::{MpcInfo, MpcSolver, SolveStatus, Solver, SolverKind};
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;

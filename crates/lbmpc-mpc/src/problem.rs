@@ -5,7 +5,7 @@ use lbmpc_deadbeat::DeadbeatLaw;
 use lbmpc_plant::Lifted;
 use lbmpc_plant::matrix::{check_finite_vec, check_len};
 
-use crate::cost::{CostValue, MpcCost, scaled_expm1};
+use crate::cost::{CostValue, MpcCost, scaled_exp};
 use crate::dense::{matvec, matvec_add, norm};
 use crate::error::{MpcError, Result};
 
@@ -156,9 +156,10 @@ impl MpcProblem {
     pub(crate) fn scaled_cost(&self, xs: &[f64], u: &[f64], h: f64) -> f64 {
         let (n, p) = (self.n, self.p);
         let q = self.cost.q();
+        let eh = (-h).exp();
         let mut state = 0.0;
         for i in 0..=self.horizon() {
-            let a = scaled_expm1(norm(&xs[i * n..(i + 1) * n]), h);
+            let (a, _) = scaled_exp(norm(&xs[i * n..(i + 1) * n]), h, eh);
             state += a * a;
         }
         let mut input = 0.0;
@@ -168,7 +169,7 @@ impl MpcProblem {
                 input += uj * self.r_w[j * p..(j + 1) * p].iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
             }
         }
-        q * state + (-2.0 * h).exp() * input
+        q * state + eh * eh * input
     }
 
     /// ln J(u) with the trajectory in `xs` (NaN if the rollout is not finite).

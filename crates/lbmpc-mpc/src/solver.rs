@@ -116,6 +116,9 @@ pub trait MpcSolver {
 }
 
 /// Either solver, chosen at run time by [`SolverKind`].
+// Solvers are created once per controller and never moved in hot loops, so
+// the size difference between the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub enum Solver {
     /// The dedicated solver.

@@ -1,6 +1,12 @@
-use faer::Mat;
+//! Solver correctness: paper values, the sandwich Qσ ≤ Y_MPC ≤ Y_DB,
+//! first-order optimality, agreement with Clarabel, large states, bad input.
 
-use crate::{ClarabelSolver, FastSolver, MpcCost, MpcProblem, MpcSolver, SolveStatus};
+use faer::Mat;
+use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::{ClarabelSolver, FastSolver, MpcCost, MpcError, MpcProblem, MpcSolver, SolveStatus};
 
 pub(crate) fn paper_problem(horizon: usize) -> MpcProblem {
     let c = std::f64::consts::FRAC_1_SQRT_2;
@@ -10,33 +16,289 @@ pub(crate) fn paper_problem(horizon: usize) -> MpcProblem {
     MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, horizon, 3.0).unwrap()).unwrap()
 }
 
-#[test]
-fn paper_values_small_state() {
-    let problem = paper_problem(5);
-    let mut fast = FastSolver::default();
-    let info = fast.solve(&problem, &[0.5, -0.3]).unwrap();
-    let mut cl = ClarabelSolver::default();
-    let ci = cl.solve(&problem, &[0.5, -0.3]).unwrap();
-    eprintln!("fast {info:?} {:?}\nclarabel {ci:?} {:?}", fast.inputs(), cl.inputs());
-    assert_eq!(info.status, SolveStatus::Solved);
-    assert!((info.value() - 0.654535412).abs() < 1e-9, "{}", info.value());
-    assert!((fast.inputs()[0] + 0.225499).abs() < 1e-6);
-    assert!((fast.inputs()[1] - 0.457146).abs() < 1e-6);
+/// ∇J scaled by e^{−2h}, written independently of the solver: states from
+/// the condensed formula, ∂J/∂û_j = 2Rû_j + Σ_{i>j} (Ā^{i−1−j}R̄)ᵀ Q∇σ(x̂_i).
+fn scaled_gradient(problem: &MpcProblem, x0: &[f64], u: &[f64], h: f64) -> Vec<f64> {
+    let (n, p, nh) = (problem.n(), problem.input_dim(), problem.horizon());
+    let a = Mat::from_fn(n, n, |i, j| problem.a_bar[i * n + j]);
+    let rb = Mat::from_fn(n, p, |i, j| problem.r_bar[i * p + j]);
+    let r = Mat::from_fn(p, p, |i, j| problem.r_w[i * p + j]);
+    let col = |v: &[f64]| Mat::from_fn(v.len(), 1, |i, _| v[i]);
+    let mut xs = vec![col(x0)];
+    for i in 0..nh {
+        let next = &a * &xs[i] + &rb * col(&u[i * p..(i + 1) * p]);
+        xs.push(next);
+    }
+    let mut g = vec![0.0; nh * p];
+    let q = problem.cost().q();
+    for j in 0..nh {
+        let uj = col(&u[j * p..(j + 1) * p]);
+        let mut gj = (&r * &uj) * (2.0 * (-2.0 * h).exp());
+        let mut m = rb.clone(); // Ā^{i−1−j} R̄ for i = j + 1
+        for i in j + 1..=nh {
+            let x = &xs[i];
+            let rr = x.norm_l2();
+            // e^{−2h}·Q·2(e^r − 1)e^r/r, with (e^r − 1)/r → 1 at r = 0.
+            let ratio = if rr < 1e-12 { 1.0 } else { rr.exp_m1() / rr };
+            let coef = q * 2.0 * ratio * (rr - h).exp() * (-h).exp();
+            gj += m.transpose() * x * coef;
+            m = &a * &m;
+        }
+        for k in 0..p {
+            g[j * p + k] = gj[(k, 0)];
+        }
+    }
+    g
+}
+
+/// Largest violation of the first-order conditions for the box, relative to
+/// the size of the gradient's terms.
+fn kkt_violation(problem: &MpcProblem, x0: &[f64], u: &[f64]) -> f64 {
+    let b = problem.cost().bound();
+    let h = {
+        let mut xs = vec![0.0; (problem.horizon() + 1) * problem.n()];
+        problem.rollout(x0, u, &mut xs)
+    };
+    let g = scaled_gradient(problem, x0, u, h);
+    let scale = 1.0 + g.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let mut worst = 0.0_f64;
+    for (uj, gj) in u.iter().zip(&g) {
+        let v = if *uj >= b {
+            gj.max(0.0)
+        } else if *uj <= -b {
+            (-gj).max(0.0)
+        } else {
+            gj.abs()
+        };
+        worst = worst.max(v / scale);
+    }
+    worst
+}
+
+fn random_problem(rng: &mut ChaCha8Rng, n: usize, m: usize, kappa: usize, horizon: usize) -> MpcProblem {
+    // ‖A‖₂ ≤ 1 as in Assumption 2, then perturbed like an estimate.
+    let a0 = Mat::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+    let s = lbmpc_plant::matrix::spectral_norm(a0.as_ref()).max(1e-9);
+    let scale = rng.random_range(0.5..1.0) / s;
+    let a = Mat::from_fn(n, n, |i, j| a0[(i, j)] * scale + rng.random_range(-0.05..0.05));
+    let b = Mat::from_fn(n, m, |_, _| rng.random_range(-1.0..1.0));
+    let p = kappa * m;
+    let l = Mat::from_fn(p, p, |i, j| if j <= i { rng.random_range(-0.3..0.3) } else { 0.0 });
+    let r = &l * l.transpose() + Mat::<f64>::identity(p, p) * rng.random_range(0.05..0.5);
+    let r = Mat::from_fn(p, p, |i, j| 0.5 * (r[(i, j)] + r[(j, i)]));
+    let bound = rng.random_range(0.5..4.0);
+    MpcProblem::new(a.as_ref(), b.as_ref(), kappa, MpcCost::new(rng.random_range(0.5..2.0), r, horizon, bound).unwrap())
+        .unwrap()
+}
+
+fn random_state(rng: &mut ChaCha8Rng, n: usize, radius: f64) -> Vec<f64> {
+    let v: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
+    v.iter().map(|x| x * radius / norm).collect()
+}
+
+/// Checks every property a fast solution must have; returns its value.
+fn check_fast(problem: &MpcProblem, solver: &mut FastSolver, x: &[f64], what: &str) -> f64 {
+    let info = solver.solve(problem, x).unwrap();
+    assert!(info.status.is_ok(), "{what}: {info:?}");
+    let u = solver.inputs().to_vec();
+    let b = problem.cost().bound();
+    assert!(u.iter().all(|v| v.abs() <= b), "{what}: box violated");
+    let lower = problem.lower_bound(x).unwrap().log_value;
+    let y_db = problem.deadbeat_cost(x).unwrap().log_value;
+    let tol = 1e-12 * info.log_value.abs().max(1.0);
+    assert!(lower <= info.log_value + tol, "{what}: Qσ(x) > Y_MPC");
+    assert!(info.log_value <= y_db + tol, "{what}: Y_MPC > Y_DB");
+    let kkt = kkt_violation(problem, x, &u);
+    assert!(kkt < 1e-7, "{what}: first-order violation {kkt:e}");
+    info.value()
 }
 
 #[test]
-fn paper_values_large_state() {
+fn paper_values_match_spec() {
     let problem = paper_problem(5);
     let mut fast = FastSolver::default();
+    let info = fast.solve(&problem, &[0.5, -0.3]).unwrap();
+    assert_eq!(info.status, SolveStatus::Solved);
+    assert!((info.value() - 0.654535412).abs() < 1e-9, "{}", info.value());
+    assert!((fast.inputs()[0] + 0.225499).abs() < 1e-6 && (fast.inputs()[1] - 0.457146).abs() < 1e-6);
+
     let info = fast.solve(&problem, &[20.0, -20.0]).unwrap();
-    let mut cl = ClarabelSolver::default();
-    let ci = cl.solve(&problem, &[20.0, -20.0]).unwrap();
-    eprintln!(
-        "fast {info:?} {} {:?}\nclarabel {ci:?} {:?} {:?}",
-        info.value(),
-        fast.inputs(),
-        cl.inputs(),
-        cl.last_status
-    );
+    assert_eq!(info.status, SolveStatus::Solved);
     assert!((info.value() / 3.69514163e24 - 1.0).abs() < 1e-8, "{}", info.value());
+    assert_eq!(&fast.inputs()[..2], &[-3.0, 3.0]);
+    assert!(kkt_violation(&problem, &[20.0, -20.0], fast.inputs()) < 1e-9);
+}
+
+/// The grid of the issue: n ∈ {1,2,3}, m ∈ {1,2}, κ ∈ {1,2,3}, N ∈ {2,5,20},
+/// |x| from 0.01 to 5, perturbed estimates; agreement with Clarabel where it
+/// solves (value 1e-6 relative, inputs 1e-5).
+#[test]
+fn fast_agrees_with_clarabel_on_random_systems() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let mut compared = 0;
+    let mut compared_u = 0;
+    let mut cases = 0;
+    let (mut worst_u, mut worst_y) = (0.0_f64, 0.0_f64);
+    for n in 1..=3 {
+        for m in 1..=2 {
+            for kappa in 1..=3 {
+                for horizon in [2, 5, 20] {
+                    let problem = random_problem(&mut rng, n, m, kappa, horizon);
+                    let mut fast = FastSolver::default();
+                    let mut clarabel = ClarabelSolver::default();
+                    for radius in [0.01, 0.3, 1.0, 2.5, 5.0] {
+                        let x = random_state(&mut rng, n, radius);
+                        let what = format!("n={n} m={m} κ={kappa} N={horizon} |x|={radius}");
+                        let y_fast = check_fast(&problem, &mut fast, &x, &what);
+                        cases += 1;
+                        let ci = clarabel.solve(&problem, &x).unwrap();
+                        if ci.status != SolveStatus::Solved {
+                            continue;
+                        }
+                        compared += 1;
+                        let y_cl = ci.value();
+                        assert!((y_fast - y_cl).abs() <= 1e-6 * y_cl, "{what}: fast {y_fast} vs clarabel {y_cl}");
+                        // The fast answer is never worse than the reference beyond round-off.
+                        assert!(y_fast <= y_cl * (1.0 + 1e-12), "{what}: fast {y_fast} > clarabel {y_cl}");
+                        worst_y = worst_y.max((y_fast - y_cl).abs() / y_cl);
+                        // Inputs only where the reference itself pins them down: a
+                        // 1e-8 duality gap leaves û uncertain by up to
+                        // √(2·1e-8·J/λ_min(2R)), more than 1e-5 when J ≫ 1.
+                        if clarabel.last_tolerance > 1e-10 {
+                            continue;
+                        }
+                        compared_u += 1;
+                        worst_u = worst_u.max(
+                            fast.inputs().iter().zip(clarabel.inputs()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max),
+                        );
+                        for (a, b) in fast.inputs().iter().zip(clarabel.inputs()) {
+                            assert!((a - b).abs() <= 1e-5, "{what}: u {a} vs {b}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "values compared {compared}/{cases}, inputs {compared_u}/{cases}: worst |Δu| = {worst_u:e}, worst relative ΔY = {worst_y:e}"
+    );
+    // Clarabel solves the vast majority of these moderate problems; if it
+    // stopped doing so the comparison above would be vacuous.
+    assert!(compared * 10 >= cases * 8, "only {compared} of {cases} values compared");
+    assert!(compared_u * 10 >= cases * 7, "only {compared_u} of {cases} inputs compared");
+}
+
+#[test]
+fn large_states_give_finite_correct_answers() {
+    let problem = paper_problem(5);
+    let mut fast = FastSolver::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for radius in [10.0, 28.0, 50.0, 100.0, 200.0, 300.0] {
+        for _ in 0..5 {
+            let x = random_state(&mut rng, 2, radius);
+            let y = check_fast(&problem, &mut fast, &x, &format!("|x| = {radius}"));
+            assert!(y.is_finite() && y > 0.0);
+        }
+    }
+    // Beyond |x| ≈ 354 f64 cannot hold Y: a status says so, the log is exact.
+    let x = [300.0, -300.0];
+    let info = fast.solve(&problem, &x).unwrap();
+    assert_eq!(info.status, SolveStatus::ValueOverflow);
+    assert!(info.value().is_infinite() && info.log_value.is_finite());
+    assert!(info.log_value >= problem.lower_bound(&x).unwrap().log_value);
+    assert!(info.log_value <= problem.deadbeat_cost(&x).unwrap().log_value);
+    assert!(fast.inputs().iter().all(|v| v.abs() <= 3.0));
+}
+
+#[test]
+fn clarabel_failure_at_large_states_is_a_status() {
+    let problem = paper_problem(5);
+    let mut clarabel = ClarabelSolver::default();
+    let info = clarabel.solve(&problem, &[20.0, -20.0]).unwrap();
+    // Clarabel's scaling breaks down at σ ≈ 10²⁴; whatever it reports, the
+    // inputs are feasible, the value is not NaN, and it is never below Y_MPC.
+    assert!(!info.log_value.is_nan());
+    assert!(clarabel.inputs().iter().all(|v| v.abs() <= 3.0));
+    let mut fast = FastSolver::default();
+    let best = fast.solve(&problem, &[20.0, -20.0]).unwrap();
+    assert!(info.log_value >= best.log_value - 1e-12 * best.log_value);
+    if info.status != SolveStatus::Solved {
+        assert!(!info.status.is_ok(), "{info:?}");
+    }
+}
+
+#[test]
+fn origin_and_tiny_states() {
+    let problem = paper_problem(5);
+    let mut fast = FastSolver::default();
+    let info = fast.solve(&problem, &[0.0, 0.0]).unwrap();
+    assert_eq!(info.status, SolveStatus::Solved);
+    assert_eq!(info.value(), 0.0);
+    assert!(fast.inputs().iter().all(|v| *v == 0.0));
+    check_fast(&problem, &mut fast, &[1e-9, -2e-9], "tiny");
+}
+
+#[test]
+fn warm_start_reproduces_the_cold_answer() {
+    let problem = paper_problem(10);
+    let mut warm = FastSolver::default();
+    let mut x = vec![1.5, -0.8];
+    for _ in 0..20 {
+        let info = warm.solve(&problem, &x).unwrap();
+        let mut cold = FastSolver::default();
+        let ci = cold.solve(&problem, &x).unwrap();
+        assert!((info.log_value - ci.log_value).abs() <= 1e-12 * ci.log_value.abs().max(1.0));
+        for (a, b) in warm.inputs().iter().zip(cold.inputs()) {
+            assert!((a - b).abs() < 1e-7);
+        }
+        // Apply the first input to the model, plus a small disturbance.
+        let mut next = vec![0.0; 2];
+        crate::dense::matvec(&problem.a_bar, 2, 2, &x, &mut next);
+        crate::dense::matvec_add(&problem.r_bar, 2, 2, &warm.inputs()[..2], &mut next);
+        x = vec![next[0] + 0.05, next[1] - 0.03];
+    }
+}
+
+#[test]
+fn garbage_estimates_never_give_nan_or_infeasible_inputs() {
+    let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+    let cost = MpcCost::new(1.0, r, 5, 3.0).unwrap();
+    let huge = Mat::from_fn(2, 2, |i, j| if i == j { 1e3 } else { 0.0 });
+    let zero = Mat::<f64>::zeros(2, 2);
+    let rank1 = Mat::from_fn(2, 2, |i, _| i as f64 + 1.0);
+    for (a, b) in [(&huge, &zero), (&huge, &huge), (&zero, &zero), (&huge, &rank1)] {
+        let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, cost.clone()).unwrap();
+        let mut fast = FastSolver::default();
+        for x in [[0.1, 0.2], [5.0, -3.0], [200.0, 1.0]] {
+            let info = fast.solve(&problem, &x).unwrap();
+            assert!(!info.log_value.is_nan(), "{info:?}");
+            assert!(fast.inputs().iter().all(|v| v.abs() <= 3.0));
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let problem = paper_problem(5);
+    let mut fast = FastSolver::default();
+    assert!(matches!(fast.solve(&problem, &[1.0]), Err(MpcError::Plant(_))));
+    let e = fast.solve(&problem, &[1.0, f64::NAN]).unwrap_err();
+    assert!(e.to_string().contains("x[1]"), "{e}");
+    let r3 = Mat::<f64>::identity(3, 3);
+    let a = Mat::<f64>::identity(2, 2);
+    let e = MpcProblem::new(a.as_ref(), a.as_ref(), 1, MpcCost::new(1.0, r3, 5, 1.0).unwrap()).unwrap_err();
+    assert!(e.to_string().starts_with("R has shape 3×3"), "{e}");
+    assert!(crate::FastSolver::new(crate::FastSettings { max_iter: 0, ..Default::default() }).is_err());
+    assert!(problem.cost_of(&[0.0, 0.0], &[0.0; 3]).is_err());
+}
+
+proptest! {
+    /// First-order optimality and the sandwich at random states of the paper problem.
+    #[test]
+    fn fast_solutions_are_stationary(x1 in -6.0f64..6.0, x2 in -6.0f64..6.0, horizon in 2usize..12) {
+        let problem = paper_problem(horizon);
+        let mut fast = FastSolver::default();
+        check_fast(&problem, &mut fast, &[x1, x2], "proptest");
+    }
 }

@@ -53,4 +53,5 @@ pub use noise::{Noise, NoiseModel};
 pub use plant::LinearPlant;
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;

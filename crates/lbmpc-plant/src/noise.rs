@@ -166,6 +166,7 @@ impl Noise for NoiseModel {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests {
     use super::*;
     use rand::SeedableRng;

@@ -1,0 +1,95 @@
+//! Errors of the bounds crate.
+
+use lbmpc_plant::PlantError;
+
+/// Everything that can be wrong with the inputs of a theorem-constant or
+/// estimation-bound computation.
+///
+/// Every variant names the offending quantity and its value so a caller can
+/// print it as is, e.g. `delta = 1.5 is invalid: must be in (0, 1)`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoundsError {
+    /// The model (A, B, κ), the noise model or a vector is malformed.
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    /// A scalar parameter (or a count such as `horizon` or `samples`) is
+    /// outside its admissible range, or not finite.
+    #[error("{name} = {value} is invalid: {reason}")]
+    Invalid {
+        /// The parameter, e.g. `"delta"`.
+        name: String,
+        /// Its value (counts are converted to `f64`).
+        value: f64,
+        /// What it must satisfy.
+        reason: String,
+    },
+    /// A matrix or vector has the wrong shape.
+    #[error("{what} has shape {got}, expected {expected}")]
+    Shape {
+        /// The quantity, e.g. `"R"`.
+        what: String,
+        /// The shape that was required, e.g. `"2×2"`.
+        expected: String,
+        /// The shape that was given.
+        got: String,
+    },
+    /// A weight matrix is not symmetric positive definite.
+    #[error("{what} is not symmetric positive definite: {detail}")]
+    NotPositiveDefinite {
+        /// The matrix, e.g. `"R"`.
+        what: String,
+        /// Why, with the offending numbers.
+        detail: String,
+    },
+    /// (A, B) is not κ-step reachable: σ_min(R_κ(A,B)) is zero up to the rank
+    /// tolerance, so p = 1 and γ = ∞ — the theorem constants do not exist.
+    #[error(
+        "R_kappa(A,B) with kappa = {kappa} is rank deficient (sigma_min = {sigma_min}): \
+         p = 1 and gamma = inf, Assumption 2 fails"
+    )]
+    NotReachable {
+        /// The κ examined.
+        kappa: usize,
+        /// σ_min(R_κ(A,B)).
+        sigma_min: f64,
+    },
+    /// A computed quantity overflowed or is otherwise not finite (the inputs
+    /// are finite but extreme, e.g. σ_min(R*)(u_max − C) ≈ 0 so γ = ∞).
+    #[error("computed {name} = {value} is not finite")]
+    NonFinite {
+        /// The computed quantity, e.g. `"gamma"`.
+        name: String,
+        /// Its value.
+        value: f64,
+    },
+}
+
+/// Result with [`BoundsError`].
+pub type Result<T> = std::result::Result<T, BoundsError>;
+
+impl BoundsError {
+    pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {
+        Self::Invalid { name: name.to_owned(), value, reason: reason.to_owned() }
+    }
+}
+
+/// `value` must be finite and `> 0`.
+pub(crate) fn check_positive(name: &str, value: f64) -> Result<()> {
+    if !value.is_finite() || value <= 0.0 {
+        return Err(BoundsError::invalid(name, value, "must be finite and > 0"));
+    }
+    Ok(())
+}
+
+/// `value` must be finite and in the open interval (`lo`, `hi`).
+pub(crate) fn check_open(name: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
+    if !value.is_finite() || value <= lo || value >= hi {
+        return Err(BoundsError::invalid(name, value, &format!("must be in ({lo}, {hi})")));
+    }
+    Ok(())
+}
+
+/// A computed quantity must be finite.
+pub(crate) fn check_computed(name: &str, value: f64) -> Result<f64> {
+    if value.is_finite() { Ok(value) } else { Err(BoundsError::NonFinite { name: name.to_owned(), value }) }
+}
