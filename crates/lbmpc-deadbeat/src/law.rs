@@ -13,7 +13,9 @@ use crate::pinv::pinv;
 /// statement: after scaling, any excess from round-off is removed by one
 /// more (tiny) shrink.
 pub fn saturate(y: &mut [f64], r: f64) {
-    let norm = norm2(y);
+    // Plain sum of squares unless it over/underflows; then the scaled norm.
+    let sq: f64 = y.iter().map(|v| v * v).sum();
+    let norm = if sq.is_normal() || sq == 0.0 { sq.sqrt() } else { norm2(y) };
     if norm <= r {
         return;
     }
@@ -48,6 +50,8 @@ pub fn saturate(y: &mut [f64], r: f64) {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeadbeatLaw {
     gain: Mat<f64>,
+    /// The gain row-major, for the allocation-free hot path.
+    gain_rm: Vec<f64>,
     radius: f64,
 }
 
@@ -59,7 +63,9 @@ impl DeadbeatLaw {
             return Err(DeadbeatError::Radius(radius));
         }
         let gain = pinv(lifted.r_b()) * lifted.a_pow();
-        Ok(Self { gain, radius })
+        let (rows, cols) = (gain.nrows(), gain.ncols());
+        let gain_rm = (0..rows * cols).map(|k| gain[(k / cols, k % cols)]).collect();
+        Ok(Self { gain, gain_rm, radius })
     }
 
     /// The law for (Â, B̂) lifted over κ steps.
@@ -92,11 +98,9 @@ impl DeadbeatLaw {
     pub fn input(&self, x: &[f64], u: &mut [f64]) {
         debug_assert_eq!(x.len(), self.n());
         debug_assert_eq!(u.len(), self.input_dim());
-        u.fill(0.0);
-        for (j, &xj) in x.iter().enumerate() {
-            for (i, ui) in u.iter_mut().enumerate() {
-                *ui -= self.gain[(i, j)] * xj;
-            }
+        let n = x.len();
+        for (ui, row) in u.iter_mut().zip(self.gain_rm.chunks_exact(n)) {
+            *ui = -row.iter().zip(x).map(|(k, v)| k * v).sum::<f64>();
         }
         saturate(u, self.radius);
     }

@@ -25,7 +25,7 @@
 //! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
 
 use crate::cost::{expm1_over_r, scaled_exp};
-use crate::dense::{cholesky, cholesky_solve, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm};
+use crate::dense::{Dims, Fixed, cholesky, cholesky_solve, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm};
 use crate::error::{Result, invalid};
 use crate::problem::MpcProblem;
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
@@ -184,17 +184,32 @@ impl FastSolver {
     pub fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
         problem.check_state(x0)?;
         self.ensure(problem);
+        // Monomorphized for common small sizes (n, κm); any other size runs
+        // the same code with run-time dimensions.
+        macro_rules! dispatch {
+            ($(($n:literal, $p:literal)),*) => {
+                match (problem.n(), problem.input_dim()) {
+                    $(($n, $p) => self.solve_with(problem, x0, Fixed::<$n, $p>),)*
+                    _ => self.solve_with(problem, x0, problem.dims()),
+                }
+            };
+        }
+        Ok(dispatch!((1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2)))
+    }
+
+    #[inline(always)]
+    fn solve_with<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
         let b = problem.cost().bound();
-        let p = self.p;
+        let (n, p) = (d.n(), d.p());
         let nh = self.horizon;
 
         // Starting point: deadbeat sequence, or the shifted warm start if cheaper.
-        problem.deadbeat_rollout(x0, &mut self.u, &mut self.xs);
-        let mut log_j = problem.log_cost_with(x0, &self.u, &mut self.xs);
+        problem.deadbeat_rollout(d, x0, &mut self.u, &mut self.xs);
+        let mut log_j = problem.log_cost_with(d, x0, &self.u, &mut self.xs);
         if self.settings.warm_start && self.has_warm {
             self.u_try[..(nh - 1) * p].copy_from_slice(&self.warm[p..]);
             self.u_try[(nh - 1) * p..].copy_from_slice(&self.warm[(nh - 1) * p..]);
-            let log_w = problem.log_cost_with(x0, &self.u_try, &mut self.xs_try);
+            let log_w = problem.log_cost_with(d, x0, &self.u_try, &mut self.xs_try);
             if log_w < log_j || log_j.is_nan() {
                 std::mem::swap(&mut self.u, &mut self.u_try);
                 std::mem::swap(&mut self.xs, &mut self.xs_try);
@@ -203,22 +218,22 @@ impl FastSolver {
         }
         if log_j.is_nan() || log_j == f64::INFINITY {
             // Predicted states overflow: no meaningful optimization possible.
-            problem.deadbeat_rollout(x0, &mut self.u, &mut self.xs);
+            problem.deadbeat_rollout(d, x0, &mut self.u, &mut self.xs);
             self.has_warm = false;
-            return Ok(MpcInfo { status: SolveStatus::NumericalError, iterations: 0, log_value: f64::INFINITY });
+            return MpcInfo { status: SolveStatus::NumericalError, iterations: 0, log_value: f64::INFINITY };
         }
         if log_j == f64::NEG_INFINITY {
             // J = 0: x0 = 0 and û = 0 is optimal.
-            return Ok(self.finish(problem, x0, SolveStatus::Solved, 0));
+            return self.finish(problem, d, SolveStatus::Solved, 0);
         }
 
-        let h = (0..=nh).map(|i| norm(&self.xs[i * self.n..(i + 1) * self.n])).fold(0.0, f64::max);
-        let mut jt = problem.scaled_cost(&self.xs, &self.u, h);
+        let h = (0..=nh).map(|i| norm(&self.xs[i * n..(i + 1) * n])).fold(0.0, f64::max);
+        let mut jt = problem.scaled_cost(d, &self.xs, &self.u, h);
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         while iterations < self.settings.max_iter {
-            self.stage_derivatives(problem, h);
-            self.gradient(problem, h);
+            self.stage_derivatives(problem, d, h);
+            self.gradient(problem, d, h);
             let pg = self.u.iter().zip(&self.g).map(|(u, g)| (u - (u - g).clamp(-b, b)).abs()).fold(0.0, f64::max);
             if pg == 0.0 {
                 status = SolveStatus::Solved;
@@ -237,7 +252,7 @@ impl FastSolver {
                 };
                 same_active &= old == *a;
             }
-            if !self.newton_direction(problem, h, b) {
+            if !self.newton_direction(problem, d, h, b) {
                 status = SolveStatus::NumericalError;
                 break;
             }
@@ -260,8 +275,8 @@ impl FastSolver {
                 for ((t, u), d) in self.u_try.iter_mut().zip(&self.u).zip(&self.d) {
                     *t = (u + alpha * d).clamp(-b, b);
                 }
-                problem.rollout(x0, &self.u_try, &mut self.xs_try);
-                let jt_try = problem.scaled_cost(&self.xs_try, &self.u_try, h);
+                problem.rollout(d, x0, &self.u_try, &mut self.xs_try);
+                let jt_try = problem.scaled_cost(d, &self.xs_try, &self.u_try, h);
                 let pred: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
                 let round_off = -pred <= 1e-15 * jt && jt_try <= jt * (1.0 + 1e-15);
                 if jt_try <= jt + 1e-4 * pred || round_off {
@@ -289,11 +304,15 @@ impl FastSolver {
                 break;
             }
         }
-        Ok(self.finish(problem, x0, status, iterations))
+        self.finish(problem, d, status, iterations)
     }
 
-    fn finish(&mut self, problem: &MpcProblem, x0: &[f64], status: SolveStatus, iterations: usize) -> MpcInfo {
-        let log_value = problem.log_cost_with(x0, &self.u, &mut self.xs);
+    fn finish<D: Dims>(&mut self, problem: &MpcProblem, d: D, status: SolveStatus, iterations: usize) -> MpcInfo {
+        // `xs` holds the rollout of `u` here: only the cost is re-evaluated,
+        // with the scale of the final trajectory.
+        let h = (0..=self.horizon).map(|i| norm(&self.xs[i * d.n()..(i + 1) * d.n()])).fold(0.0, f64::max);
+        let j = problem.scaled_cost(d, &self.xs, &self.u, h);
+        let log_value = if j > 0.0 { j.ln() + 2.0 * h } else { f64::NEG_INFINITY };
         self.warm.copy_from_slice(&self.u);
         self.has_warm = true;
         let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
@@ -305,8 +324,9 @@ impl FastSolver {
     }
 
     /// Gradients q_i and Hessians W_i of e^{−2h}Qσ at x̂_1..x̂_N.
-    fn stage_derivatives(&mut self, problem: &MpcProblem, h: f64) {
-        let n = self.n;
+    #[inline(always)]
+    fn stage_derivatives<D: Dims>(&mut self, problem: &MpcProblem, d: D, h: f64) {
+        let n = d.n();
         let q = problem.cost().q();
         let eh = (-h).exp();
         for i in 1..=self.horizon {
@@ -331,8 +351,9 @@ impl FastSolver {
     }
 
     /// ∇J̃(û) by the adjoint recursion.
-    fn gradient(&mut self, problem: &MpcProblem, h: f64) {
-        let (n, p, nh) = (self.n, self.p, self.horizon);
+    #[inline(always)]
+    fn gradient<D: Dims>(&mut self, problem: &MpcProblem, d: D, h: f64) {
+        let (n, p, nh) = (d.n(), d.p(), self.horizon);
         let two_e = 2.0 * (-2.0 * h).exp();
         let lam = &mut self.pv;
         lam.copy_from_slice(&self.qx[nh * n..]);
@@ -352,33 +373,61 @@ impl FastSolver {
     /// The projected-Newton direction by a backward Riccati recursion with
     /// the active inputs held at their bounds. Returns false if a reduced
     /// Hessian is not positive definite even after regularization.
-    fn newton_direction(&mut self, problem: &MpcProblem, h: f64, b: f64) -> bool {
-        let (n, p, nh) = (self.n, self.p, self.horizon);
+    #[inline(always)]
+    fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, h: f64, b: f64) -> bool {
+        let (n, p, nh) = (dims.n(), dims.p(), self.horizon);
+        // Disjoint borrows of the workspace, so the optimizer can keep the
+        // buffers' pointers in registers across the loops.
+        let Self {
+            pm,
+            pv,
+            pa,
+            pb,
+            huu,
+            hux,
+            hu,
+            kff: kff_all,
+            kgain,
+            idx,
+            mred,
+            mback,
+            rhs,
+            tmp_nn,
+            tmp_n,
+            w,
+            qx,
+            u,
+            active,
+            dx,
+            dx_next,
+            d: dir,
+            ..
+        } = self;
         let two_e = 2.0 * (-2.0 * h).exp();
         let (abar, rbar) = (&problem.a_bar, &problem.r_bar);
-        self.pm.copy_from_slice(&self.w[nh * n * n..]);
-        self.pv.copy_from_slice(&self.qx[nh * n..]);
+        pm.copy_from_slice(&w[nh * n * n..]);
+        pv.copy_from_slice(&qx[nh * n..]);
         for i in (0..nh).rev() {
-            let ui = &self.u[i * p..(i + 1) * p];
-            let act = &self.active[i * p..(i + 1) * p];
-            mat_mat(&self.pm, abar, n, n, n, &mut self.pa);
-            mat_mat(&self.pm, rbar, n, n, p, &mut self.pb);
-            mat_t_mat(rbar, &self.pb, n, p, p, &mut self.huu);
-            for (hv, rv) in self.huu.iter_mut().zip(&problem.r_w) {
+            let ui = &u[i * p..(i + 1) * p];
+            let act = &active[i * p..(i + 1) * p];
+            mat_mat(pm, abar, n, n, n, pa);
+            mat_mat(pm, rbar, n, n, p, pb);
+            mat_t_mat(rbar, pb, n, p, p, huu);
+            for (hv, rv) in huu.iter_mut().zip(&problem.r_w) {
                 *hv += two_e * rv;
             }
-            mat_t_mat(rbar, &self.pa, n, p, n, &mut self.hux);
-            matvec(&problem.r_w, p, p, ui, &mut self.hu);
-            self.hu.iter_mut().for_each(|v| *v *= two_e);
-            matvec_t_add(rbar, n, p, &self.pv, &mut self.hu);
+            mat_t_mat(rbar, pa, n, p, n, hux);
+            matvec(&problem.r_w, p, p, ui, hu);
+            hu.iter_mut().for_each(|v| *v *= two_e);
+            matvec_t_add(rbar, n, p, pv, hu);
 
             // Fixed moves of the active inputs onto their bounds.
-            let kff = &mut self.kff[i * p..(i + 1) * p];
+            let kff = &mut kff_all[i * p..(i + 1) * p];
             let mut f = 0;
             for j in 0..p {
                 kff[j] = match act[j] {
                     0 => {
-                        self.idx[f] = j;
+                        idx[f] = j;
                         f += 1;
                         0.0
                     }
@@ -386,78 +435,90 @@ impl FastSolver {
                 };
             }
             let cols = n + 1;
-            for (l, &j) in self.idx[..f].iter().enumerate() {
-                for (l2, &j2) in self.idx[..f].iter().enumerate() {
-                    self.mred[l * f + l2] = self.huu[j * p + j2];
+            for (l, &j) in idx[..f].iter().enumerate() {
+                for (l2, &j2) in idx[..f].iter().enumerate() {
+                    mred[l * f + l2] = huu[j * p + j2];
                 }
-                self.rhs[l * cols..l * cols + n].copy_from_slice(&self.hux[j * n..(j + 1) * n]);
-                let coupling: f64 = (0..p).filter(|&a| act[a] != 0).map(|a| self.huu[j * p + a] * kff[a]).sum();
-                self.rhs[l * cols + n] = self.hu[j] + coupling;
+                rhs[l * cols..l * cols + n].copy_from_slice(&hux[j * n..(j + 1) * n]);
+                let coupling: f64 = (0..p).filter(|&a| act[a] != 0).map(|a| huu[j * p + a] * kff[a]).sum();
+                rhs[l * cols + n] = hu[j] + coupling;
             }
-            if !factor(&mut self.mred[..f * f], &mut self.mback[..f * f], f) {
+            // All inputs free is the common case: then f = p is a compile-time
+            // constant for the monomorphized sizes and the factorization unrolls.
+            let ok = if f == p {
+                factor(&mut mred[..p * p], &mut mback[..p * p], p)
+            } else {
+                factor(&mut mred[..f * f], &mut mback[..f * f], f)
+            };
+            if !ok {
                 return false;
             }
-            cholesky_solve(&self.mred[..f * f], f, &mut self.rhs[..f * cols], cols);
-            let kg = &mut self.kgain[i * p * n..(i + 1) * p * n];
+            if f == p {
+                cholesky_solve(&mred[..p * p], p, &mut rhs[..p * cols], cols);
+            } else {
+                cholesky_solve(&mred[..f * f], f, &mut rhs[..f * cols], cols);
+            }
+            let kg = &mut kgain[i * p * n..(i + 1) * p * n];
             kg.fill(0.0);
-            for (l, &j) in self.idx[..f].iter().enumerate() {
+            for (l, &j) in idx[..f].iter().enumerate() {
                 for c in 0..n {
-                    kg[j * n + c] = -self.rhs[l * cols + c];
+                    kg[j * n + c] = -rhs[l * cols + c];
                 }
-                kff[j] = -self.rhs[l * cols + n];
+                kff[j] = -rhs[l * cols + n];
             }
             if i == 0 {
                 break; // x̂_0 is fixed: P_0 is not needed.
             }
             // P ← W_i + ĀᵀPĀ − Hux_Fᵀ X_K,  p ← q_i + Āᵀp + Hux_Aᵀ d_A − Hux_Fᵀ X_k.
-            mat_t_mat(abar, &self.pa, n, n, n, &mut self.tmp_nn);
-            self.tmp_n.copy_from_slice(&self.qx[i * n..(i + 1) * n]);
-            matvec_t_add(abar, n, n, &self.pv, &mut self.tmp_n);
+            mat_t_mat(abar, pa, n, n, n, tmp_nn);
+            tmp_n.copy_from_slice(&qx[i * n..(i + 1) * n]);
+            matvec_t_add(abar, n, n, pv, tmp_n);
             for j in 0..p {
-                let hrow = &self.hux[j * n..(j + 1) * n];
+                let hrow = &hux[j * n..(j + 1) * n];
                 if act[j] != 0 {
                     for c in 0..n {
-                        self.tmp_n[c] += hrow[c] * kff[j];
+                        tmp_n[c] += hrow[c] * kff[j];
                     }
                 } else {
                     // K_j = −X_K row, k_j = −X_k: P += Hux_jᵀ K_j, p += Hux_jᵀ k_j.
                     let kj = &kg[j * n..(j + 1) * n];
                     for r in 0..n {
                         let hr = hrow[r];
-                        self.tmp_n[r] += hr * kff[j];
+                        tmp_n[r] += hr * kff[j];
                         for c in 0..n {
-                            self.tmp_nn[r * n + c] += hr * kj[c];
+                            tmp_nn[r * n + c] += hr * kj[c];
                         }
                     }
                 }
             }
-            let wi = &self.w[i * n * n..(i + 1) * n * n];
+            let wi = &w[i * n * n..(i + 1) * n * n];
             for r in 0..n {
                 for c in 0..n {
-                    let v = 0.5 * (self.tmp_nn[r * n + c] + self.tmp_nn[c * n + r]);
-                    self.pm[r * n + c] = wi[r * n + c] + v;
+                    let v = 0.5 * (tmp_nn[r * n + c] + tmp_nn[c * n + r]);
+                    pm[r * n + c] = wi[r * n + c] + v;
                 }
             }
-            self.pv.copy_from_slice(&self.tmp_n);
+            pv.copy_from_slice(tmp_n);
         }
         // Forward pass: d_i = K_i dx_i + k_i, dx_{i+1} = Ā dx_i + R̄ d_i.
-        self.dx.fill(0.0);
+        dx.fill(0.0);
         for i in 0..nh {
-            let di = &mut self.d[i * p..(i + 1) * p];
-            matvec(&self.kgain[i * p * n..(i + 1) * p * n], p, n, &self.dx, di);
-            for (dv, kv) in di.iter_mut().zip(&self.kff[i * p..(i + 1) * p]) {
+            let di = &mut dir[i * p..(i + 1) * p];
+            matvec(&kgain[i * p * n..(i + 1) * p * n], p, n, dx, di);
+            for (dv, kv) in di.iter_mut().zip(&kff_all[i * p..(i + 1) * p]) {
                 *dv += kv;
             }
-            matvec(abar, n, n, &self.dx, &mut self.dx_next);
-            matvec_add(rbar, n, p, di, &mut self.dx_next);
-            std::mem::swap(&mut self.dx, &mut self.dx_next);
+            matvec(abar, n, n, dx, dx_next);
+            matvec_add(rbar, n, p, di, dx_next);
+            std::mem::swap(dx, dx_next);
         }
-        self.d.iter().all(|v| v.is_finite())
+        dir.iter().all(|v| v.is_finite())
     }
 }
 
 /// Cholesky with one regularized retry for nearly singular reduced Hessians
 /// (only when e^{−2h}R underflows at huge states).
+#[inline(always)]
 fn factor(m: &mut [f64], backup: &mut [f64], f: usize) -> bool {
     backup.copy_from_slice(m);
     if cholesky(m, f) {

@@ -6,7 +6,7 @@ use lbmpc_plant::Lifted;
 use lbmpc_plant::matrix::{check_finite_vec, check_len};
 
 use crate::cost::{CostValue, MpcCost, scaled_exp};
-use crate::dense::{matvec, matvec_add, norm};
+use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm};
 use crate::error::{MpcError, Result};
 
 /// P_N(x, Â, B̂) of eq. `MPCProblem` (SPEC §4) without its initial state:
@@ -121,6 +121,11 @@ impl MpcProblem {
         &self.deadbeat
     }
 
+    /// The run-time dimensions of this problem.
+    pub(crate) fn dims(&self) -> Dynamic {
+        Dynamic { n: self.n, p: self.p }
+    }
+
     pub(crate) fn check_state(&self, x0: &[f64]) -> Result<()> {
         check_len("x", x0, self.n)?;
         check_finite_vec("x", x0)?;
@@ -137,8 +142,9 @@ impl MpcProblem {
 
     /// Rolls the estimated model out from `x0` under `u` (N·κm) into `xs`
     /// ((N+1)·n); returns the largest |x̂_i|.
-    pub(crate) fn rollout(&self, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
-        let (n, p) = (self.n, self.p);
+    #[inline(always)]
+    pub(crate) fn rollout<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
+        let (n, p) = (d.n(), d.p());
         xs[..n].copy_from_slice(x0);
         let mut r_max = norm(x0);
         for i in 0..self.horizon() {
@@ -153,8 +159,9 @@ impl MpcProblem {
 
     /// e^{−2h}·J(u) for a rolled-out trajectory: the objective scaled so that
     /// it is O(1) when h ≈ max|x̂_i|.
-    pub(crate) fn scaled_cost(&self, xs: &[f64], u: &[f64], h: f64) -> f64 {
-        let (n, p) = (self.n, self.p);
+    #[inline(always)]
+    pub(crate) fn scaled_cost<D: Dims>(&self, d: D, xs: &[f64], u: &[f64], h: f64) -> f64 {
+        let (n, p) = (d.n(), d.p());
         let q = self.cost.q();
         let eh = (-h).exp();
         let mut state = 0.0;
@@ -173,12 +180,13 @@ impl MpcProblem {
     }
 
     /// ln J(u) with the trajectory in `xs` (NaN if the rollout is not finite).
-    pub(crate) fn log_cost_with(&self, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
-        let h = self.rollout(x0, u, xs);
+    #[inline(always)]
+    pub(crate) fn log_cost_with<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
+        let h = self.rollout(d, x0, u, xs);
         if !h.is_finite() {
             return f64::NAN;
         }
-        let j = self.scaled_cost(xs, u, h);
+        let j = self.scaled_cost(d, xs, u, h);
         if j > 0.0 { j.ln() + 2.0 * h } else { f64::NEG_INFINITY }
     }
 
@@ -189,13 +197,14 @@ impl MpcProblem {
         check_len("u", u, self.horizon() * self.p)?;
         check_finite_vec("u", u)?;
         let mut xs = vec![0.0; (self.horizon() + 1) * self.n];
-        Ok(CostValue { log_value: self.log_cost_with(x0, u, &mut xs) })
+        Ok(CostValue { log_value: self.log_cost_with(self.dims(), x0, u, &mut xs) })
     }
 
     /// The deadbeat input sequence: û_i = π_DB(x̂_i) along the estimated
     /// model, written into `u` (N·κm), the trajectory into `xs` ((N+1)·n).
-    pub(crate) fn deadbeat_rollout(&self, x0: &[f64], u: &mut [f64], xs: &mut [f64]) {
-        let (n, p) = (self.n, self.p);
+    #[inline(always)]
+    pub(crate) fn deadbeat_rollout<D: Dims>(&self, d: D, x0: &[f64], u: &mut [f64], xs: &mut [f64]) {
+        let (n, p) = (d.n(), d.p());
         xs[..n].copy_from_slice(x0);
         for i in 0..self.horizon() {
             let (head, tail) = xs.split_at_mut((i + 1) * n);
@@ -212,7 +221,7 @@ impl MpcProblem {
         self.check_state(x0)?;
         let mut u = vec![0.0; self.horizon() * self.p];
         let mut xs = vec![0.0; (self.horizon() + 1) * self.n];
-        self.deadbeat_rollout(x0, &mut u, &mut xs);
+        self.deadbeat_rollout(self.dims(), x0, &mut u, &mut xs);
         Ok(u)
     }
 

@@ -57,7 +57,7 @@ fn kkt_violation(problem: &MpcProblem, x0: &[f64], u: &[f64]) -> f64 {
     let b = problem.cost().bound();
     let h = {
         let mut xs = vec![0.0; (problem.horizon() + 1) * problem.n()];
-        problem.rollout(x0, u, &mut xs)
+        problem.rollout(problem.dims(), x0, u, &mut xs)
     };
     let g = scaled_gradient(problem, x0, u, h);
     let scale = 1.0 + g.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
