@@ -38,9 +38,10 @@ pub struct FastSettings {
     pub max_iter: usize,
     /// Stop when no input moves by more than `step_tol·(u_max − C)`.
     pub step_tol: f64,
-    /// Also stop after a full Newton step (α = 1, active set unchanged)
-    /// that moved no input by more than `newton_tol·(u_max − C)`: Newton
-    /// converges quadratically, so the error after it is O(newton_tol²).
+    /// Also stop after two consecutive full Newton steps (α = 1, active set
+    /// unchanged) when the quadratic-convergence estimate of the *next* step,
+    /// s_{k+1} ≈ (s_k/s_{k−1}²)·s_k², is below `newton_tol·(u_max − C)`:
+    /// that step would change no input by more than this.
     pub newton_tol: f64,
     /// Start from the shifted previous solution when it is cheaper than the
     /// deadbeat sequence.
@@ -49,7 +50,7 @@ pub struct FastSettings {
 
 impl Default for FastSettings {
     fn default() -> Self {
-        Self { max_iter: 100, step_tol: 1e-11, newton_tol: 1e-6, warm_start: true }
+        Self { max_iter: 100, step_tol: 1e-11, newton_tol: 1e-10, warm_start: true }
     }
 }
 
@@ -231,6 +232,7 @@ impl FastSolver {
         let mut jt = problem.scaled_cost(d, &self.xs, &self.u, h);
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
+        let (mut prev_step, mut prev_full) = (f64::INFINITY, false);
         while iterations < self.settings.max_iter {
             self.stage_derivatives(problem, d, h);
             self.gradient(problem, d, h);
@@ -291,6 +293,8 @@ impl FastSolver {
                 break;
             };
             let step = self.u_try.iter().zip(&self.u).map(|(t, u)| (t - u).abs()).fold(0.0, f64::max);
+            // Quadratic convergence: s_{k+1} ≈ C s_k² with C ≈ s_k / s_{k−1}².
+            let predicted_next = if prev_full { step * step * step / (prev_step * prev_step) } else { f64::INFINITY };
             std::mem::swap(&mut self.u, &mut self.u_try);
             std::mem::swap(&mut self.xs, &mut self.xs_try);
             let decrease = jt - jt_try;
@@ -298,11 +302,12 @@ impl FastSolver {
             iterations += 1;
             if step <= self.settings.step_tol * b
                 || (full && (round_off || decrease <= 1e-15 * jt))
-                || (full && same_active && iterations > 1 && step <= self.settings.newton_tol * b)
+                || (full && same_active && predicted_next <= self.settings.newton_tol * b)
             {
                 status = SolveStatus::Solved;
                 break;
             }
+            (prev_step, prev_full) = (step, full && same_active);
         }
         self.finish(problem, d, status, iterations)
     }
