@@ -426,50 +426,60 @@ impl FastSolver {
             hu.iter_mut().for_each(|v| *v *= two_e);
             matvec_t_add(rbar, n, p, pv, hu);
 
-            // Fixed moves of the active inputs onto their bounds.
             let kff = &mut kff_all[i * p..(i + 1) * p];
-            let mut f = 0;
-            for j in 0..p {
-                kff[j] = match act[j] {
-                    0 => {
-                        idx[f] = j;
-                        f += 1;
-                        0.0
-                    }
-                    s => f64::from(s) * b - ui[j],
-                };
-            }
-            let cols = n + 1;
-            for (l, &j) in idx[..f].iter().enumerate() {
-                for (l2, &j2) in idx[..f].iter().enumerate() {
-                    mred[l * f + l2] = huu[j * p + j2];
-                }
-                rhs[l * cols..l * cols + n].copy_from_slice(&hux[j * n..(j + 1) * n]);
-                let coupling: f64 = (0..p).filter(|&a| act[a] != 0).map(|a| huu[j * p + a] * kff[a]).sum();
-                rhs[l * cols + n] = hu[j] + coupling;
-            }
-            // All inputs free is the common case: then f = p is a compile-time
-            // constant for the monomorphized sizes and the factorization unrolls.
-            let ok = if f == p {
-                factor(&mut mred[..p * p], &mut mback[..p * p], p)
-            } else {
-                factor(&mut mred[..f * f], &mut mback[..f * f], f)
-            };
-            if !ok {
-                return false;
-            }
-            if f == p {
-                cholesky_solve(&mred[..p * p], p, &mut rhs[..p * cols], cols);
-            } else {
-                cholesky_solve(&mred[..f * f], f, &mut rhs[..f * cols], cols);
-            }
             let kg = &mut kgain[i * p * n..(i + 1) * p * n];
-            kg.fill(0.0);
-            for (l, &j) in idx[..f].iter().enumerate() {
-                for c in 0..n {
-                    kg[j * n + c] = -rhs[l * cols + c];
+            let cols = n + 1;
+            if act.iter().all(|&a| a == 0) {
+                // All inputs free (the common case): factor Huu directly; with
+                // compile-time p the whole block unrolls.
+                for j in 0..p {
+                    rhs[j * cols..j * cols + n].copy_from_slice(&hux[j * n..(j + 1) * n]);
+                    rhs[j * cols + n] = hu[j];
                 }
-                kff[j] = -rhs[l * cols + n];
+                mred[..p * p].copy_from_slice(&huu[..p * p]);
+                if !cholesky(&mut mred[..p * p], p) && !regularized(&mut mred[..p * p], &huu[..p * p], p) {
+                    return false;
+                }
+                cholesky_solve(&mred[..p * p], p, &mut rhs[..p * cols], cols);
+                for j in 0..p {
+                    for c in 0..n {
+                        kg[j * n + c] = -rhs[j * cols + c];
+                    }
+                    kff[j] = -rhs[j * cols + n];
+                }
+            } else {
+                // Fixed moves of the active inputs onto their bounds.
+                let mut f = 0;
+                for j in 0..p {
+                    kff[j] = match act[j] {
+                        0 => {
+                            idx[f] = j;
+                            f += 1;
+                            0.0
+                        }
+                        s => f64::from(s) * b - ui[j],
+                    };
+                }
+                for (l, &j) in idx[..f].iter().enumerate() {
+                    for (l2, &j2) in idx[..f].iter().enumerate() {
+                        mred[l * f + l2] = huu[j * p + j2];
+                        mback[l * f + l2] = huu[j * p + j2];
+                    }
+                    rhs[l * cols..l * cols + n].copy_from_slice(&hux[j * n..(j + 1) * n]);
+                    let coupling: f64 = (0..p).filter(|&a| act[a] != 0).map(|a| huu[j * p + a] * kff[a]).sum();
+                    rhs[l * cols + n] = hu[j] + coupling;
+                }
+                if !cholesky(&mut mred[..f * f], f) && !regularized(&mut mred[..f * f], &mback[..f * f], f) {
+                    return false;
+                }
+                cholesky_solve(&mred[..f * f], f, &mut rhs[..f * cols], cols);
+                kg.fill(0.0);
+                for (l, &j) in idx[..f].iter().enumerate() {
+                    for c in 0..n {
+                        kg[j * n + c] = -rhs[l * cols + c];
+                    }
+                    kff[j] = -rhs[l * cols + n];
+                }
             }
             if i == 0 {
                 break; // x̂_0 is fixed: P_0 is not needed.
@@ -521,15 +531,11 @@ impl FastSolver {
     }
 }
 
-/// Cholesky with one regularized retry for nearly singular reduced Hessians
-/// (only when e^{−2h}R underflows at huge states).
-#[inline(always)]
-fn factor(m: &mut [f64], backup: &mut [f64], f: usize) -> bool {
-    backup.copy_from_slice(m);
-    if cholesky(m, f) {
-        return true;
-    }
-    m.copy_from_slice(backup);
+/// The regularized retry for a reduced Hessian whose Cholesky failed (only
+/// when e^{−2h}R underflows at huge states): factor `original` + δI into `m`.
+#[cold]
+fn regularized(m: &mut [f64], original: &[f64], f: usize) -> bool {
+    m.copy_from_slice(original);
     let scale = (0..f).map(|j| m[j * f + j].abs()).fold(0.0, f64::max);
     for j in 0..f {
         m[j * f + j] += 1e-12 * scale + f64::MIN_POSITIVE;
