@@ -1,0 +1,299 @@
+//! The controller of Algorithm 1: decisions every κ steps, blocks in between,
+//! RLS after every step.
+
+use faer::MatRef;
+use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, Solver};
+use lbmpc_rls::Rls;
+use rand::{Rng, RngExt};
+
+use crate::decision::{ControllerStats, Decision};
+use crate::error::{Result, SwitchError, check_finite_vec, check_len};
+use crate::settings::{ControllerConfig, Mode};
+
+/// A solve whose value exceeds Y_DB by more than this (in ln Y, i.e. about
+/// this relative amount) is wrong — the deadbeat sequence is feasible, so
+/// Y_MPC ≤ Y_DB — and counts as a failure. The fast solver starts from the
+/// deadbeat sequence and only descends, so it never comes near; the slack is
+/// for Clarabel's finite accuracy when π_DB is (nearly) optimal.
+const ABOVE_Y_DB_SLACK: f64 = 1e-6;
+
+/// The learning-based MPC–deadbeat switching controller (Algorithm 1 of the
+/// paper; see the crate docs for the math and the exact shortcuts).
+///
+/// Call [`input`](Self::input) with the measured x_t, apply the returned
+/// u_t, then report x_{t+1} with [`observe`](Self::observe); repeat.
+///
+/// Memory: the estimator, one [`MpcProblem`] and one [`Solver`] (reused
+/// across decisions, so the fast solver's warm start carries over) and
+/// 2n + m + κm doubles of its own, all allocated in [`new`](Self::new).
+/// Per decision, only `MpcProblem::set_model` and `deadbeat_cost`
+/// allocate (a few small vectors); steps between decisions allocate nothing.
+#[derive(Debug)]
+pub struct Controller {
+    config: ControllerConfig,
+    n: usize,
+    m: usize,
+    rls: Rls,
+    problem: MpcProblem,
+    solver: Solver,
+    mode: Mode,
+    /// ū_τ = π_{s_{τ+1}}(x̄_τ) + v̄_τ (κm), clamped to ±u_max.
+    u_bar: Vec<f64>,
+    /// (x_t, u_t) waiting for x_{t+1} in [`observe`](Self::observe).
+    x_prev: Vec<f64>,
+    u_prev: Vec<f64>,
+    pending: bool,
+    /// The time t of the next input.
+    t: usize,
+    last_decision: Option<Decision>,
+    stats: ControllerStats,
+}
+
+impl Controller {
+    /// Validates `config` (see [`ControllerConfig::validate`]; typed errors
+    /// naming the quantity) and builds the estimator at θ̂_0 = [a0 b0], the MPC
+    /// problem and the solver. Mode s_0 = DB.
+    pub fn new(config: ControllerConfig) -> Result<Self> {
+        let cost = config.cost()?;
+        let (n, m, kappa) = (config.n(), config.m(), config.kappa);
+        let rls = Rls::from_ab(config.a0.as_ref(), config.b0.as_ref(), config.rls)?;
+        let problem = MpcProblem::new(config.a0.as_ref(), config.b0.as_ref(), kappa, cost)?;
+        let solver = Solver::new(config.solver);
+        Ok(Self {
+            config,
+            n,
+            m,
+            rls,
+            problem,
+            solver,
+            mode: Mode::Deadbeat,
+            u_bar: vec![0.0; kappa * m],
+            x_prev: vec![0.0; n],
+            u_prev: vec![0.0; m],
+            pending: false,
+            t: 0,
+            last_decision: None,
+            stats: ControllerStats::default(),
+        })
+    }
+
+    /// State dimension n.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Input dimension m.
+    pub fn m(&self) -> usize {
+        self.m
+    }
+
+    /// The decision period κ.
+    pub fn kappa(&self) -> usize {
+        self.config.kappa
+    }
+
+    /// The configuration the controller was built with.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// The input u_t (length m) to apply at the measured state x_t (length
+    /// n, finite).
+    ///
+    /// At decision times t = κτ it runs the decision of eq. `eq:switch` with
+    /// θ̂ = θ̂_t and x̄_τ = x_t, draws v̄_τ ~ U[−C, C]^{κm} from `rng` (always
+    /// κm draws, whatever the mode) and forms ū_τ (eq. `controlall`); at
+    /// t = κτ + i it returns block i of ū_τ. Always ‖u_t‖∞ ≤ u_max.
+    ///
+    /// Errors on a wrong length or non-finite x, and if the previous input
+    /// has not been followed by [`observe`](Self::observe).
+    pub fn input<R: Rng + ?Sized>(&mut self, x: &[f64], rng: &mut R, u: &mut [f64]) -> Result<()> {
+        if self.pending {
+            return Err(SwitchError::Order { call: "input", reason: "observe() must report x_{t+1} first" });
+        }
+        check_len("x", x, self.n)?;
+        check_finite_vec("x", x)?;
+        check_len("u", u, self.m)?;
+        let i = self.t % self.config.kappa;
+        if i == 0 {
+            self.decide(x, rng)?;
+        }
+        u.copy_from_slice(&self.u_bar[i * self.m..(i + 1) * self.m]);
+        self.x_prev.copy_from_slice(x);
+        self.u_prev.copy_from_slice(u);
+        self.pending = true;
+        self.stats.steps += 1;
+        Ok(())
+    }
+
+    /// Reports the measured x_{t+1} after the last [`input`](Self::input):
+    /// the RLS update with (x_t, u_t, x_{t+1}) gives θ̂_{t+1} (eq. `RLS`).
+    ///
+    /// Errors (leaving the controller unchanged) on a wrong length or
+    /// non-finite x_{t+1}, a sample so large that the estimator sums would
+    /// overflow, or if there is no input to pair it with.
+    pub fn observe(&mut self, x_next: &[f64]) -> Result<()> {
+        if !self.pending {
+            return Err(SwitchError::Order { call: "observe", reason: "input() must come first" });
+        }
+        self.rls.update(&self.x_prev, &self.u_prev, x_next)?;
+        self.pending = false;
+        self.t += 1;
+        Ok(())
+    }
+
+    /// One decision at τ = t/κ (eq. `eq:switch`, `controlall`); writes ū_τ.
+    fn decide<R: Rng + ?Sized>(&mut self, x: &[f64], rng: &mut R) -> Result<()> {
+        let s = self.config.switch;
+        self.problem.set_model(self.rls.a_hat(), self.rls.b_hat())?;
+        let y_db = self.problem.deadbeat_cost(x)?;
+        let prev = self.mode;
+        let mut d = Decision {
+            tau: self.t / self.config.kappa,
+            mode: prev,
+            y_db,
+            y_mpc: None,
+            solve: None,
+            fallback: false,
+            shortcut: false,
+        };
+        let mpc = if y_db.lt(s.c_db) {
+            // Line 1. Y_MPC ≤ Y_DB < c_DB < c_MPC, so line 2 cannot fire:
+            // the solve is needed for π_MPC only.
+            self.solve(x, &mut d).is_some()
+        } else if prev == Mode::Deadbeat {
+            // Lines 2 and 3 both give DB (line 3 keeps s_τ = DB): Y_MPC is
+            // not needed, no solve.
+            false
+        } else if self.problem.lower_bound(x)?.ge(s.c_mpc) {
+            // Y_MPC ≥ Qσ(x̄) ≥ c_MPC: line 2 fires without a solve.
+            d.shortcut = true;
+            self.stats.shortcut_skips += 1;
+            false
+        } else {
+            // s_τ = MPC in the band: line 2 (DB) or line 3 (stay MPC).
+            self.solve(x, &mut d).is_some_and(|info| info.cost().lt(s.c_mpc))
+        };
+        d.mode = if mpc { Mode::Mpc } else { Mode::Deadbeat };
+
+        match d.mode {
+            Mode::Mpc => self.u_bar.copy_from_slice(self.solver.first_input(&self.problem)),
+            Mode::Deadbeat => self.problem.deadbeat().input(x, &mut self.u_bar),
+        }
+        for u in &mut self.u_bar {
+            // π_DB is NaN only if the estimated model overflows (|θ̂| ≳
+            // 1e300^{1/κ}); the zero input is then the only sane nominal law.
+            if !u.is_finite() {
+                *u = 0.0;
+            }
+            *u += s.c * (2.0 * rng.random::<f64>() - 1.0);
+            // |π| ≤ u_max − C and |v| ≤ C, so this only removes round-off.
+            *u = u.clamp(-s.u_max, s.u_max);
+        }
+
+        self.stats.decisions += 1;
+        self.stats.mpc_decisions += usize::from(mpc);
+        self.stats.switches += usize::from(d.mode != prev);
+        self.mode = d.mode;
+        self.last_decision = Some(d);
+        Ok(())
+    }
+
+    /// Runs the MPC solver at x̄ for the current model and records it in `d`.
+    /// Returns the info if the solve is usable; otherwise marks the fallback
+    /// (counted, warm start dropped) and returns `None`.
+    fn solve(&mut self, x: &[f64], d: &mut Decision) -> Option<MpcInfo> {
+        // `x` is checked by `input` and the problem was just set, so the only
+        // possible `Err` (bad input) cannot occur; treat it as a failure anyway.
+        let info = self.solver.solve(&self.problem, x).ok();
+        self.stats.solves += 1;
+        if let Some(info) = info {
+            self.stats.solver_iterations += info.iterations;
+            d.solve = Some(info);
+            d.y_mpc = Some(info.cost());
+        }
+        let usable = info.filter(|info| usable(info, d.y_db, self.solver.first_input(&self.problem)));
+        if usable.is_none() {
+            d.fallback = true;
+            self.stats.solver_failures += 1;
+            // A failed solve's iterate is no trustworthy warm start.
+            self.solver.reset();
+        }
+        usable
+    }
+
+    /// Overrides the mode s_τ the next decision starts from (tests reach the
+    /// s_τ = MPC branches at a fixed estimate this way).
+    #[cfg(test)]
+    pub(crate) fn force_mode(&mut self, mode: Mode) {
+        self.mode = mode;
+    }
+
+    /// The current mode s (s_0 = DB; after a decision, s_{τ+1}).
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The current estimate θ̂_t = [Â_t B̂_t] (n×(n+m)).
+    pub fn theta_hat(&self) -> MatRef<'_, f64> {
+        self.rls.theta()
+    }
+
+    /// The estimator.
+    pub fn rls(&self) -> &Rls {
+        &self.rls
+    }
+
+    /// The MPC problem of the last decision (model θ̂_{κτ}); before the first
+    /// decision, the one of θ̂_0.
+    pub fn problem(&self) -> &MpcProblem {
+        &self.problem
+    }
+
+    /// The lifted input ū_τ of the last decision (κm, stage-major blocks of
+    /// length m: u_{κτ+i} is block i). Zero before the first decision.
+    pub fn lifted_input(&self) -> &[f64] {
+        &self.u_bar
+    }
+
+    /// The time t of the next [`input`](Self::input) (the number of completed
+    /// steps).
+    pub fn time(&self) -> usize {
+        self.t
+    }
+
+    /// The last decision, if any.
+    pub fn last_decision(&self) -> Option<&Decision> {
+        self.last_decision.as_ref()
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> &ControllerStats {
+        &self.stats
+    }
+
+    /// Back to t = 0, θ̂_0, s = DB, zero counters, no last decision and no
+    /// solver warm start, without reallocating: the same rng seed then
+    /// reproduces the same trajectory bitwise.
+    pub fn reset(&mut self) {
+        self.rls.reset();
+        self.solver.reset();
+        self.mode = Mode::Deadbeat;
+        self.u_bar.fill(0.0);
+        self.pending = false;
+        self.t = 0;
+        self.last_decision = None;
+        self.stats = ControllerStats::default();
+    }
+}
+
+/// Whether a solve can be used (see the crate docs, "Fallback policy"): an
+/// ok status (`ValueOverflow` included), a non-NaN value not above Y_DB, and
+/// a finite π_MPC.
+pub(crate) fn usable(info: &MpcInfo, y_db: CostValue, pi: &[f64]) -> bool {
+    info.status.is_ok()
+        && !info.log_value.is_nan()
+        // (A NaN Y_DB — an overflowing deadbeat rollout — bounds nothing.)
+        && (y_db.log_value.is_nan() || info.log_value <= y_db.log_value + ABOVE_Y_DB_SLACK)
+        && pi.iter().all(|u| u.is_finite())
+}
