@@ -107,7 +107,7 @@ mod tests {
             let cols = rows + (case / 2) % 5;
             let squeeze = [1.0, 0.5, 1e-3, 1e-9, 0.0][case % 5];
             let m =
-                Mat::from_fn(rows, cols, |i, k| if i == 1 { squeeze * next() + (1.0 - squeeze) * 0.7 } else { next() });
+                Mat::from_fn(rows, cols, |i, _| if i == 1 { squeeze * next() + (1.0 - squeeze) * 0.7 } else { next() });
             let reference = pinv_svd(m.as_ref());
             if let Some(fast) = pinv_two_rows(m.as_ref()) {
                 fast_used += 1;
