@@ -103,6 +103,8 @@ pub struct FastSolver {
     g: Vec<f64>,
     xs: Vec<f64>,
     xs_try: Vec<f64>,
+    u_ext: Vec<f64>,
+    xs_ext: Vec<f64>,
     qx: Vec<f64>,
     w: Vec<f64>,
     kgain: Vec<f64>,
@@ -119,7 +121,6 @@ pub struct FastSolver {
     hux: Vec<f64>,
     hu: Vec<f64>,
     mred: Vec<f64>,
-    mback: Vec<f64>,
     rhs: Vec<f64>,
     dx: Vec<f64>,
     dx_next: Vec<f64>,
@@ -157,6 +158,8 @@ impl FastSolver {
         self.g = z(nh * p);
         self.xs = z((nh + 1) * n);
         self.xs_try = z((nh + 1) * n);
+        self.u_ext = z(nh * p);
+        self.xs_ext = z((nh + 1) * n);
         self.qx = z((nh + 1) * n);
         self.w = z((nh + 1) * n * n);
         self.kgain = z(nh * p * n);
@@ -173,7 +176,6 @@ impl FastSolver {
         self.hux = z(p * n);
         self.hu = z(p);
         self.mred = z(p * p);
-        self.mback = z(p * p);
         self.rhs = z(p * (n + 1));
         self.dx = z(n);
         self.dx_next = z(n);
@@ -228,12 +230,23 @@ impl FastSolver {
             return self.finish(problem, d, SolveStatus::Solved, 0);
         }
 
-        let h = (0..=nh).map(|i| norm(&self.xs[i * n..(i + 1) * n])).fold(0.0, f64::max);
+        let max_norm = |xs: &[f64]| (0..=nh).map(|i| norm(&xs[i * n..(i + 1) * n])).fold(0.0, f64::max);
+        let mut h = max_norm(&self.xs);
         let mut jt = problem.scaled_cost(d, &self.xs, &self.u, h);
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         let (mut prev_step, mut prev_full) = (f64::INFINITY, false);
         while iterations < self.settings.max_iter {
+            // The scale e^{−2h} is fixed within an iteration. If the iterates
+            // have moved far from the start (J dropped by many orders, as
+            // with wildly wrong estimates), re-center it so the objective,
+            // its gradient and the tests below stay O(1)-scaled.
+            let h_now = max_norm(&self.xs);
+            if (h_now - h).abs() > 1.0 {
+                h = h_now;
+                jt = problem.scaled_cost(d, &self.xs, &self.u, h);
+                prev_full = false;
+            }
             self.stage_derivatives(problem, d, h);
             self.gradient(problem, d, h);
             let pg = self.u.iter().zip(&self.g).map(|(u, g)| (u - (u - g).clamp(-b, b)).abs()).fold(0.0, f64::max);
@@ -254,10 +267,18 @@ impl FastSolver {
                 };
                 same_active &= old == *a;
             }
-            if !self.newton_direction(problem, d, h, b) {
+            // Levenberg–Marquardt safeguard: the undamped Newton step first;
+            // if a reduced Hessian is (numerically) singular or the Riccati
+            // cost-to-go loses definiteness — only for wild estimates, e.g.
+            // rank-deficient B̂ with states ≫ 1 — retry with growing damping.
+            let Some(&mu) =
+                [0.0, 1e-8, 1e-5, 1e-2, 1.0].iter().find(|&&mu| self.newton_direction(problem, d, h, b, mu))
+            else {
                 status = SolveStatus::NumericalError;
                 break;
-            }
+            };
+            // Only an undamped Newton step can certify convergence below.
+            let mut newton = mu == 0.0;
             let mut slope: f64 = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
             if slope.is_nan() || slope >= 0.0 {
                 // Not a descent direction (only possible through the ε-active
@@ -267,6 +288,7 @@ impl FastSolver {
                     *d = -g * (b / gmax);
                 }
                 slope = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
+                newton = false;
             }
             debug_assert!(slope < 0.0);
 
@@ -280,7 +302,9 @@ impl FastSolver {
                 problem.rollout(d, x0, &self.u_try, &mut self.xs_try);
                 let jt_try = problem.scaled_cost(d, &self.xs_try, &self.u_try, h);
                 let pred: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
-                let round_off = -pred <= 1e-15 * jt && jt_try <= jt * (1.0 + 1e-15);
+                // At round-off level (judged on the full step only) the Armijo
+                // test is noise: accept a step that does not increase J.
+                let round_off = full && -pred <= 1e-15 * jt && jt_try <= jt * (1.0 + 1e-15);
                 if jt_try <= jt + 1e-4 * pred || round_off {
                     accepted = Some((jt_try, round_off));
                     break;
@@ -288,10 +312,35 @@ impl FastSolver {
                 alpha *= 0.5;
                 full = false;
             }
-            let Some((jt_try, round_off)) = accepted else {
+            let Some((mut jt_try, round_off)) = accepted else {
                 status = SolveStatus::Stalled;
                 break;
             };
+            // Far from the optimum of an exponential cost, Newton under-steps
+            // (for e^{2r} it moves r by only ½ per iteration). When the full
+            // step did better than its linear prediction promises for a
+            // quadratic model (decrease/|pred| = ½ there, but 1 − e⁻¹ ≈ 0.63
+            // for a pure exponential), extrapolate along the projection arc
+            // while the cost keeps falling.
+            let pred_full: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
+            if full && jt - jt_try >= -0.6 * pred_full {
+                let mut alpha_ext = 2.0;
+                for _ in 0..30 {
+                    for ((t, u), dd) in self.u_ext.iter_mut().zip(&self.u).zip(&self.d) {
+                        *t = (u + alpha_ext * dd).clamp(-b, b);
+                    }
+                    problem.rollout(d, x0, &self.u_ext, &mut self.xs_ext);
+                    let jt_ext = problem.scaled_cost(d, &self.xs_ext, &self.u_ext, h);
+                    if jt_ext.is_nan() || jt_ext >= jt_try {
+                        break;
+                    }
+                    jt_try = jt_ext;
+                    std::mem::swap(&mut self.u_try, &mut self.u_ext);
+                    std::mem::swap(&mut self.xs_try, &mut self.xs_ext);
+                    alpha_ext *= 2.0;
+                    newton = false; // an extrapolated step certifies nothing
+                }
+            }
             let step = self.u_try.iter().zip(&self.u).map(|(t, u)| (t - u).abs()).fold(0.0, f64::max);
             // Quadratic convergence: s_{k+1} ≈ C s_k² with C ≈ s_k / s_{k−1}².
             let predicted_next = if prev_full { step * step * step / (prev_step * prev_step) } else { f64::INFINITY };
@@ -300,14 +349,19 @@ impl FastSolver {
             let decrease = jt - jt_try;
             jt = jt_try;
             iterations += 1;
-            if step <= self.settings.step_tol * b
-                || (full && (round_off || decrease <= 1e-15 * jt))
-                || (full && same_active && predicted_next <= self.settings.newton_tol * b)
+            // A short step after backtracking proves nothing; only a full,
+            // undamped Newton step that (nearly) stands still does.
+            let full_newton = full && newton;
+            if full_newton
+                && (step <= self.settings.step_tol * b
+                    || round_off
+                    || decrease <= 1e-15 * jt
+                    || (same_active && predicted_next <= self.settings.newton_tol * b))
             {
                 status = SolveStatus::Solved;
                 break;
             }
-            (prev_step, prev_full) = (step, full && same_active);
+            (prev_step, prev_full) = (step, full_newton && same_active);
         }
         self.finish(problem, d, status, iterations)
     }
@@ -379,7 +433,7 @@ impl FastSolver {
     /// the active inputs held at their bounds. Returns false if a reduced
     /// Hessian is not positive definite even after regularization.
     #[inline(always)]
-    fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, h: f64, b: f64) -> bool {
+    fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, h: f64, b: f64, damping: f64) -> bool {
         let (n, p, nh) = (dims.n(), dims.p(), self.horizon);
         // Disjoint borrows of the workspace, so the optimizer can keep the
         // buffers' pointers in registers across the loops.
@@ -395,7 +449,6 @@ impl FastSolver {
             kgain,
             idx,
             mred,
-            mback,
             rhs,
             tmp_nn,
             tmp_n,
@@ -437,7 +490,8 @@ impl FastSolver {
                     rhs[j * cols + n] = hu[j];
                 }
                 mred[..p * p].copy_from_slice(&huu[..p * p]);
-                if !cholesky(&mut mred[..p * p], p) && !regularized(&mut mred[..p * p], &huu[..p * p], p) {
+                damp(&mut mred[..p * p], p, damping);
+                if !cholesky(&mut mred[..p * p], p) {
                     return false;
                 }
                 cholesky_solve(&mred[..p * p], p, &mut rhs[..p * cols], cols);
@@ -463,13 +517,13 @@ impl FastSolver {
                 for (l, &j) in idx[..f].iter().enumerate() {
                     for (l2, &j2) in idx[..f].iter().enumerate() {
                         mred[l * f + l2] = huu[j * p + j2];
-                        mback[l * f + l2] = huu[j * p + j2];
                     }
                     rhs[l * cols..l * cols + n].copy_from_slice(&hux[j * n..(j + 1) * n]);
                     let coupling: f64 = (0..p).filter(|&a| act[a] != 0).map(|a| huu[j * p + a] * kff[a]).sum();
                     rhs[l * cols + n] = hu[j] + coupling;
                 }
-                if !cholesky(&mut mred[..f * f], f) && !regularized(&mut mred[..f * f], &mback[..f * f], f) {
+                damp(&mut mred[..f * f], f, damping);
+                if !cholesky(&mut mred[..f * f], f) {
                     return false;
                 }
                 cholesky_solve(&mred[..f * f], f, &mut rhs[..f * cols], cols);
@@ -484,18 +538,14 @@ impl FastSolver {
             if i == 0 {
                 break; // x̂_0 is fixed: P_0 is not needed.
             }
-            // P ← W_i + ĀᵀPĀ − Hux_Fᵀ X_K,  p ← q_i + Āᵀp + Hux_Aᵀ d_A − Hux_Fᵀ X_k.
-            mat_t_mat(abar, pa, n, n, n, tmp_nn);
-            tmp_n.copy_from_slice(&qx[i * n..(i + 1) * n]);
-            matvec_t_add(abar, n, n, pv, tmp_n);
-            for j in 0..p {
-                let hrow = &hux[j * n..(j + 1) * n];
-                if act[j] != 0 {
-                    for c in 0..n {
-                        tmp_n[c] += hrow[c] * kff[j];
-                    }
-                } else {
-                    // K_j = −X_K row, k_j = −X_k: P += Hux_jᵀ K_j, p += Hux_jᵀ k_j.
+            if damping == 0.0 {
+                // Standard Riccati update (cheapest):
+                // P ← W_i + ĀᵀPĀ + Hux_Fᵀ K_F,  p ← q_i + Āᵀp + Hux_Aᵀ d_A + Hux_Fᵀ k_F.
+                mat_t_mat(abar, pa, n, n, n, tmp_nn);
+                tmp_n.copy_from_slice(&qx[i * n..(i + 1) * n]);
+                matvec_t_add(abar, n, n, pv, tmp_n);
+                for j in 0..p {
+                    let hrow = &hux[j * n..(j + 1) * n];
                     let kj = &kg[j * n..(j + 1) * n];
                     for r in 0..n {
                         let hr = hrow[r];
@@ -505,13 +555,59 @@ impl FastSolver {
                         }
                     }
                 }
-            }
-            let wi = &w[i * n * n..(i + 1) * n * n];
-            for r in 0..n {
-                for c in 0..n {
-                    let v = 0.5 * (tmp_nn[r * n + c] + tmp_nn[c * n + r]);
-                    pm[r * n + c] = wi[r * n + c] + v;
+                let wi = &w[i * n * n..(i + 1) * n * n];
+                for r in 0..n {
+                    for c in 0..n {
+                        pm[r * n + c] = wi[r * n + c] + 0.5 * (tmp_nn[r * n + c] + tmp_nn[c * n + r]);
+                    }
                 }
+            } else {
+                // Retries (damping > 0) use the cost-to-go of the policy
+                // du = K dx + k in Joseph form,
+                //   P ← W_i + KᵀR_uK + (Ā + R̄K)ᵀ P (Ā + R̄K),
+                //   p ← q_i + Kᵀ R_u(û_i + k) + (Ā + R̄K)ᵀ (P R̄ k + p),
+                // a sum of PSD terms: unlike W + ĀᵀPĀ − Hux_Fᵀ Huu⁻¹ Hux_F it cannot
+                // turn indefinite through cancellation when Huu is nearly singular
+                // (tiny e^{−2h}R with rank-deficient R̄ at large states).
+                mat_mat(rbar, kg, n, p, n, tmp_nn); // R̄K
+                for (t, a) in tmp_nn.iter_mut().zip(abar.iter()) {
+                    *t += a; // A_cl = Ā + R̄K
+                }
+                matvec(rbar, n, p, kff, dx); // R̄k
+                matvec(pm, n, n, dx, dx_next); // P R̄k
+                for (v, pvv) in dx_next.iter_mut().zip(pv.iter()) {
+                    *v += pvv;
+                }
+                mat_mat(pm, tmp_nn, n, n, n, pa); // P A_cl
+                mat_t_mat(tmp_nn, pa, n, n, n, pm); // A_clᵀ P A_cl (P itself is no longer needed)
+                tmp_n.copy_from_slice(&qx[i * n..(i + 1) * n]);
+                matvec_t_add(tmp_nn, n, n, dx_next, tmp_n);
+                // R_u K (p × n) into pb, then Kᵀ R_u K; R_u(û_i + k) into hu.
+                mat_mat(&problem.r_w, kg, p, p, n, pb);
+                for v in pb.iter_mut() {
+                    *v *= two_e;
+                }
+                for (j, h) in hu.iter_mut().enumerate() {
+                    let rrow = &problem.r_w[j * p..(j + 1) * p];
+                    *h = two_e * rrow.iter().zip(ui.iter().zip(kff.iter())).map(|(r, (u, k))| r * (u + k)).sum::<f64>();
+                }
+                matvec_t_add(kg, p, n, hu, tmp_n);
+                mat_t_mat(kg, pb, p, n, n, tmp_nn); // KᵀR_uK
+                let wi = &w[i * n * n..(i + 1) * n * n];
+                for r in 0..n {
+                    for c in 0..=r {
+                        let v = wi[r * n + c]
+                            + 0.5 * (pm[r * n + c] + pm[c * n + r])
+                            + 0.5 * (tmp_nn[r * n + c] + tmp_nn[c * n + r]);
+                        pm[r * n + c] = v;
+                        pm[c * n + r] = v;
+                    }
+                }
+            }
+            // A cost-to-go with a negative diagonal is round-off garbage (the
+            // Joseph form is PSD in exact arithmetic): reject this step.
+            if (0..n).any(|r| pm[r * n + r].is_nan() || pm[r * n + r] < 0.0) {
+                return false;
             }
             pv.copy_from_slice(tmp_n);
         }
@@ -531,16 +627,16 @@ impl FastSolver {
     }
 }
 
-/// The regularized retry for a reduced Hessian whose Cholesky failed (only
-/// when e^{−2h}R underflows at huge states): factor `original` + δI into `m`.
-#[cold]
-fn regularized(m: &mut [f64], original: &[f64], f: usize) -> bool {
-    m.copy_from_slice(original);
-    let scale = (0..f).map(|j| m[j * f + j].abs()).fold(0.0, f64::max);
-    for j in 0..f {
-        m[j * f + j] += 1e-12 * scale + f64::MIN_POSITIVE;
+/// Adds `damping`·(largest diagonal entry) to the diagonal of an `f × f`
+/// matrix (Levenberg–Marquardt); `damping` = 0 leaves it unchanged.
+#[inline(always)]
+fn damp(m: &mut [f64], f: usize, damping: f64) {
+    if damping > 0.0 {
+        let scale = (0..f).map(|j| m[j * f + j].abs()).fold(0.0, f64::max);
+        for j in 0..f {
+            m[j * f + j] += damping * scale + f64::MIN_POSITIVE;
+        }
     }
-    cholesky(m, f)
 }
 
 impl MpcSolver for FastSolver {

@@ -179,12 +179,13 @@ impl MpcProblem {
         q * state + eh * eh * input
     }
 
-    /// ln J(u) with the trajectory in `xs` (NaN if the rollout is not finite).
+    /// ln J(u) with the trajectory in `xs` (+∞ if the rollout overflows).
     #[inline(always)]
     pub(crate) fn log_cost_with<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
         let h = self.rollout(d, x0, u, xs);
         if !h.is_finite() {
-            return f64::NAN;
+            // The predicted states overflow f64: the cost is +∞.
+            return f64::INFINITY;
         }
         let j = self.scaled_cost(d, xs, u, h);
         if j > 0.0 { j.ln() + 2.0 * h } else { f64::NEG_INFINITY }
@@ -211,6 +212,11 @@ impl MpcProblem {
             let xi = &head[i * n..];
             let ui = &mut u[i * p..(i + 1) * p];
             self.deadbeat.input(xi, ui);
+            if ui.iter().any(|v| !v.is_finite()) {
+                // The predicted state overflowed (a wildly wrong estimate):
+                // keep the sequence feasible; the cost is then +∞.
+                ui.fill(0.0);
+            }
             matvec(&self.a_bar, n, n, xi, &mut tail[..n]);
             matvec_add(&self.r_bar, n, p, ui, &mut tail[..n]);
         }
@@ -227,8 +233,13 @@ impl MpcProblem {
 
     /// Y_DB(θ̂, x) (eq. `eq:Y2hat`): the MPC cost along the N-step rollout of
     /// π_DB under the estimated lifted model. Always Y_MPC ≤ Y_DB.
+    /// An overflowing rollout (wildly wrong estimate) has Y_DB = +∞.
     pub fn deadbeat_cost(&self, x0: &[f64]) -> Result<CostValue> {
-        let u = self.deadbeat_sequence(x0)?;
-        self.cost_of(x0, &u)
+        self.check_state(x0)?;
+        let mut u = vec![0.0; self.horizon() * self.p];
+        let mut xs = vec![0.0; (self.horizon() + 1) * self.n];
+        self.deadbeat_rollout(self.dims(), x0, &mut u, &mut xs);
+        let log_value = self.log_cost_with(self.dims(), x0, &u, &mut xs);
+        Ok(CostValue { log_value })
     }
 }

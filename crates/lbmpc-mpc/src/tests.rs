@@ -302,3 +302,42 @@ proptest! {
         check_fast(&problem, &mut fast, &[x1, x2], "proptest");
     }
 }
+
+/// Moderately wrong estimates (entries in [−2, 2], half of them with a
+/// rank-one B̂) at states |x| ≤ 3.5: values reach e^{250}, the Newton
+/// systems are nearly singular. Before the Levenberg–Marquardt/Joseph-form
+/// safeguard about 7% of these ended in `NumericalError`.
+#[test]
+fn moderately_wrong_estimates_are_solved() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+    let cost = MpcCost::new(1.0, r, 5, 3.0).unwrap();
+    let cases = 400;
+    let mut ok = 0;
+    let mut worst_kkt = 0.0_f64;
+    for _ in 0..cases {
+        let a = Mat::from_fn(2, 2, |_, _| rng.random_range(-2.0..2.0));
+        let rank1 = rng.random_bool(0.5);
+        let c: Vec<f64> = (0..4).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let b = Mat::from_fn(2, 2, |i, j| if rank1 { c[i] * c[2 + j] } else { c[2 * i + j] });
+        let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, cost.clone()).unwrap();
+        let x = [rng.random_range(-2.5..2.5), rng.random_range(-2.5..2.5)];
+        let mut fast = FastSolver::default();
+        let info = fast.solve(&problem, &x).unwrap();
+        assert!(!info.log_value.is_nan());
+        assert!(fast.inputs().iter().all(|v| v.abs() <= 3.0));
+        assert!(info.log_value <= problem.deadbeat_cost(&x).unwrap().log_value + 1e-12 * info.log_value.abs());
+        if info.status.is_ok() {
+            ok += 1;
+            // These problems are nearly singular (rank-one B̂, costs up to
+            // e^{250}); observed worst: 1e-5 (vs < 1e-7 for sane models).
+            let kkt = kkt_violation(&problem, &x, fast.inputs());
+            worst_kkt = worst_kkt.max(kkt);
+            assert!(kkt < 1e-4, "{kkt:e} {info:?} {a:?} {b:?} {x:?}");
+        }
+    }
+    eprintln!("{ok} of {cases} solved, worst first-order violation {worst_kkt:e}");
+    // Observed: 387 of these 400 (2935 of 3000 with this generator); the
+    // rest end in `MaxIterations`, i.e. a counted fallback in the controller.
+    assert!(ok * 100 >= cases * 95, "only {ok} of {cases} solved");
+}

@@ -677,18 +677,12 @@ fn solves_are_usable_only_with_an_ok_status_and_a_sane_value() {
 
 #[test]
 fn a_failed_solve_falls_back_to_deadbeat() {
-    // A wild estimate (unstable Â, rank-one B̂, from the garbage survey) on
-    // which the fast solver currently reports NumericalError at a moderate
-    // state; starting from s = MPC the band branch has to solve.
-    let a0 = mat_from_rows(
-        "a0",
-        &[vec![-1.8772297887207916, -0.11923095001033435], vec![1.4758256152283522, -1.2849203635027608]],
-    );
-    let b0 = mat_from_rows(
-        "b0",
-        &[vec![-1.4644452651224842, -2.027098356164773], vec![-0.8787469769492146, -1.2163694983229916]],
-    );
-    let x = [1.0933744041166544, -1.4578325388222062];
+    // An estimate whose predicted states overflow f64 (Â = 1e300·I): the
+    // fast solver must report NumericalError; starting from s = MPC at a
+    // moderate state, the band branch has to solve.
+    let a0 = mat_from_rows("a0", &[vec![1e300, 0.0], vec![0.0, 1e300]]);
+    let b0 = mat_from_rows("b0", &[vec![1.0, 0.0], vec![0.0, 1.0]]);
+    let x = [0.5, -0.3];
     let mut ctrl =
         Controller::new(ControllerConfig { a0: a0.unwrap(), b0: b0.unwrap(), ..ControllerConfig::paper() }).unwrap();
     ctrl.force_mode(Mode::Mpc);
