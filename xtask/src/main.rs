@@ -2,25 +2,95 @@
 //!
 //! Without arguments it prints the list of tasks.
 
-use std::process::ExitCode;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
 
 const HELP: &str = "\
 cargo xtask <TASK>
 
 Tasks:
-  help        print this message
+  help                  print this message
+  ensemble [CONFIG…]    build in release mode, run each config's ensemble
+                        (`lbmpc run CONFIG --out runs/<name>`) and refresh its
+                        figure docs/figures/<name>/figure.svg; without CONFIG,
+                        every configs/*.toml
 ";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.first().map(String::as_str) {
+    let result = match args.first().map(String::as_str) {
         None | Some("help" | "--help" | "-h") => {
             print!("{HELP}");
-            ExitCode::SUCCESS
+            Ok(())
         }
-        Some(other) => {
-            eprintln!("unknown task {other:?}\n\n{HELP}");
+        Some("ensemble") => ensemble(&args[1..]),
+        Some(other) => Err(format!("unknown task {other:?}\n\n{HELP}")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// The workspace root (xtask lives in `<root>/xtask`).
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map_or_else(|| PathBuf::from("."), Path::to_owned)
+}
+
+fn cargo() -> Command {
+    let mut cmd = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    cmd.current_dir(root());
+    cmd
+}
+
+fn run(cmd: &mut Command) -> Result<(), String> {
+    let status = cmd.status().map_err(|e| format!("cannot start {cmd:?}: {e}"))?;
+    if status.success() { Ok(()) } else { Err(format!("{cmd:?} failed ({status})")) }
+}
+
+/// The configs named on the command line (relative to the current
+/// directory), or every `configs/*.toml`.
+fn configs(args: &[String]) -> Result<Vec<PathBuf>, String> {
+    if !args.is_empty() {
+        let cwd = std::env::current_dir().map_err(|e| e.to_string())?;
+        return Ok(args.iter().map(|a| cwd.join(a)).collect());
+    }
+    let dir = root().join("configs");
+    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    found.sort();
+    Ok(found)
+}
+
+/// `cargo xtask ensemble [CONFIG…]`.
+fn ensemble(args: &[String]) -> Result<(), String> {
+    let configs = configs(args)?;
+    // Validate every config (and learn its name) before the long part.
+    let mut jobs = Vec::new();
+    for config in &configs {
+        let exp = lbmpc_sim::Experiment::load(config).map_err(|e| e.to_string())?;
+        jobs.push((config.clone(), exp.name));
+    }
+    run(cargo().args(["build", "--release", "-p", "lbmpc-sim"]))?;
+    for (config, name) in jobs {
+        let out = PathBuf::from("runs").join(&name);
+        eprintln!("xtask ensemble: {} → {}", config.display(), out.display());
+        run(cargo()
+            .args(["run", "--quiet", "--release", "-p", "lbmpc-sim", "--", "run"])
+            .arg(&config)
+            .arg("--out")
+            .arg(&out))?;
+        let figures = root().join("docs/figures").join(&name);
+        std::fs::create_dir_all(&figures).map_err(|e| format!("{}: {e}", figures.display()))?;
+        let (from, to) = (root().join(&out).join("figure.svg"), figures.join("figure.svg"));
+        std::fs::copy(&from, &to).map_err(|e| format!("cannot copy {} to {}: {e}", from.display(), to.display()))?;
+        println!("refreshed {}", to.strip_prefix(root()).unwrap_or(&to).display());
+    }
+    Ok(())
 }

@@ -1,0 +1,238 @@
+//! One closed-loop episode of Algorithm 1 on the true plant, recorded step
+//! by step.
+
+use faer::{Mat, MatRef, Side};
+use lbmpc_plant::Noise;
+use lbmpc_plant::matrix::{norm_inf, norm2};
+use lbmpc_switch::{Controller, ControllerStats, Mode};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::error::{Result, SimError};
+use crate::experiment::Experiment;
+
+/// Steps between two progress reports of an episode.
+pub(crate) const PROGRESS_CHUNK: usize = 250;
+
+/// The purpose of a random stream: each episode draws its plant noise and
+/// its excitation from separate streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    /// The process noise w_t.
+    Noise = 0,
+    /// The controller's excitation v̄_τ.
+    Excitation = 1,
+}
+
+/// The random stream of episode `episode` for `purpose`: ChaCha8 keyed by
+/// `seed`, with stream number 2·episode + purpose, so it depends only on
+/// (seed, episode, purpose) — not on threads or on the other episodes.
+pub fn episode_rng(seed: u64, episode: usize, purpose: Stream) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(2 * episode as u64 + purpose as u64);
+    rng
+}
+
+/// The per-episode numbers of `summary.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EpisodeSummary {
+    /// |x_T|.
+    pub final_state_norm: f64,
+    /// The mean of |x_t| over t = ⌊T/2⌋, …, T.
+    pub mean_state_norm_second_half: f64,
+    /// ‖θ̂_T − θ*‖₂.
+    pub final_estimation_error: f64,
+    /// The fraction of the T inputs computed in MPC mode.
+    pub mpc_fraction: f64,
+    /// Mode switches (decisions with s_{τ+1} ≠ s_τ).
+    pub switches: usize,
+    /// max_t ‖u_t‖∞ (≤ u_max by construction).
+    pub max_abs_input: f64,
+}
+
+/// One episode, recorded at t = 0, …, T.
+#[derive(Debug, Clone)]
+pub struct EpisodeTrace {
+    /// n.
+    pub n: usize,
+    /// x_t, time-major ((T+1)·n).
+    pub x: Vec<f64>,
+    /// |x_t| (T+1).
+    pub x_norm: Vec<f64>,
+    /// ‖θ̂_t − θ*‖₂ (T+1).
+    pub est_err: Vec<f64>,
+    /// Whether u_t was computed in MPC mode (T+1; entry T repeats the mode
+    /// in force after the last decision).
+    pub mpc: Vec<bool>,
+    /// The summary numbers.
+    pub summary: EpisodeSummary,
+    /// The controller's counters.
+    pub stats: ControllerStats,
+}
+
+/// Runs episode `episode` of `exp` for `exp.run.steps` steps; `progress`
+/// is called with the number of steps done since its last call.
+pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) + Sync)) -> Result<EpisodeTrace> {
+    let fail = |e: lbmpc_switch::SwitchError| SimError::Run { file: exp.file.clone(), episode, message: e.to_string() };
+    let (n, m, steps) = (exp.n(), exp.m(), exp.run.steps);
+    let mut controller = Controller::new(exp.controller.clone()).map_err(fail)?;
+    let mut noise_rng = episode_rng(exp.run.seed, episode, Stream::Noise);
+    let mut excitation_rng = episode_rng(exp.run.seed, episode, Stream::Excitation);
+    let theta = exp.plant.theta();
+    let mut err_norm = ErrorNorm::new(n, n + m);
+
+    let mut trace = EpisodeTrace {
+        n,
+        x: Vec::with_capacity((steps + 1) * n),
+        x_norm: Vec::with_capacity(steps + 1),
+        est_err: Vec::with_capacity(steps + 1),
+        mpc: Vec::with_capacity(steps + 1),
+        summary: EpisodeSummary {
+            final_state_norm: 0.0,
+            mean_state_norm_second_half: 0.0,
+            final_estimation_error: 0.0,
+            mpc_fraction: 0.0,
+            switches: 0,
+            max_abs_input: 0.0,
+        },
+        stats: ControllerStats::default(),
+    };
+    let mut x = exp.run.x0.clone();
+    let (mut x_next, mut u, mut w) = (vec![0.0; n], vec![0.0; m], vec![0.0; n]);
+    let mut max_abs_input = 0.0_f64;
+    let mut mpc_steps = 0usize;
+    for t in 0..steps {
+        trace.x.extend_from_slice(&x);
+        trace.x_norm.push(norm2(&x));
+        trace.est_err.push(err_norm.of(controller.theta_hat(), theta.as_ref()));
+        controller.input(&x, &mut excitation_rng, &mut u).map_err(fail)?;
+        let mpc = controller.mode() == Mode::Mpc;
+        trace.mpc.push(mpc);
+        mpc_steps += usize::from(mpc);
+        max_abs_input = max_abs_input.max(norm_inf(&u));
+        exp.noise.sample(&mut noise_rng, &mut w);
+        exp.plant.step_unchecked(&x, &u, &w, &mut x_next);
+        if let Some(i) = x_next.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::Run {
+                file: exp.file.clone(),
+                episode,
+                message: format!("the state x_{}[{i}] is not finite (the closed loop diverged)", t + 1),
+            });
+        }
+        controller.observe(&x_next).map_err(fail)?;
+        std::mem::swap(&mut x, &mut x_next);
+        if (t + 1) % PROGRESS_CHUNK == 0 {
+            progress(PROGRESS_CHUNK);
+        }
+    }
+    progress(steps % PROGRESS_CHUNK);
+    trace.x.extend_from_slice(&x);
+    trace.x_norm.push(norm2(&x));
+    trace.est_err.push(err_norm.of(controller.theta_hat(), theta.as_ref()));
+    trace.mpc.push(controller.mode() == Mode::Mpc);
+
+    let second_half = &trace.x_norm[steps / 2..];
+    trace.stats = *controller.stats();
+    trace.summary = EpisodeSummary {
+        final_state_norm: trace.x_norm[steps],
+        mean_state_norm_second_half: second_half.iter().sum::<f64>() / second_half.len() as f64,
+        final_estimation_error: trace.est_err[steps],
+        mpc_fraction: mpc_steps as f64 / steps as f64,
+        switches: trace.stats.switches,
+        max_abs_input,
+    };
+    Ok(trace)
+}
+
+/// ‖θ̂ − θ*‖₂ every step, cheaply: the square root of the largest
+/// eigenvalue of the n × n Gram matrix D Dᵀ of D = θ̂ − θ*, in closed form
+/// for n ≤ 2 and by faer's symmetric eigensolver otherwise. Exact up to
+/// round-off (relative ~ε for the largest eigenvalue), unlike an SVD it
+/// costs O(n²(n+m)) flops for small n.
+pub(crate) struct ErrorNorm {
+    d: Mat<f64>,
+    gram: Mat<f64>,
+}
+
+impl ErrorNorm {
+    pub(crate) fn new(n: usize, cols: usize) -> Self {
+        Self { d: Mat::zeros(n, cols), gram: Mat::zeros(n, n) }
+    }
+
+    pub(crate) fn of(&mut self, theta_hat: MatRef<'_, f64>, theta: MatRef<'_, f64>) -> f64 {
+        let (n, cols) = (self.d.nrows(), self.d.ncols());
+        for j in 0..cols {
+            for i in 0..n {
+                self.d[(i, j)] = theta_hat[(i, j)] - theta[(i, j)];
+            }
+        }
+        // Scale by the largest entry so the squares neither overflow nor underflow.
+        let mut scale = 0.0_f64;
+        for j in 0..cols {
+            for i in 0..n {
+                scale = scale.max(self.d[(i, j)].abs());
+            }
+        }
+        if scale == 0.0 || !scale.is_finite() {
+            return scale;
+        }
+        for i in 0..n {
+            for k in 0..=i {
+                let s: f64 = (0..cols).map(|j| (self.d[(i, j)] / scale) * (self.d[(k, j)] / scale)).sum();
+                self.gram[(i, k)] = s;
+                self.gram[(k, i)] = s;
+            }
+        }
+        let lambda_max = match n {
+            1 => self.gram[(0, 0)],
+            2 => {
+                let (a, b, c) = (self.gram[(0, 0)], self.gram[(0, 1)], self.gram[(1, 1)]);
+                let half = 0.5 * (a - c);
+                0.5 * (a + c) + half.hypot(b)
+            }
+            _ => self
+                .gram
+                .self_adjoint_eigenvalues(Side::Lower)
+                .ok()
+                .and_then(|ev| ev.last().copied())
+                .unwrap_or(f64::NAN),
+        };
+        scale * lambda_max.max(0.0).sqrt()
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values compared exactly
+mod tests {
+    use super::*;
+    use lbmpc_plant::matrix::spectral_norm;
+    use rand::RngExt;
+
+    #[test]
+    fn the_cheap_error_norm_matches_the_svd() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for (n, cols) in [(1, 2), (2, 4), (3, 4), (4, 7)] {
+            for _ in 0..50 {
+                let scale = 10f64.powi(rng.random_range(-8..8));
+                let a = Mat::from_fn(n, cols, |_, _| scale * (2.0 * rng.random::<f64>() - 1.0));
+                let zero = Mat::<f64>::zeros(n, cols);
+                let exact = spectral_norm(a.as_ref());
+                let cheap = ErrorNorm::new(n, cols).of(a.as_ref(), zero.as_ref());
+                assert!((cheap - exact).abs() <= 1e-12 * exact, "{n}×{cols}: {cheap} vs {exact}");
+            }
+        }
+        let zero = Mat::<f64>::zeros(2, 4);
+        assert!(ErrorNorm::new(2, 4).of(zero.as_ref(), zero.as_ref()) == 0.0);
+    }
+
+    #[test]
+    fn episode_streams_depend_only_on_seed_episode_and_purpose() {
+        use rand::Rng;
+        let draw = |seed, e, p| episode_rng(seed, e, p).next_u64();
+        assert_eq!(draw(1, 3, Stream::Noise), draw(1, 3, Stream::Noise));
+        assert_ne!(draw(1, 3, Stream::Noise), draw(1, 3, Stream::Excitation));
+        assert_ne!(draw(1, 3, Stream::Noise), draw(1, 4, Stream::Noise));
+        assert_ne!(draw(1, 3, Stream::Noise), draw(2, 3, Stream::Noise));
+    }
+}

@@ -1,0 +1,81 @@
+//! Errors of the simulator. Every message is one line that names the file
+//! and, for configuration errors, the key path (`controller.r`, `run.x0`, …).
+
+use std::path::{Path, PathBuf};
+
+/// Everything that can go wrong between reading a config and writing the
+/// outputs of a run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A configuration value is missing, malformed or violates a constraint.
+    /// Displayed as `FILE: KEY = VALUE: REASON` (without ` = VALUE` when
+    /// there is no single value to show).
+    #[error("{}: {key}{}: {reason}", file.display(), value.as_ref().map(|v| format!(" = {v}")).unwrap_or_default())]
+    Config {
+        /// The config file.
+        file: PathBuf,
+        /// The key path, e.g. `controller.c`; for syntax errors `line L, column C`.
+        key: String,
+        /// The offending value as written, if there is one.
+        value: Option<String>,
+        /// What is wrong or what the value must satisfy.
+        reason: String,
+    },
+    /// A file could not be read or written.
+    #[error("{}: {action}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// What was attempted (`cannot read`, `cannot write`, …).
+        action: &'static str,
+        /// The operating-system error.
+        source: std::io::Error,
+    },
+    /// An output (a figure, the JSON summary) could not be rendered.
+    #[error("{}: cannot render: {message}", path.display())]
+    Render {
+        /// The output file.
+        path: PathBuf,
+        /// The plotting or encoding library's message.
+        message: String,
+    },
+    /// The controller or plant rejected its input during a run (after a
+    /// validated config this indicates a bug, not bad input).
+    #[error("{}: episode {episode}: {message}", file.display())]
+    Run {
+        /// The config file of the run.
+        file: PathBuf,
+        /// The episode index.
+        episode: usize,
+        /// The underlying error.
+        message: String,
+    },
+    /// A command-line argument is malformed (e.g. `--state` of the wrong length).
+    #[error("{option}: {reason}")]
+    Usage {
+        /// The option, e.g. `--state`.
+        option: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Result with [`SimError`].
+pub type Result<T> = std::result::Result<T, SimError>;
+
+impl SimError {
+    /// A configuration error at `key` with the offending `value`.
+    pub(crate) fn config(file: &Path, key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+        Self::Config { file: file.to_owned(), key: key.into(), value: Some(value.to_string()), reason: reason.into() }
+    }
+
+    /// A configuration error at `key` without a single value to show.
+    pub(crate) fn config_key(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::Config { file: file.to_owned(), key: key.into(), value: None, reason: reason.into() }
+    }
+
+    /// An I/O error on `path`.
+    pub(crate) fn io(path: &Path, action: &'static str, source: std::io::Error) -> Self {
+        Self::Io { path: path.to_owned(), action, source }
+    }
+}

@@ -1,0 +1,108 @@
+//! # lbmpc-sim — closed-loop ensembles of Algorithm 1, and the `lbmpc` CLI
+//!
+//! Runs the learning-based controller of crate `lbmpc-switch` (Algorithm 1,
+//! SPEC §5) on the true plant `x_{t+1} = A x_t + B u_t + w_t` (SPEC §1) for
+//! an ensemble of episodes, as configured by a TOML file (SPEC §8), and
+//! writes what the paper's figure "States and estimation errors ensemble"
+//! (Fig. `estimationerror_ensemble`) shows.
+//!
+//! - [`config`]: the TOML schema, unknown keys denied; [`Experiment::load`]
+//!   validates it before anything runs — every error is one line naming
+//!   the file, the key path and the reason.
+//! - [`run_ensemble`]: the episodes in parallel (rayon, [`RunOptions::threads`]).
+//!   Episode e draws its plant noise and its excitation v̄ from two ChaCha8
+//!   streams that depend only on (seed, e) ([`episode_rng`]), and results are
+//!   reduced in episode order: the outputs do not depend on the thread count.
+//! - [`write_outputs`]: `summary.json`, `ensemble.csv` and the SVG figures
+//!   ([`plot`]), each written atomically. `ensemble.csv` and the SVGs are
+//!   byte-identical across thread counts; `summary.json` differs only in
+//!   `timing`.
+//! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (SPEC §9).
+//!
+//! Recorded per step t = 0, …, T: x_t, |x_t|, the estimation error
+//! ‖θ̂_t − θ*‖₂ (θ̂_t is the estimate used for the input u_t) and whether
+//! u_t came from the MPC law.
+//!
+//! # Example
+//! ```
+//! use lbmpc_sim::{Experiment, RunOptions, config::Config, load::parse_config, run_ensemble};
+//! use std::path::Path;
+//!
+//! let text = r#"
+//!     [system]
+//!     a = [[1.0]]
+//!     b = [[1.0]]
+//!     [run]
+//!     steps = 200
+//!     episodes = 2
+//!     x0 = [5.0]
+//! "#;
+//! let file = Path::new("integrator.toml");
+//! let exp = Experiment::from_config(parse_config(text, file)?, file)?;
+//! assert_eq!((exp.name.as_str(), exp.controller.kappa), ("integrator", 1));
+//! let ens = run_ensemble(&exp, &RunOptions { threads: Some(1), progress: false })?;
+//! assert!(ens.episodes.iter().all(|e| e.max_abs_input <= 6.0));
+//! # Ok::<(), lbmpc_sim::SimError>(())
+//! ```
+
+pub mod config;
+mod ensemble;
+mod episode;
+mod error;
+mod evaluate;
+mod experiment;
+pub mod load;
+mod output;
+pub mod plot;
+mod values;
+
+pub use ensemble::{Band, Ensemble, RunOptions, Series, quantile_sorted, run_ensemble};
+pub use episode::{EpisodeSummary, EpisodeTrace, Stream, episode_rng, run_episode};
+pub use error::{Result, SimError};
+pub use evaluate::{DeadbeatEval, Evaluation, MpcEval, evaluate};
+pub use experiment::{Experiment, RunSettings, mpc_cost};
+pub use output::{
+    EnsembleMeans, ExperimentInfo, Outputs, SolverInfo, Summary, Timing, ensemble_csv, fmt_number, write_atomic,
+    write_outputs,
+};
+pub use values::{Kappa, PerComponent, Rows, Weight};
+
+/// Command-line overrides of `[run]` (`--episodes`, `--steps`, `--seed`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Overrides {
+    /// Episodes (≥ 1).
+    pub episodes: Option<usize>,
+    /// Steps per episode (≥ 1).
+    pub steps: Option<usize>,
+    /// Base seed.
+    pub seed: Option<u64>,
+}
+
+impl Experiment {
+    /// Applies command-line overrides to the run settings and to the config
+    /// echoed in `summary.json`.
+    pub fn apply(&mut self, o: &Overrides) -> Result<()> {
+        for (option, value) in [("--episodes", o.episodes), ("--steps", o.steps)] {
+            if value == Some(0) {
+                return Err(SimError::Usage { option: option.into(), reason: "must be ≥ 1".into() });
+            }
+        }
+        if let Some(e) = o.episodes {
+            self.run.episodes = e;
+            self.config.run.episodes = e as i64;
+        }
+        if let Some(s) = o.steps {
+            self.run.steps = s;
+            self.config.run.steps = s as i64;
+        }
+        if let Some(seed) = o.seed {
+            self.run.seed = seed;
+            self.config.run.seed = seed;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // loader tests compare values copied from the file
+mod tests;

@@ -1,0 +1,222 @@
+//! The files of a run: `summary.json`, `ensemble.csv` and the figures, each
+//! written atomically (to `FILE.tmp`, then renamed).
+//!
+//! `ensemble.csv` and the SVGs depend only on the config and the seed, so
+//! they are byte-identical for any number of threads; `summary.json` differs
+//! between runs only in its `timing` object.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::ensemble::Ensemble;
+use crate::episode::EpisodeSummary;
+use crate::error::{Result, SimError};
+use crate::experiment::Experiment;
+
+/// Writes `bytes` to `path` atomically: an interrupted run leaves either the
+/// old file or the new one, never a truncated one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).map_err(|e| SimError::io(&tmp, "cannot write", e))?;
+    std::fs::rename(&tmp, path).map_err(|e| SimError::io(path, "cannot replace", e))
+}
+
+/// The means over episodes of the per-episode numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EnsembleMeans {
+    /// Mean of `final_state_norm`.
+    pub final_state_norm: f64,
+    /// Mean of `mean_state_norm_second_half`.
+    pub mean_state_norm_second_half: f64,
+    /// Mean of `final_estimation_error`.
+    pub final_estimation_error: f64,
+    /// Mean of `mpc_fraction`.
+    pub mpc_fraction: f64,
+    /// Mean of `switches`.
+    pub switches: f64,
+    /// Mean of `max_abs_input`.
+    pub max_abs_input: f64,
+}
+
+impl EnsembleMeans {
+    /// The means of `episodes` (summed in episode order).
+    pub fn of(episodes: &[EpisodeSummary]) -> Self {
+        let mean = |f: fn(&EpisodeSummary) -> f64| episodes.iter().map(f).sum::<f64>() / episodes.len() as f64;
+        Self {
+            final_state_norm: mean(|e| e.final_state_norm),
+            mean_state_norm_second_half: mean(|e| e.mean_state_norm_second_half),
+            final_estimation_error: mean(|e| e.final_estimation_error),
+            mpc_fraction: mean(|e| e.mpc_fraction),
+            switches: mean(|e| e.switches as f64),
+            max_abs_input: mean(|e| e.max_abs_input),
+        }
+    }
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary<'a> {
+    /// The experiment's name.
+    pub name: &'a str,
+    /// Resolved sizes and run settings.
+    pub experiment: ExperimentInfo,
+    /// Per-episode numbers, in episode order.
+    pub episodes: &'a [EpisodeSummary],
+    /// Their means.
+    pub ensemble: EnsembleMeans,
+    /// MPC solver counters over all episodes.
+    pub solver: SolverInfo,
+    /// All controller counters over all episodes.
+    pub controller: lbmpc_switch::ControllerStats,
+    /// Wall-clock timing: the only part that differs between identical runs.
+    pub timing: Timing,
+    /// The config with command-line overrides applied.
+    pub config: &'a crate::config::Config,
+}
+
+/// Resolved experiment facts.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentInfo {
+    /// State dimension n.
+    pub n: usize,
+    /// Input dimension m.
+    pub m: usize,
+    /// κ (resolved if the config says `"auto"`).
+    pub kappa: usize,
+    /// Episodes.
+    pub episodes: usize,
+    /// Steps per episode.
+    pub steps: usize,
+    /// Base seed.
+    pub seed: u64,
+    /// The MPC solver.
+    pub solver: lbmpc_mpc::SolverKind,
+}
+
+/// Solver counters.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SolverInfo {
+    /// MPC solves run.
+    pub solves: usize,
+    /// Iterations per solve (0 without solves).
+    pub mean_iterations: f64,
+    /// Solves that failed (deadbeat fallback applied).
+    pub failures: usize,
+}
+
+/// Timing of the episodes.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Timing {
+    /// Wall-clock seconds of the ensemble (without writing outputs).
+    pub wall_s: f64,
+    /// Plant steps (all episodes) per wall-clock second.
+    pub steps_per_s: f64,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+impl<'a> Summary<'a> {
+    /// The summary of a finished ensemble.
+    pub fn new(exp: &'a Experiment, ens: &'a Ensemble) -> Self {
+        let stats = ens.stats;
+        let total_steps = (ens.episodes.len() * ens.steps) as f64;
+        Summary {
+            name: &exp.name,
+            experiment: ExperimentInfo {
+                n: exp.n(),
+                m: exp.m(),
+                kappa: exp.controller.kappa,
+                episodes: exp.run.episodes,
+                steps: exp.run.steps,
+                seed: exp.run.seed,
+                solver: exp.controller.solver,
+            },
+            episodes: &ens.episodes,
+            ensemble: EnsembleMeans::of(&ens.episodes),
+            solver: SolverInfo {
+                solves: stats.solves,
+                mean_iterations: if stats.solves == 0 {
+                    0.0
+                } else {
+                    stats.solver_iterations as f64 / stats.solves as f64
+                },
+                failures: stats.solver_failures,
+            },
+            controller: stats,
+            timing: Timing {
+                wall_s: ens.wall_s,
+                steps_per_s: if ens.wall_s > 0.0 { total_steps / ens.wall_s } else { f64::INFINITY },
+                threads: ens.threads,
+            },
+            config: &exp.config,
+        }
+    }
+}
+
+/// A number for the CSV: the shortest representation that reads back to
+/// the same f64, in exponent form outside [1e-4, 1e15).
+pub fn fmt_number(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) { format!("{v}") } else { format!("{v:e}") }
+}
+
+/// `ensemble.csv`: one row per t = 0, …, T.
+pub fn ensemble_csv(ens: &Ensemble) -> String {
+    let s = &ens.series;
+    let n = s.x.len();
+    let mut out = String::from("t,x_norm_mean,x_norm_q05,x_norm_q50,x_norm_q95");
+    for i in 1..=n {
+        let _ = write!(out, ",x{i}_mean");
+    }
+    out.push_str(",est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction\n");
+    for t in 0..=ens.steps {
+        let _ = write!(out, "{t}");
+        let xn = &s.x_norm;
+        let mut cols = vec![xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]];
+        cols.extend(s.x.iter().map(|b| b.mean[t]));
+        let e = &s.est_err;
+        cols.extend([e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t]]);
+        for c in cols {
+            out.push(',');
+            out.push_str(&fmt_number(c));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The files written by [`write_outputs`].
+#[derive(Debug, Clone)]
+pub struct Outputs {
+    /// The output directory.
+    pub dir: PathBuf,
+    /// The files, in the order written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Writes `summary.json`, `ensemble.csv` and the figures into `dir`
+/// (created if needed).
+pub fn write_outputs(exp: &Experiment, ens: &Ensemble, dir: &Path) -> Result<Outputs> {
+    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
+    let mut files = Vec::new();
+    let csv = dir.join("ensemble.csv");
+    write_atomic(&csv, ensemble_csv(ens).as_bytes())?;
+    files.push(csv);
+    for (name, svg) in crate::plot::figures(exp, ens, dir)? {
+        let path = dir.join(name);
+        write_atomic(&path, svg.as_bytes())?;
+        files.push(path);
+    }
+    // Last, so a complete summary.json means a complete run.
+    let summary = dir.join("summary.json");
+    let mut json = serde_json::to_string_pretty(&Summary::new(exp, ens))
+        .map_err(|e| SimError::Render { path: summary.clone(), message: e.to_string() })?;
+    json.push('\n');
+    write_atomic(&summary, json.as_bytes())?;
+    files.push(summary);
+    Ok(Outputs { dir: dir.to_owned(), files })
+}
