@@ -12,6 +12,16 @@ pub enum BoundsError {
     /// The model (A, B, κ), the noise model or a vector is malformed.
     #[error(transparent)]
     Plant(#[from] PlantError),
+    /// The deadbeat law of a (perturbed) model could not be built.
+    #[error(transparent)]
+    Deadbeat(#[from] lbmpc_deadbeat::DeadbeatError),
+    /// An MPC problem of the numerical checks could not be built or solved
+    /// (bad input only; non-convergence is reported in the check items).
+    #[error(transparent)]
+    Mpc(#[from] lbmpc_mpc::MpcError),
+    /// The closed-loop controller of the estimation-bound check could not be built.
+    #[error(transparent)]
+    Switch(#[from] lbmpc_switch::SwitchError),
     /// A scalar parameter (or a count such as `horizon` or `samples`) is
     /// outside its admissible range, or not finite.
     #[error("{name} = {value} is invalid: {reason}")]

@@ -41,6 +41,16 @@
 //! $\bar E_w$ variant) asks for $c_{\mathrm{MPC}} = 2c_3$, which that
 //! example does not have. The reports say so rather than bend a formula.
 //!
+//! **Numerical verification** ([`run_checks`], `lbmpc check`): Monte Carlo
+//! checks with the true model of eq. `temp2`, the sandwich
+//! $Q\sigma \le Y_{\mathrm{MPC}} \le Y_{\mathrm{DB}} \le \gamma Q\sigma$, the decrease of
+//! Lemmas `lem:lyasat` and `MPCwithoutterminal`, the empirical Lipschitz
+//! constants of Lemmas `lem:loballipschitzDB` and `localxlipschitzMPC`, p_PE of
+//! Lemma `lemma_BMSB`, and Proposition `non-asymp bound` over closed-loop
+//! episodes; each item is a [`CheckItem`] with a [`Verdict`] and its seeded,
+//! reproducible [`Worst`] case (see the table in the [`check`] module and
+//! `docs/theory.md`).
+//!
 //! Bad input is a [`BoundsError`] naming the quantity and its value; no
 //! function panics on user input. Report structs serialize with serde; every
 //! quantity that can be non-finite is an `Option` (JSON `null`).
@@ -79,6 +89,7 @@
 //! assert_eq!(err.to_string(), "horizon = 1 is invalid: the horizon N must be ≥ 2");
 //! ```
 
+pub mod check;
 mod constants;
 mod corollary;
 mod error;
@@ -87,6 +98,10 @@ mod ew;
 mod inputs;
 mod report;
 
+pub use check::{
+    CheckItem, CheckReport, CheckSettings, PeConstants, PeSource, ROUND_OFF_RTOL, Verdict, Worst, run_checks,
+    sample_seed,
+};
 pub use constants::{
     ConditionIss, Constants, HorizonLemma, condition_iss_lhs, deadbeat_gain_norm, gamma, l_constant, m2_sq, p, q2,
     q3_bounds, smallest_integer_above,
