@@ -24,7 +24,7 @@
 //! shifted previous solution. Since every accepted step decreases J, the
 //! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
 
-use crate::cost::{expm1_over_r, scaled_exp};
+use crate::cost::expm1_over_r;
 use crate::dense::{Dims, Fixed, cholesky, cholesky_solve, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm};
 use crate::error::{Result, invalid};
 use crate::problem::MpcProblem;
@@ -105,6 +105,11 @@ pub struct FastSolver {
     xs_try: Vec<f64>,
     u_ext: Vec<f64>,
     xs_ext: Vec<f64>,
+    /// Per stage (|x̂_i|, scaled e^{|x̂_i|} − 1, scaled e^{|x̂_i|}) of the
+    /// current, trial and extrapolated iterates (3(N+1) each).
+    sc: Vec<f64>,
+    sc_try: Vec<f64>,
+    sc_ext: Vec<f64>,
     qx: Vec<f64>,
     w: Vec<f64>,
     kgain: Vec<f64>,
@@ -160,6 +165,9 @@ impl FastSolver {
         self.xs_try = z((nh + 1) * n);
         self.u_ext = z(nh * p);
         self.xs_ext = z((nh + 1) * n);
+        self.sc = z(3 * (nh + 1));
+        self.sc_try = z(3 * (nh + 1));
+        self.sc_ext = z(3 * (nh + 1));
         self.qx = z((nh + 1) * n);
         self.w = z((nh + 1) * n * n);
         self.kgain = z(nh * p * n);
@@ -232,7 +240,7 @@ impl FastSolver {
 
         let max_norm = |xs: &[f64]| (0..=nh).map(|i| norm(&xs[i * n..(i + 1) * n])).fold(0.0, f64::max);
         let mut h = max_norm(&self.xs);
-        let mut jt = problem.scaled_cost(d, &self.xs, &self.u, h);
+        let mut jt = problem.scaled_cost_cached(d, &self.xs, &self.u, h, Some(&mut self.sc));
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         let (mut prev_step, mut prev_full) = (f64::INFINITY, false);
@@ -244,7 +252,7 @@ impl FastSolver {
             let h_now = max_norm(&self.xs);
             if (h_now - h).abs() > 1.0 {
                 h = h_now;
-                jt = problem.scaled_cost(d, &self.xs, &self.u, h);
+                jt = problem.scaled_cost_cached(d, &self.xs, &self.u, h, Some(&mut self.sc));
                 prev_full = false;
             }
             self.stage_derivatives(problem, d, h);
@@ -300,7 +308,7 @@ impl FastSolver {
                     *t = (u + alpha * d).clamp(-b, b);
                 }
                 problem.rollout(d, x0, &self.u_try, &mut self.xs_try);
-                let jt_try = problem.scaled_cost(d, &self.xs_try, &self.u_try, h);
+                let jt_try = problem.scaled_cost_cached(d, &self.xs_try, &self.u_try, h, Some(&mut self.sc_try));
                 let pred: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
                 // At round-off level (judged on the full step only) the Armijo
                 // test is noise: accept a step that does not increase J.
@@ -330,13 +338,14 @@ impl FastSolver {
                         *t = (u + alpha_ext * dd).clamp(-b, b);
                     }
                     problem.rollout(d, x0, &self.u_ext, &mut self.xs_ext);
-                    let jt_ext = problem.scaled_cost(d, &self.xs_ext, &self.u_ext, h);
+                    let jt_ext = problem.scaled_cost_cached(d, &self.xs_ext, &self.u_ext, h, Some(&mut self.sc_ext));
                     if jt_ext.is_nan() || jt_ext >= jt_try {
                         break;
                     }
                     jt_try = jt_ext;
                     std::mem::swap(&mut self.u_try, &mut self.u_ext);
                     std::mem::swap(&mut self.xs_try, &mut self.xs_ext);
+                    std::mem::swap(&mut self.sc_try, &mut self.sc_ext);
                     alpha_ext *= 2.0;
                     newton = false; // an extrapolated step certifies nothing
                 }
@@ -346,6 +355,7 @@ impl FastSolver {
             let predicted_next = if prev_full { step * step * step / (prev_step * prev_step) } else { f64::INFINITY };
             std::mem::swap(&mut self.u, &mut self.u_try);
             std::mem::swap(&mut self.xs, &mut self.xs_try);
+            std::mem::swap(&mut self.sc, &mut self.sc_try);
             let decrease = jt - jt_try;
             jt = jt_try;
             iterations += 1;
@@ -390,8 +400,8 @@ impl FastSolver {
         let eh = (-h).exp();
         for i in 1..=self.horizon {
             let x = &self.xs[i * n..(i + 1) * n];
-            let r = norm(x);
-            let (a, bb) = scaled_exp(r, h, eh);
+            // |x̂_i| and the scaled exponentials, from the last cost evaluation.
+            let (r, a, bb) = (self.sc[3 * i], self.sc[3 * i + 1], self.sc[3 * i + 2]);
             // c1 = e^{−2h} f'(r)/r, c2 = e^{−2h} f''(r), f = (e^r − 1)².
             let c1 = if r > 1.0 { 2.0 * a * bb / r } else { 2.0 * expm1_over_r(r) * eh * bb };
             let c2 = 2.0 * bb * (bb + a);

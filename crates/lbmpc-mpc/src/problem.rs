@@ -161,12 +161,33 @@ impl MpcProblem {
     /// it is O(1) when h ≈ max|x̂_i|.
     #[inline(always)]
     pub(crate) fn scaled_cost<D: Dims>(&self, d: D, xs: &[f64], u: &[f64], h: f64) -> f64 {
+        self.scaled_cost_cached(d, xs, u, h, None)
+    }
+
+    /// [`scaled_cost`](Self::scaled_cost) that also stores, per stage i,
+    /// (|x̂_i|, (e^{|x̂_i|} − 1)e^{−h}, e^{|x̂_i|}e^{−h}) in `cache`
+    /// (3(N+1) entries) for the solver's derivatives.
+    #[inline(always)]
+    pub(crate) fn scaled_cost_cached<D: Dims>(
+        &self,
+        d: D,
+        xs: &[f64],
+        u: &[f64],
+        h: f64,
+        mut cache: Option<&mut [f64]>,
+    ) -> f64 {
         let (n, p) = (d.n(), d.p());
         let q = self.cost.q();
         let eh = (-h).exp();
         let mut state = 0.0;
         for i in 0..=self.horizon() {
-            let (a, _) = scaled_exp(norm(&xs[i * n..(i + 1) * n]), h, eh);
+            let r = norm(&xs[i * n..(i + 1) * n]);
+            let (a, b) = scaled_exp(r, h, eh);
+            if let Some(c) = cache.as_deref_mut() {
+                c[3 * i] = r;
+                c[3 * i + 1] = a;
+                c[3 * i + 2] = b;
+            }
             state += a * a;
         }
         let mut input = 0.0;
