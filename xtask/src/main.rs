@@ -5,6 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+mod sweeps;
+mod theorem;
+
 const HELP: &str = "\
 cargo xtask <TASK>
 
@@ -14,6 +17,15 @@ Tasks:
                         (`lbmpc run CONFIG --out runs/<name>`) and refresh its
                         figure docs/figures/<name>/figure.svg; without CONFIG,
                         every configs/*.toml
+  theorem [CONFIG…]     build in release mode, run `lbmpc bounds` and
+                        `lbmpc check` on each config and write
+                        docs/theorem/<name>.md (constants, conditions,
+                        verdicts, what to change to meet the corollary);
+                        without CONFIG, every configs/*.toml
+  sweeps [CONFIG…]      build in release mode, run each sweep from scratch
+                        (`lbmpc sweep CONFIG --out runs/<name>`) and copy its
+                        sweep.csv and figures to docs/figures/sweeps/<name>/;
+                        without CONFIG, every configs/sweeps/*.toml
 ";
 
 fn main() -> ExitCode {
@@ -24,6 +36,8 @@ fn main() -> ExitCode {
             Ok(())
         }
         Some("ensemble") => ensemble(&args[1..]),
+        Some("sweeps") => sweeps::sweeps(&args[1..], &root(), &cargo, &run),
+        Some("theorem") => configs(&args[1..]).and_then(|c| theorem::theorem(&c, &root(), &cargo)),
         Some(other) => Err(format!("unknown task {other:?}\n\n{HELP}")),
     };
     match result {

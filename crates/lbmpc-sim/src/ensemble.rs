@@ -177,21 +177,40 @@ impl Progress {
     }
 }
 
-/// Runs all episodes of `exp` and reduces them.
-pub fn run_ensemble(exp: &Experiment, options: &RunOptions) -> Result<Ensemble> {
-    let threads = options.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let (episodes, steps) = (exp.run.episodes, exp.run.steps);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| SimError::Usage {
+/// A rayon pool of `threads` workers (default: the available parallelism).
+pub(crate) fn thread_pool(threads: Option<usize>) -> Result<(rayon::ThreadPool, usize)> {
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SimError::Usage {
         option: "--threads".into(),
         reason: format!("cannot start {threads} threads: {e}"),
     })?;
-    let progress = Progress::new((episodes * steps) as u64, options.progress);
-    let start = Instant::now();
+    Ok((pool, threads))
+}
+
+/// Runs all episodes of `exp` and reduces them.
+pub fn run_ensemble(exp: &Experiment, options: &RunOptions) -> Result<Ensemble> {
+    let (pool, threads) = thread_pool(options.threads)?;
+    let progress = Progress::new((exp.run.episodes * exp.run.steps) as u64, options.progress);
     let report = |k: usize| progress.inc(k);
-    let traces: Result<Vec<EpisodeTrace>> =
-        pool.install(|| (0..episodes).into_par_iter().map(|e| run_episode(exp, e, &report)).collect());
-    let wall_s = start.elapsed().as_secs_f64();
+    let ens = pool.install(|| ensemble_in_current_pool(exp, threads, &report));
     progress.finish();
+    ens
+}
+
+/// The ensemble of `exp` on the current rayon pool (of `threads` workers,
+/// recorded in [`Ensemble::threads`]); `report` receives the steps done.
+/// Sweeps call this from inside their own pool, so the episodes of several
+/// combinations share the workers.
+pub(crate) fn ensemble_in_current_pool(
+    exp: &Experiment,
+    threads: usize,
+    report: &(dyn Fn(usize) + Sync),
+) -> Result<Ensemble> {
+    let (episodes, steps) = (exp.run.episodes, exp.run.steps);
+    let start = Instant::now();
+    let traces: Result<Vec<EpisodeTrace>> =
+        (0..episodes).into_par_iter().map(|e| run_episode(exp, e, report)).collect();
+    let wall_s = start.elapsed().as_secs_f64();
     let traces = traces?;
     Ok(Ensemble {
         episodes: traces.iter().map(|t| t.summary).collect(),
@@ -199,7 +218,7 @@ pub fn run_ensemble(exp: &Experiment, options: &RunOptions) -> Result<Ensemble> 
         series: reduce(&traces, steps),
         steps,
         wall_s,
-        threads: threads.max(1),
+        threads,
     })
 }
 

@@ -50,6 +50,31 @@ pub enum SimError {
         /// The underlying error.
         message: String,
     },
+    /// One combination of a `[sweep]` grid is invalid (an unknown key path,
+    /// a value of the wrong type, a violated constraint, or theorem inputs
+    /// that lbmpc-bounds rejects). Displayed as
+    /// `FILE: sweep combination I (PATH = VALUE, …): REASON`, where REASON is
+    /// the message of the underlying error without the file name.
+    #[error("{}: sweep combination {index} ({assignment}): {reason}", file.display())]
+    SweepCombination {
+        /// The sweep config file.
+        file: PathBuf,
+        /// The combination's index in the grid.
+        index: usize,
+        /// The overridden values, `path = value` joined by `, `.
+        assignment: String,
+        /// What is wrong, e.g. `controller.c = 7: must satisfy 0 < C < u_max = 6`.
+        reason: String,
+    },
+    /// A sweep output directory cannot be used: it holds a different sweep,
+    /// or (for `merge`) combinations are missing.
+    #[error("{}: {reason}", dir.display())]
+    SweepDir {
+        /// The directory (or the file in it) at fault.
+        dir: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// A command-line argument is malformed (e.g. `--state` of the wrong length).
     #[error("{option}: {reason}")]
     Usage {
@@ -72,6 +97,19 @@ impl SimError {
     /// A configuration error at `key` without a single value to show.
     pub(crate) fn config_key(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
         Self::Config { file: file.to_owned(), key: key.into(), value: None, reason: reason.into() }
+    }
+
+    /// The message without the leading `FILE: ` of configuration errors, for
+    /// embedding in a message that already names the file.
+    pub(crate) fn without_file(&self) -> String {
+        match self {
+            Self::Config { key, value, reason, .. } => match value {
+                Some(v) => format!("{key} = {v}: {reason}"),
+                None => format!("{key}: {reason}"),
+            },
+            Self::Run { episode, message, .. } => format!("episode {episode}: {message}"),
+            other => other.to_string(),
+        }
     }
 
     /// An I/O error on `path`.

@@ -18,6 +18,8 @@
 //!   byte-identical across thread counts; `summary.json` differs only in
 //!   `timing`.
 //! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (SPEC §9).
+//! - [`sweep`]: `[sweep]` grids of ensembles — sharded, resumable, merged
+//!   into `sweep.csv` with the theorem verdicts of every combination.
 //!
 //! Recorded per step t = 0, …, T: x_t, |x_t|, the estimation error
 //! ‖θ̂_t − θ*‖₂ (θ̂_t is the estimate used for the input u_t) and whether
@@ -54,6 +56,8 @@ mod experiment;
 pub mod load;
 mod output;
 pub mod plot;
+pub mod sweep;
+pub mod theorem;
 mod values;
 
 pub use ensemble::{Band, Ensemble, RunOptions, Series, quantile_sorted, run_ensemble};

@@ -11,7 +11,18 @@ use crate::error::{Result, SimError};
 pub fn parse_config(text: &str, file: &Path) -> Result<Config> {
     // Two stages: the syntax (with line and column), then the schema from the
     // parsed table, whose errors carry the key path (toml adds "in `a.b`").
-    let table: toml::Table = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+    config_from_table(parse_table(text, file)?, file)
+}
+
+/// Parses `text` (the contents of `file`) into a TOML table, checking only
+/// the syntax. Sweeps edit this value tree before [`config_from_table`].
+pub fn parse_table(text: &str, file: &Path) -> Result<toml::Table> {
+    toml::from_str(text).map_err(|e| syntax_error(text, file, &e))
+}
+
+/// Deserializes a TOML table into a [`Config`] (the schema: unknown keys,
+/// missing keys and wrong types, each error naming the key path).
+pub fn config_from_table(table: toml::Table, file: &Path) -> Result<Config> {
     toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| schema_error(file, &e))
 }
 

@@ -72,6 +72,93 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The paper's theorem constants for the config's true θ* (SPEC §6):
+    /// σ_min, p, γ, m₂², q₂, q₃, the horizon condition, condition_ISS as
+    /// stated and with Ē_w (Monte Carlo: [bounds] ew_samples, seed), the
+    /// corollary (at [bounds] xi, default ξ_max/2) and Assumption 2.
+    Bounds {
+        /// The experiment config (TOML).
+        config: PathBuf,
+        /// Print JSON (keys sigma_min, p, gamma, m2_sq, q2, q3_min, q3_max,
+        /// horizon_lemma, condition_iss, condition_iss_with_ew, corollary,
+        /// assumptions, …) instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Numerical verification of the paper's lemmas with the true model:
+    /// one item per statement with a verdict (holds / violated /
+    /// not_applicable), the worst case found (reproducible from the seed)
+    /// and the sample count.
+    Check {
+        /// The experiment config (TOML).
+        config: PathBuf,
+        /// Print JSON ({"seed", "items": [{"name", "verdict", "worst",
+        /// "samples", …}]}) instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Samples per state scale (overrides [bounds] samples; ≥ 1).
+        #[arg(long, value_name = "N")]
+        samples: Option<u64>,
+        /// Seed of the Monte Carlo samples (overrides [bounds] seed).
+        #[arg(long, value_name = "S")]
+        seed: Option<u64>,
+    },
+    /// Run a parameter sweep: every combination of the config's [sweep]
+    /// table (key path = [values]; sorted by path, the last varying fastest)
+    /// as an ensemble with the config's run.seed, into DIR/runs/<index>/;
+    /// once all are complete, DIR/sweep.csv (metrics and theorem verdicts
+    /// per combination), timing.csv and SVG figures. See docs/sweeps.md.
+    ///
+    /// Every combination is validated before the first run. Re-running into
+    /// the same DIR skips complete combinations; sweep.csv is byte-identical
+    /// however the sweep was sharded, interrupted or resumed.
+    Sweep {
+        /// The sweep config (TOML with a [sweep] table, see configs/sweeps/).
+        config: PathBuf,
+        /// Output directory [default: runs/<name>/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Run only the combinations with index ≡ i (mod K), 0 ≤ i < K; merge
+        /// the shards' directories with `lbmpc merge`, or let every shard
+        /// write into one shared DIR.
+        #[arg(long, value_name = "i/K")]
+        shard: Option<lbmpc_sim::sweep::Shard>,
+        /// Episodes per combination (overrides run.episodes; ≥ 1).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        episodes: Option<u64>,
+        /// Steps per episode (overrides run.steps; ≥ 1).
+        #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
+        steps: Option<u64>,
+        /// Worker threads [default: the available parallelism]; does not
+        /// change any result.
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        /// The metric of the two-parameter heat map: final_state_norm,
+        /// mean_state_norm_second_half, final_estimation_error, mpc_fraction,
+        /// switches or max_abs_input.
+        #[arg(long, value_name = "NAME", default_value = "mean_state_norm_second_half")]
+        metric: lbmpc_sim::sweep::Metric,
+        /// No progress bars and no summary line; only the output paths.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Merge the output directories of the shards of one sweep into one
+    /// complete sweep directory (sweep.csv byte-identical to an unsharded
+    /// run, timing.csv, figures, runs/<index>/).
+    Merge {
+        /// The shards' output directories.
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// The merged directory [default: the first DIR].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// The metric of the two-parameter heat map (as for `sweep`).
+        #[arg(long, value_name = "NAME", default_value = "mean_state_norm_second_half")]
+        metric: lbmpc_sim::sweep::Metric,
+        /// No summary line; only the output paths.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 fn to_usize(v: Option<u64>) -> Option<usize> {
@@ -124,6 +211,44 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             for f in &outputs.files {
                 println!("  {}", f.display());
             }
+            Ok(())
+        }
+        Command::Bounds { config, json } => {
+            let exp = Experiment::load(&config)?;
+            let report = lbmpc_sim::theorem::bounds_report(&exp)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                print!("{}", lbmpc_sim::theorem::bounds_table(&report));
+            }
+            Ok(())
+        }
+        Command::Check { config, json, samples, seed } => {
+            let exp = Experiment::load(&config)?;
+            let report = lbmpc_sim::theorem::check_report(&exp, to_usize(samples), seed)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                print!("{}", lbmpc_sim::theorem::check_table(&report));
+            }
+            Ok(())
+        }
+        Command::Sweep { config, out, shard, episodes, steps, threads, metric, quiet } => {
+            let grid = lbmpc_sim::sweep::SweepGrid::load(&config)?;
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(grid.name()));
+            let options = lbmpc_sim::sweep::SweepOptions {
+                shard,
+                threads: to_usize(threads),
+                progress: !quiet && std::io::stderr().is_terminal(),
+                overrides: Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed: None },
+                metric,
+            };
+            print!("{}", lbmpc_sim::sweep::run_sweep(&grid, &dir, &options)?.text(quiet));
+            Ok(())
+        }
+        Command::Merge { dirs, out, metric, quiet } => {
+            let out = out.or_else(|| dirs.first().cloned()).unwrap_or_default();
+            print!("{}", lbmpc_sim::sweep::merge(&dirs, &out, metric)?.text(quiet));
             Ok(())
         }
         Command::Evaluate { config, state, solver, json } => {

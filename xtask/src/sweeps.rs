@@ -1,0 +1,66 @@
+//! `cargo xtask sweeps [CONFIG…]`: runs each sweep config (default: every
+//! `configs/sweeps/*.toml`) from scratch with the release binary into
+//! `runs/<name>/` and copies its `sweep.csv` and figure into
+//! `docs/figures/sweeps/<name>/`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The sweep configs named on the command line (relative to the current
+/// directory), or every `configs/sweeps/*.toml` under `root`.
+fn sweep_configs(args: &[String], root: &Path) -> Result<Vec<PathBuf>, String> {
+    if !args.is_empty() {
+        let cwd = std::env::current_dir().map_err(|e| e.to_string())?;
+        return Ok(args.iter().map(|a| cwd.join(a)).collect());
+    }
+    let dir = root.join("configs/sweeps");
+    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    found.sort();
+    Ok(found)
+}
+
+/// Runs the task; `cargo` makes a `cargo` command in the workspace root and
+/// `run` runs a command, failing on a non-zero exit.
+pub fn sweeps(
+    args: &[String],
+    root: &Path,
+    cargo: &dyn Fn() -> Command,
+    run: &dyn Fn(&mut Command) -> Result<(), String>,
+) -> Result<(), String> {
+    // Validate every grid (and learn its name) before the long part.
+    let mut jobs = Vec::new();
+    for config in sweep_configs(args, root)? {
+        let grid = lbmpc_sim::sweep::SweepGrid::load(&config).map_err(|e| e.to_string())?;
+        jobs.push((config, grid.name()));
+    }
+    run(cargo().args(["build", "--release", "-p", "lbmpc-sim"]))?;
+    for (config, name) in jobs {
+        let out = root.join("runs").join(&name);
+        // From scratch: a resumed directory would keep results of older code.
+        if out.exists() {
+            std::fs::remove_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+        }
+        eprintln!("xtask sweeps: {} → {}", config.display(), out.display());
+        run(cargo()
+            .args(["run", "--quiet", "--release", "-p", "lbmpc-sim", "--", "sweep"])
+            .arg(&config)
+            .arg("--out")
+            .arg(&out))?;
+        let docs = root.join("docs/figures/sweeps").join(&name);
+        std::fs::create_dir_all(&docs).map_err(|e| format!("{}: {e}", docs.display()))?;
+        let entries = std::fs::read_dir(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+        for entry in entries.filter_map(|e| e.ok()) {
+            let file = entry.file_name().to_string_lossy().into_owned();
+            if file == "sweep.csv" || (file.ends_with(".svg") && !file.contains(".tmp")) {
+                let to = docs.join(&file);
+                std::fs::copy(entry.path(), &to).map_err(|e| format!("cannot copy to {}: {e}", to.display()))?;
+                println!("refreshed {}", to.strip_prefix(root).unwrap_or(&to).display());
+            }
+        }
+    }
+    Ok(())
+}
