@@ -19,6 +19,7 @@ fn json_of(cmd: &mut Command) -> Result<Value, String> {
 
 fn num(v: &Value) -> String {
     match v {
+        Value::Number(n) if n.is_u64() || n.is_i64() => n.to_string(), // counts and seeds: exact
         Value::Number(n) => {
             let x = n.as_f64().unwrap_or(f64::NAN);
             if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) { format!("{x:.4e}") } else { format!("{x:.6}") }
@@ -182,6 +183,8 @@ fn render(name: &str, config: &Path, exp: &lbmpc_sim::Experiment, bounds: &Value
                 num(&w["sample_seed"])
             )
         };
+        // A `|` inside a cell would end it.
+        let worst = worst.replace('|', "\\|");
         let _ = writeln!(
             s,
             "| {} | `{}` | {} | {} | {} |",
