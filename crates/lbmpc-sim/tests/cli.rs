@@ -1,37 +1,16 @@
 //! The `lbmpc` binary end to end: bad input, `run` outputs and their
 //! determinism across thread counts, `evaluate` against the paper's numbers.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use common::{lbmpc, paper_config, stderr, stdout};
+use std::path::Path;
 
 use serde_json::Value;
 
-fn lbmpc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbmpc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the lbmpc binary runs")
-}
-
-fn paper_config() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml").display().to_string()
-}
-
-/// A fresh directory under cargo's per-target scratch space.
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("lbmpc-sim-cli").join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+/// A fresh scratch directory for one test.
+fn scratch_in(name: &str) -> std::path::PathBuf {
+    common::scratch("lbmpc-sim-cli", name)
 }
 
 /// Writes the paper config with `edit` applied to its text into `dir/name`.
@@ -44,7 +23,7 @@ fn edited_paper(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> Stri
 
 #[test]
 fn bad_input_exits_nonzero_with_one_line_naming_file_and_key() {
-    let dir = scratch("bad");
+    let dir = scratch_in("bad");
     let cases: Vec<(String, Vec<&str>)> = vec![
         (
             edited_paper(&dir, "unknown.toml", |t| t.replace("q = 1.0", "q = 1.0\nqq = 2.0")),
@@ -100,7 +79,7 @@ fn bad_input_exits_nonzero_with_one_line_naming_file_and_key() {
 
 #[test]
 fn run_writes_the_required_outputs_within_the_input_bound() {
-    let dir = scratch("smoke");
+    let dir = scratch_in("smoke");
     let out = lbmpc(&["run", &paper_config(), "--episodes", "2", "--steps", "200", "--out", dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stdout(&out).contains(&format!("outputs in {}", dir.display())), "{}", stdout(&out));
@@ -160,7 +139,7 @@ fn run_writes_the_required_outputs_within_the_input_bound() {
 #[test]
 fn outputs_are_byte_identical_for_any_thread_count() {
     let run = |threads: &str| {
-        let dir = scratch(&format!("threads{threads}"));
+        let dir = scratch_in(&format!("threads{threads}"));
         let args = [
             "run",
             &paper_config(),
@@ -190,7 +169,7 @@ fn outputs_are_byte_identical_for_any_thread_count() {
     };
     assert_eq!(summary(&one), summary(&two), "summary.json differs outside `timing`");
     // A different seed gives different data (the comparison above can fail).
-    let other = scratch("seed8");
+    let other = scratch_in("seed8");
     let out = lbmpc(&[
         "run",
         &paper_config(),

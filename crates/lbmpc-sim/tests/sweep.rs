@@ -3,32 +3,16 @@
 //! `sweep.csv` byte-identical to one uninterrupted, unsharded run; bad
 //! input is rejected before anything is written.
 
+mod common;
+
+use common::{lbmpc, stderr, stdout};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn lbmpc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbmpc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the lbmpc binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh directory under cargo's per-target scratch space.
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("lbmpc-sim-sweep").join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh scratch directory for one test.
+fn scratch_in(name: &str) -> std::path::PathBuf {
+    common::scratch("lbmpc-sim-sweep", name)
 }
 
 fn s(p: &Path) -> &str {
@@ -63,7 +47,7 @@ fn read(path: &Path) -> Vec<u8> {
 
 #[test]
 fn sweep_csv_has_one_row_per_combination_in_grid_order() {
-    let dir = scratch("table");
+    let dir = scratch_in("table");
     let config = sweep_config(&dir, "tiny.toml", 60, GRID);
     let out = dir.join("out");
     let o = sweep(&config, &out, &[]);
@@ -121,7 +105,7 @@ fn sweep_csv_has_one_row_per_combination_in_grid_order() {
 
 #[test]
 fn three_shards_in_separate_processes_merge_to_the_unsharded_bytes() {
-    let dir = scratch("shards");
+    let dir = scratch_in("shards");
     let config = sweep_config(&dir, "tiny.toml", 60, GRID);
     let whole = dir.join("whole");
     sweep(&config, &whole, &["--threads", "2"]);
@@ -166,7 +150,7 @@ fn three_shards_in_separate_processes_merge_to_the_unsharded_bytes() {
 
 #[test]
 fn merge_rejects_incomplete_shards_and_different_sweeps() {
-    let dir = scratch("merge_errors");
+    let dir = scratch_in("merge_errors");
     let config = sweep_config(&dir, "tiny.toml", 30, GRID);
     let (a, b) = (dir.join("a"), dir.join("b"));
     sweep(&config, &a, &["--shard", "0/3"]);
@@ -187,7 +171,7 @@ fn merge_rejects_incomplete_shards_and_different_sweeps() {
 
 #[test]
 fn an_interrupted_sweep_resumes_to_the_same_bytes() {
-    let dir = scratch("resume");
+    let dir = scratch_in("resume");
     let config = sweep_config(&dir, "tiny.toml", 60, GRID);
     let whole = dir.join("whole");
     sweep(&config, &whole, &[]);
@@ -220,7 +204,7 @@ fn an_interrupted_sweep_resumes_to_the_same_bytes() {
 
 #[test]
 fn a_killed_sweep_process_resumes_to_the_same_bytes() {
-    let dir = scratch("kill");
+    let dir = scratch_in("kill");
     let grid = "\"controller.horizon\" = [2, 5, 10, 20]\n\"controller.c\" = [1.0, 3.0]";
     let config = sweep_config(&dir, "tiny.toml", 1500, grid);
     let killed = dir.join("killed");
@@ -253,7 +237,7 @@ fn a_killed_sweep_process_resumes_to_the_same_bytes() {
 
 #[test]
 fn bad_sweeps_are_rejected_before_anything_is_written() {
-    let dir = scratch("bad");
+    let dir = scratch_in("bad");
     let cases = [
         (
             "unknown.toml",
@@ -297,7 +281,7 @@ fn bad_sweeps_are_rejected_before_anything_is_written() {
 
 #[test]
 fn a_one_parameter_sweep_plots_every_metric_and_sweep_and_merge_have_help() {
-    let dir = scratch("one");
+    let dir = scratch_in("one");
     let config = sweep_config(&dir, "one.toml", 40, "\"controller.r\" = [1e-5, 0.1, 10.0]");
     let out = dir.join("out");
     sweep(&config, &out, &["--episodes", "2"]);

@@ -1,28 +1,17 @@
 //! `lbmpc bounds` and `lbmpc check` end to end: the JSON contract of issue 5,
 //! the paper's numbers, and one-line errors naming the key path.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use common::{lbmpc, paper_config};
+use std::path::Path;
+use std::process::Output;
 
 use serde_json::Value;
 
-fn lbmpc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbmpc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the lbmpc binary runs")
-}
-
-fn paper_config() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml").display().to_string()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("lbmpc-sim-theorem").join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh scratch directory for one test.
+fn scratch_in(name: &str) -> std::path::PathBuf {
+    common::scratch("lbmpc-sim-theorem", name)
 }
 
 /// The paper config with its `[bounds]` table replaced by `bounds` (used
@@ -46,7 +35,7 @@ fn close(v: &Value, expected: f64, rel: f64) -> bool {
 
 #[test]
 fn bounds_json_has_the_contract_keys_and_the_papers_values() {
-    let dir = scratch("bounds");
+    let dir = scratch_in("bounds");
     let config = paper_with_bounds(&dir, "ew_samples = 20000");
     let r = json(&lbmpc(&["bounds", &config, "--json"]));
     // SPEC §6 paper check values.
@@ -84,7 +73,7 @@ fn bounds_json_has_the_contract_keys_and_the_papers_values() {
 
 #[test]
 fn check_json_has_one_item_per_statement_with_verdicts() {
-    let dir = scratch("check");
+    let dir = scratch_in("check");
     let config = paper_with_bounds(&dir, "seed = 3");
     let r = json(&lbmpc(&["check", &config, "--json", "--samples", "3"]));
     let items = r["items"].as_array().expect("items");
@@ -110,7 +99,7 @@ fn check_json_has_one_item_per_statement_with_verdicts() {
 
 #[test]
 fn theorem_commands_reject_bad_input_in_one_line_naming_the_key() {
-    let dir = scratch("bad");
+    let dir = scratch_in("bad");
     for (bounds, key) in
         [("delta = 1.5", "bounds.delta"), ("c_pe = -1.0", "bounds.c_pe"), ("ew_samples = 0", "bounds.ew_samples")]
     {

@@ -1,0 +1,37 @@
+//! Helpers shared by the CLI integration tests (each test file uses a subset).
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs the `lbmpc` binary with `args` from the crate directory.
+pub fn lbmpc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lbmpc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the lbmpc binary runs")
+}
+
+/// The path of the shipped paper config.
+pub fn paper_config() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml").display().to_string()
+}
+
+/// A fresh directory `group/name` under cargo's per-target scratch space.
+pub fn scratch(group: &str, name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(group).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The process's stdout as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The process's stderr as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
