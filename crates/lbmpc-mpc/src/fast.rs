@@ -299,6 +299,13 @@ impl FastSolver {
                 newton = false;
             }
             debug_assert!(slope < 0.0);
+            // The full Newton step would lower J by ≈ |slope|/2: at round-off
+            // level the iterate is optimal (and the line search would only
+            // chase noise).
+            if newton && same_active && -slope <= 1e-15 * jt {
+                status = SolveStatus::Solved;
+                break;
+            }
 
             let mut alpha = 1.0;
             let mut accepted = None;

@@ -337,7 +337,26 @@ fn moderately_wrong_estimates_are_solved() {
         }
     }
     eprintln!("{ok} of {cases} solved, worst first-order violation {worst_kkt:e}");
-    // Observed: 387 of these 400 (2935 of 3000 with this generator); the
-    // rest end in `MaxIterations`, i.e. a counted fallback in the controller.
+    // Observed: 399 of these 400; the rest end in `MaxIterations`, i.e. a
+    // counted fallback in the controller.
     assert!(ok * 100 >= cases * 95, "only {ok} of {cases} solved");
+}
+
+/// docs/errata.md I-1: an estimate ‖θ̂ − θ*‖ ≈ 1 off at |x| ≈ 4.8 used to end
+/// in `MaxIterations` (the line search chased round-off after convergence);
+/// now the round-off-level Newton decrement certifies the optimum.
+#[test]
+fn errata_i1_reproducer_is_solved() {
+    let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+    let a = [[0.6706495238271961, 0.5579509068515901], [-1.1224062435309057, 1.373810450138478]];
+    let b = [[0.28289759675012005, 0.40061171432860254], [-0.02932470914984492, 0.7607060173406304]];
+    let a = Mat::from_fn(2, 2, |i, j| a[i][j]);
+    let b = Mat::from_fn(2, 2, |i, j| b[i][j]);
+    let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, 5, 3.0).unwrap()).unwrap();
+    let x = [-3.891327625066465, 2.7279639091589574];
+    let mut fast = FastSolver::default();
+    let info = fast.solve(&problem, &x).unwrap();
+    assert_eq!(info.status, SolveStatus::Solved, "{info:?}");
+    assert!((info.log_value - 14.934325219853623).abs() < 1e-9, "{info:?}");
+    assert!(kkt_violation(&problem, &x, fast.inputs()) < 1e-7);
 }
