@@ -27,9 +27,11 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-type Res = std::result::Result<(), String>;
+/// A drawing step's result; the error is the plotting library's message.
+pub(crate) type Res = std::result::Result<(), String>;
 
-fn err<E: std::fmt::Display>(e: E) -> String {
+/// A plotting error as text (plotters' errors are generic over the backend).
+pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
@@ -262,7 +264,8 @@ impl Ctx<'_> {
     }
 }
 
-fn render(
+/// Renders one SVG of `size` with a title; `path` only names the file in errors.
+pub(crate) fn render(
     path: &Path,
     size: (u32, u32),
     title: &str,

@@ -21,14 +21,9 @@ use plotters::coord::ranged1d::SegmentValue;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::error::{Result, SimError};
+use crate::error::Result;
+use crate::plot::{Res, err, render};
 use crate::sweep::record::{CombinationResult, Manifest, ManifestParameter, Metric, Stats};
-
-type Res = std::result::Result<(), String>;
-
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
 
 const BLUE: RGBColor = RGBColor(31, 119, 180);
 
@@ -110,25 +105,6 @@ impl Axis {
         }
         short(if self.log { 10f64.powf(v) } else { v })
     }
-}
-
-fn render(
-    path: &Path,
-    size: (u32, u32),
-    title: &str,
-    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Res,
-) -> Result<String> {
-    let mut svg = String::new();
-    let outcome = (|| -> Res {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let body = root.titled(title, ("sans-serif", 24)).map_err(err)?;
-        draw(&body)?;
-        root.present().map_err(err)
-    })();
-    outcome.map_err(|message| SimError::Render { path: path.to_owned(), message })?;
-    svg.push('\n');
-    Ok(svg)
 }
 
 fn y_range(stats: &[Stats]) -> (f64, f64) {
