@@ -68,12 +68,17 @@ fn run(cmd: &mut Command) -> Result<(), String> {
 /// The configs named on the command line (relative to the current
 /// directory), or every `configs/*.toml`.
 fn configs(args: &[String]) -> Result<Vec<PathBuf>, String> {
+    configs_in(args, &root().join("configs"))
+}
+
+/// The configs named on the command line (relative to the current
+/// directory), or every `*.toml` directly in `dir`, sorted.
+pub(crate) fn configs_in(args: &[String], dir: &Path) -> Result<Vec<PathBuf>, String> {
     if !args.is_empty() {
         let cwd = std::env::current_dir().map_err(|e| e.to_string())?;
         return Ok(args.iter().map(|a| cwd.join(a)).collect());
     }
-    let dir = root().join("configs");
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+    let mut found: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| format!("{}: {e}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))

@@ -6,23 +6,6 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The sweep configs named on the command line (relative to the current
-/// directory), or every `configs/sweeps/*.toml` under `root`.
-fn sweep_configs(args: &[String], root: &Path) -> Result<Vec<PathBuf>, String> {
-    if !args.is_empty() {
-        let cwd = std::env::current_dir().map_err(|e| e.to_string())?;
-        return Ok(args.iter().map(|a| cwd.join(a)).collect());
-    }
-    let dir = root.join("configs/sweeps");
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    found.sort();
-    Ok(found)
-}
-
 /// Runs the task; `cargo` makes a `cargo` command in the workspace root and
 /// `run` runs a command, failing on a non-zero exit.
 pub fn sweeps(
@@ -33,7 +16,7 @@ pub fn sweeps(
 ) -> Result<(), String> {
     // Validate every grid (and learn its name) before the long part.
     let mut jobs = Vec::new();
-    for config in sweep_configs(args, root)? {
+    for config in crate::configs_in(args, &root.join("configs/sweeps"))? {
         let grid = lbmpc_sim::sweep::SweepGrid::load(&config).map_err(|e| e.to_string())?;
         jobs.push((config, grid.name()));
     }
