@@ -3,7 +3,7 @@
 //! `runs/<name>/` and copies its `sweep.csv` and figure into
 //! `docs/figures/sweeps/<name>/`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 /// Runs the task; `cargo` makes a `cargo` command in the workspace root and
