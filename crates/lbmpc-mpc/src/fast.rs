@@ -72,9 +72,10 @@ impl FastSettings {
 
 /// The dedicated MPC solver. Holds its workspace: after the first solve for
 /// given (n, κm, N) a solve allocates nothing. The workspace holds
-/// about 2Nκm(n + 3) + (N+1)(n² + 4n) + 5n² + 4(κm)² + 2nκm + κm(n+1) + 5n
-/// doubles plus 3Nκm bytes — 1.2 KiB for the paper problem (n = κm = 2,
-/// N = 5). It is re-sized when the dimensions change.
+/// Nκm(n + 7) + (N+1)(n² + 4n + 9) + 3n² + 2nκm + 4n + 2(κm)² + κm(n + 2)
+/// doubles plus Nκm bytes and κm indices — 260 doubles (2.0 KiB) for the
+/// paper problem (n = κm = 2, N = 5). It is re-sized when the dimensions
+/// change.
 ///
 /// # Example
 /// ```
