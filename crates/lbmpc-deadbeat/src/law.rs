@@ -12,6 +12,7 @@ use crate::pinv::pinv;
 /// The result satisfies |sat_r(y)|₂ ≤ r exactly as a floating-point
 /// statement: after scaling, any excess from round-off is removed by one
 /// more (tiny) shrink.
+#[inline]
 pub fn saturate(y: &mut [f64], r: f64) {
     // Plain sum of squares unless it over/underflows; then the scaled norm.
     let sq: f64 = y.iter().map(|v| v * v).sum();
@@ -95,6 +96,7 @@ impl DeadbeatLaw {
 
     /// Writes π_DB(x) into `u` (length κm). No allocation; lengths are
     /// debug-asserted (use [`try_input`](Self::try_input) for checked input).
+    #[inline]
     pub fn input(&self, x: &[f64], u: &mut [f64]) {
         debug_assert_eq!(x.len(), self.n());
         debug_assert_eq!(u.len(), self.input_dim());

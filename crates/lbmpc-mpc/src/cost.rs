@@ -74,12 +74,6 @@ pub(crate) fn scaled_exp(r: f64, h: f64, eh: f64) -> (f64, f64) {
     }
 }
 
-/// (e^r − 1)/r, continuous at r = 0.
-#[inline]
-pub(crate) fn expm1_over_r(r: f64) -> f64 {
-    if r < 1e-5 { 1.0 + r * (0.5 + r / 6.0) } else { r.exp_m1() / r }
-}
-
 /// The weights and constraint of the MPC problem P_N (SPEC §4): Q > 0, R
 /// (κm × κm, symmetric positive definite), the horizon N ≥ 2 and the box
 /// ‖û_i‖∞ ≤ `bound` = u_max − C.

@@ -24,10 +24,9 @@
 //! shifted previous solution. Since every accepted step decreases J, the
 //! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
 
-use crate::cost::expm1_over_r;
 use crate::dense::{Dims, Fixed, cholesky, cholesky_solve, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm};
 use crate::error::{Result, invalid};
-use crate::problem::MpcProblem;
+use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 
 /// Settings of [`FastSolver`].
@@ -130,8 +129,15 @@ pub struct FastSolver {
     rhs: Vec<f64>,
     dx: Vec<f64>,
     dx_next: Vec<f64>,
+    /// The last solution û, its trajectory and the feedback gains of its
+    /// last Newton step, for the next warm start.
     warm: Vec<f64>,
+    warm_xs: Vec<f64>,
+    warm_gain: Vec<f64>,
     has_warm: bool,
+    /// Whether `kgain` holds the gains of a successful Newton step of the
+    /// current solve.
+    gains_valid: bool,
 }
 
 impl FastSolver {
@@ -189,6 +195,8 @@ impl FastSolver {
         self.dx = z(n);
         self.dx_next = z(n);
         self.warm = z(nh * p);
+        self.warm_xs = z((nh + 1) * n);
+        self.warm_gain = z(nh * p * n);
         self.has_warm = false;
     }
 
@@ -212,23 +220,29 @@ impl FastSolver {
     #[inline(always)]
     fn solve_with<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
         let b = problem.cost().bound();
-        let (n, p) = (d.n(), d.p());
+        let n = d.n();
         let nh = self.horizon;
 
-        // Starting point: deadbeat sequence, or the shifted warm start if cheaper.
+        let max_norm = |xs: &[f64]| xs[..(nh + 1) * n].chunks_exact(n).map(norm).fold(0.0, f64::max);
+
+        // Starting point: deadbeat sequence, or the shifted warm start if
+        // cheaper. The chosen one's stage cache `sc` is kept for iteration 1.
         problem.deadbeat_rollout(d, x0, &mut self.u, &mut self.xs);
-        let mut log_j = problem.log_cost_with(d, x0, &self.u, &mut self.xs);
+        let mut scale = Scale::new(max_norm(&self.xs));
+        let mut jt = problem.scaled_cost_cached(d, &self.xs, &self.u, scale, Some(&mut self.sc));
+        let mut log_j = scale.log_of(jt);
         if self.settings.warm_start && self.has_warm {
-            self.u_try[..(nh - 1) * p].copy_from_slice(&self.warm[p..]);
-            self.u_try[(nh - 1) * p..].copy_from_slice(&self.warm[(nh - 1) * p..]);
-            let log_w = problem.log_cost_with(d, x0, &self.u_try, &mut self.xs_try);
-            if log_w < log_j || log_j.is_nan() {
+            let scale_w = Scale::new(self.warm_candidate(problem, d, x0, b));
+            let jt_w = problem.scaled_cost_cached(d, &self.xs_try, &self.u_try, scale_w, Some(&mut self.sc_try));
+            let log_w = scale_w.log_of(jt_w);
+            if log_w < log_j {
                 std::mem::swap(&mut self.u, &mut self.u_try);
                 std::mem::swap(&mut self.xs, &mut self.xs_try);
-                log_j = log_w;
+                std::mem::swap(&mut self.sc, &mut self.sc_try);
+                (scale, jt, log_j) = (scale_w, jt_w, log_w);
             }
         }
-        if log_j.is_nan() || log_j == f64::INFINITY {
+        if log_j == f64::INFINITY {
             // Predicted states overflow: no meaningful optimization possible.
             problem.deadbeat_rollout(d, x0, &mut self.u, &mut self.xs);
             self.has_warm = false;
@@ -236,12 +250,10 @@ impl FastSolver {
         }
         if log_j == f64::NEG_INFINITY {
             // J = 0: x0 = 0 and û = 0 is optimal.
-            return self.finish(problem, d, SolveStatus::Solved, 0);
+            return self.finish(SolveStatus::Solved, 0, 0.0, scale);
         }
 
-        let max_norm = |xs: &[f64]| (0..=nh).map(|i| norm(&xs[i * n..(i + 1) * n])).fold(0.0, f64::max);
-        let mut h = max_norm(&self.xs);
-        let mut jt = problem.scaled_cost_cached(d, &self.xs, &self.u, h, Some(&mut self.sc));
+        self.gains_valid = false;
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         let (mut prev_step, mut prev_full) = (f64::INFINITY, false);
@@ -251,13 +263,13 @@ impl FastSolver {
             // with wildly wrong estimates), re-center it so the objective,
             // its gradient and the tests below stay O(1)-scaled.
             let h_now = max_norm(&self.xs);
-            if (h_now - h).abs() > 1.0 {
-                h = h_now;
-                jt = problem.scaled_cost_cached(d, &self.xs, &self.u, h, Some(&mut self.sc));
+            if (h_now - scale.h).abs() > 1.0 {
+                scale = Scale::new(h_now);
+                jt = problem.scaled_cost_cached(d, &self.xs, &self.u, scale, Some(&mut self.sc));
                 prev_full = false;
             }
-            self.stage_derivatives(problem, d, h);
-            self.gradient(problem, d, h);
+            self.stage_derivatives(problem, d, scale);
+            self.gradient(problem, d, scale);
             let pg = self.u.iter().zip(&self.g).map(|(u, g)| (u - (u - g).clamp(-b, b)).abs()).fold(0.0, f64::max);
             if pg == 0.0 {
                 status = SolveStatus::Solved;
@@ -281,11 +293,13 @@ impl FastSolver {
             // cost-to-go loses definiteness — only for wild estimates, e.g.
             // rank-deficient B̂ with states ≫ 1 — retry with growing damping.
             let Some(&mu) =
-                [0.0, 1e-8, 1e-5, 1e-2, 1.0].iter().find(|&&mu| self.newton_direction(problem, d, h, b, mu))
+                [0.0, 1e-8, 1e-5, 1e-2, 1.0].iter().find(|&&mu| self.newton_direction(problem, d, scale, b, mu))
             else {
                 status = SolveStatus::NumericalError;
+                self.gains_valid = false;
                 break;
             };
+            self.gains_valid = true;
             // Only an undamped Newton step can certify convergence below.
             let mut newton = mu == 0.0;
             let mut slope: f64 = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
@@ -316,7 +330,7 @@ impl FastSolver {
                     *t = (u + alpha * d).clamp(-b, b);
                 }
                 problem.rollout(d, x0, &self.u_try, &mut self.xs_try);
-                let jt_try = problem.scaled_cost_cached(d, &self.xs_try, &self.u_try, h, Some(&mut self.sc_try));
+                let jt_try = problem.scaled_cost_cached(d, &self.xs_try, &self.u_try, scale, Some(&mut self.sc_try));
                 let pred: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
                 // At round-off level (judged on the full step only) the Armijo
                 // test is noise: accept a step that does not increase J.
@@ -346,7 +360,7 @@ impl FastSolver {
                         *t = (u + alpha_ext * dd).clamp(-b, b);
                     }
                     problem.rollout(d, x0, &self.u_ext, &mut self.xs_ext);
-                    let jt_ext = problem.scaled_cost_cached(d, &self.xs_ext, &self.u_ext, h, Some(&mut self.sc_ext));
+                    let jt_ext = problem.scaled_cost_cached(d, &self.xs_ext, &self.u_ext, scale, Some(&mut self.sc_ext));
                     if jt_ext.is_nan() || jt_ext >= jt_try {
                         break;
                     }
@@ -381,16 +395,19 @@ impl FastSolver {
             }
             (prev_step, prev_full) = (step, full_newton && same_active);
         }
-        self.finish(problem, d, status, iterations)
+        self.finish(status, iterations, jt, scale)
     }
 
-    fn finish<D: Dims>(&mut self, problem: &MpcProblem, d: D, status: SolveStatus, iterations: usize) -> MpcInfo {
-        // `xs` holds the rollout of `u` here: only the cost is re-evaluated,
-        // with the scale of the final trajectory.
-        let h = (0..=self.horizon).map(|i| norm(&self.xs[i * d.n()..(i + 1) * d.n()])).fold(0.0, f64::max);
-        let j = problem.scaled_cost(d, &self.xs, &self.u, h);
-        let log_value = if j > 0.0 { j.ln() + 2.0 * h } else { f64::NEG_INFINITY };
+    /// Stores the warm start and reports; `jt` is the scaled cost of `u`.
+    fn finish(&mut self, status: SolveStatus, iterations: usize, jt: f64, scale: Scale) -> MpcInfo {
+        let log_value = scale.log_of(jt);
         self.warm.copy_from_slice(&self.u);
+        self.warm_xs.copy_from_slice(&self.xs);
+        if self.gains_valid {
+            self.warm_gain.copy_from_slice(&self.kgain);
+        } else {
+            self.warm_gain.fill(0.0);
+        }
         self.has_warm = true;
         let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
             SolveStatus::ValueOverflow
@@ -400,18 +417,53 @@ impl FastSolver {
         MpcInfo { status, iterations, log_value }
     }
 
+    /// The warm start for `x0`, in `u_try` with its rollout in `xs_try`;
+    /// returns max_i |x̂_i|. It is the last solution shifted by one stage and
+    /// corrected to first order for where the new trajectory deviates from
+    /// the predicted one, with the feedback gains K_i of the last Newton step
+    /// (the sensitivity du_i/dx_i of the solution):
+    /// û'_i = clamp(û_j + K_j(x̂'_i − x̂_j)), j = min(i + 1, N − 1).
+    #[inline(always)]
+    fn warm_candidate<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> f64 {
+        let (n, p, nh) = (d.n(), d.p(), self.horizon);
+        let (u, xs) = (&mut self.u_try[..nh * p], &mut self.xs_try[..(nh + 1) * n]);
+        let (warm, warm_xs, gain) = (&self.warm[..nh * p], &self.warm_xs[..(nh + 1) * n], &self.warm_gain[..nh * p * n]);
+        let (abar, rbar) = (&problem.a_bar[..n * n], &problem.r_bar[..n * p]);
+        let dx = &mut self.dx[..n];
+        xs[..n].copy_from_slice(x0);
+        let mut r_max = norm(x0);
+        for i in 0..nh {
+            let j = (i + 1).min(nh - 1);
+            let (head, tail) = xs.split_at_mut((i + 1) * n);
+            let xi = &head[i * n..];
+            for ((e, x), r) in dx.iter_mut().zip(xi).zip(&warm_xs[j * n..(j + 1) * n]) {
+                *e = x - r;
+            }
+            let ui = &mut u[i * p..(i + 1) * p];
+            matvec(&gain[j * p * n..(j + 1) * p * n], p, n, dx, ui);
+            for (v, w) in ui.iter_mut().zip(&warm[j * p..(j + 1) * p]) {
+                *v = (*v + w).clamp(-b, b);
+            }
+            let next = &mut tail[..n];
+            matvec(abar, n, n, xi, next);
+            matvec_add(rbar, n, p, ui, next);
+            r_max = r_max.max(norm(next));
+        }
+        r_max
+    }
+
     /// Gradients q_i and Hessians W_i of e^{−2h}Qσ at x̂_1..x̂_N.
     #[inline(always)]
-    fn stage_derivatives<D: Dims>(&mut self, problem: &MpcProblem, d: D, h: f64) {
+    fn stage_derivatives<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale) {
         let n = d.n();
         let q = problem.cost().q();
-        let eh = (-h).exp();
         for i in 1..=self.horizon {
             let x = &self.xs[i * n..(i + 1) * n];
             // |x̂_i| and the scaled exponentials, from the last cost evaluation.
             let (r, a, bb) = (self.sc[3 * i], self.sc[3 * i + 1], self.sc[3 * i + 2]);
-            // c1 = e^{−2h} f'(r)/r, c2 = e^{−2h} f''(r), f = (e^r − 1)².
-            let c1 = if r > 1.0 { 2.0 * a * bb / r } else { 2.0 * expm1_over_r(r) * eh * bb };
+            // c1 = e^{−2h} f'(r)/r, c2 = e^{−2h} f''(r), f = (e^r − 1)²;
+            // (e^r − 1)/r → 1 as r → 0.
+            let c1 = if r > 0.0 { 2.0 * a * bb / r } else { 2.0 * scale.eh * bb };
             let c2 = 2.0 * bb * (bb + a);
             let qx = &mut self.qx[i * n..(i + 1) * n];
             for (o, xv) in qx.iter_mut().zip(x) {
@@ -429,10 +481,10 @@ impl FastSolver {
 
     /// ∇J̃(û) by the adjoint recursion.
     #[inline(always)]
-    fn gradient<D: Dims>(&mut self, problem: &MpcProblem, d: D, h: f64) {
+    fn gradient<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale) {
         let (n, p, nh) = (d.n(), d.p(), self.horizon);
-        let two_e = 2.0 * (-2.0 * h).exp();
-        let lam = &mut self.pv;
+        let two_e = 2.0 * scale.e2h;
+        let (lam, tmp) = (&mut self.pv[..n], &mut self.tmp_n[..n]);
         lam.copy_from_slice(&self.qx[nh * n..]);
         for i in (0..nh).rev() {
             let gi = &mut self.g[i * p..(i + 1) * p];
@@ -440,9 +492,9 @@ impl FastSolver {
             gi.iter_mut().for_each(|v| *v *= two_e);
             matvec_t_add(&problem.r_bar, n, p, lam, gi);
             if i > 0 {
-                self.tmp_n.copy_from_slice(&self.qx[i * n..(i + 1) * n]);
-                matvec_t_add(&problem.a_bar, n, n, lam, &mut self.tmp_n);
-                lam.copy_from_slice(&self.tmp_n);
+                tmp.copy_from_slice(&self.qx[i * n..(i + 1) * n]);
+                matvec_t_add(&problem.a_bar, n, n, lam, tmp);
+                lam.copy_from_slice(tmp);
             }
         }
     }
@@ -451,7 +503,7 @@ impl FastSolver {
     /// the active inputs held at their bounds. Returns false if a reduced
     /// Hessian is not positive definite even after regularization.
     #[inline(always)]
-    fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, h: f64, b: f64, damping: f64) -> bool {
+    fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, scale: Scale, b: f64, damping: f64) -> bool {
         let (n, p, nh) = (dims.n(), dims.p(), self.horizon);
         // Disjoint borrows of the workspace, so the optimizer can keep the
         // buffers' pointers in registers across the loops.
@@ -479,8 +531,17 @@ impl FastSolver {
             d: dir,
             ..
         } = self;
-        let two_e = 2.0 * (-2.0 * h).exp();
-        let (abar, rbar) = (&problem.a_bar, &problem.r_bar);
+        // Exact-length slices: with compile-time dimensions every index below
+        // is provably in bounds and the small loops unroll.
+        let (pm, pv, pa, pb, tmp_nn, tmp_n) =
+            (&mut pm[..n * n], &mut pv[..n], &mut pa[..n * n], &mut pb[..n * p], &mut tmp_nn[..n * n], &mut tmp_n[..n]);
+        let (huu, hux, hu, mred, rhs) =
+            (&mut huu[..p * p], &mut hux[..p * n], &mut hu[..p], &mut mred[..p * p], &mut rhs[..p * (n + 1)]);
+        let (mut dx, mut dx_next, idx) = (&mut dx[..n], &mut dx_next[..n], &mut idx[..p]);
+        let (w, qx, u, active) = (&w[..(nh + 1) * n * n], &qx[..(nh + 1) * n], &u[..nh * p], &active[..nh * p]);
+        let (kff_all, kgain, dir) = (&mut kff_all[..nh * p], &mut kgain[..nh * p * n], &mut dir[..nh * p]);
+        let (abar, rbar, r_w) = (&problem.a_bar[..n * n], &problem.r_bar[..n * p], &problem.r_w[..p * p]);
+        let two_e = 2.0 * scale.e2h;
         pm.copy_from_slice(&w[nh * n * n..]);
         pv.copy_from_slice(&qx[nh * n..]);
         for i in (0..nh).rev() {
@@ -489,11 +550,11 @@ impl FastSolver {
             mat_mat(pm, abar, n, n, n, pa);
             mat_mat(pm, rbar, n, n, p, pb);
             mat_t_mat(rbar, pb, n, p, p, huu);
-            for (hv, rv) in huu.iter_mut().zip(&problem.r_w) {
+            for (hv, rv) in huu.iter_mut().zip(r_w) {
                 *hv += two_e * rv;
             }
             mat_t_mat(rbar, pa, n, p, n, hux);
-            matvec(&problem.r_w, p, p, ui, hu);
+            matvec(r_w, p, p, ui, hu);
             hu.iter_mut().for_each(|v| *v *= two_e);
             matvec_t_add(rbar, n, p, pv, hu);
 
@@ -601,12 +662,12 @@ impl FastSolver {
                 tmp_n.copy_from_slice(&qx[i * n..(i + 1) * n]);
                 matvec_t_add(tmp_nn, n, n, dx_next, tmp_n);
                 // R_u K (p × n) into pb, then Kᵀ R_u K; R_u(û_i + k) into hu.
-                mat_mat(&problem.r_w, kg, p, p, n, pb);
+                mat_mat(r_w, kg, p, p, n, pb);
                 for v in pb.iter_mut() {
                     *v *= two_e;
                 }
                 for (j, h) in hu.iter_mut().enumerate() {
-                    let rrow = &problem.r_w[j * p..(j + 1) * p];
+                    let rrow = &r_w[j * p..(j + 1) * p];
                     *h = two_e * rrow.iter().zip(ui.iter().zip(kff.iter())).map(|(r, (u, k))| r * (u + k)).sum::<f64>();
                 }
                 matvec_t_add(kg, p, n, hu, tmp_n);
@@ -639,7 +700,7 @@ impl FastSolver {
             }
             matvec(abar, n, n, dx, dx_next);
             matvec_add(rbar, n, p, di, dx_next);
-            std::mem::swap(dx, dx_next);
+            std::mem::swap(&mut dx, &mut dx_next);
         }
         dir.iter().all(|v| v.is_finite())
     }

@@ -9,6 +9,39 @@ use crate::cost::{CostValue, MpcCost, scaled_exp};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm};
 use crate::error::{MpcError, Result};
 
+/// The scale e^{−2h} of the solver's objective e^{−2h}·J, with h ≈ max|x̂_i|
+/// so that the scaled objective is O(1) even when J overflows f64.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Scale {
+    /// h.
+    pub(crate) h: f64,
+    /// e^{−h}.
+    pub(crate) eh: f64,
+    /// e^{−2h} (= eh², so cost, gradient and Hessian use the same value).
+    pub(crate) e2h: f64,
+}
+
+impl Scale {
+    #[inline(always)]
+    pub(crate) fn new(h: f64) -> Self {
+        let eh = (-h).exp();
+        Self { h, eh, e2h: eh * eh }
+    }
+
+    /// ln J from the scaled cost e^{−2h}J: +∞ when the rollout overflowed
+    /// (h or the cost not finite), −∞ for J = 0.
+    #[inline(always)]
+    pub(crate) fn log_of(self, scaled: f64) -> f64 {
+        if !self.h.is_finite() || !scaled.is_finite() {
+            f64::INFINITY
+        } else if scaled > 0.0 {
+            scaled.ln() + 2.0 * self.h
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+}
+
 /// P_N(x, Â, B̂) of eq. `MPCProblem` (SPEC §4) without its initial state:
 ///
 /// ```text
@@ -160,8 +193,8 @@ impl MpcProblem {
     /// e^{−2h}·J(u) for a rolled-out trajectory: the objective scaled so that
     /// it is O(1) when h ≈ max|x̂_i|.
     #[inline(always)]
-    pub(crate) fn scaled_cost<D: Dims>(&self, d: D, xs: &[f64], u: &[f64], h: f64) -> f64 {
-        self.scaled_cost_cached(d, xs, u, h, None)
+    pub(crate) fn scaled_cost<D: Dims>(&self, d: D, xs: &[f64], u: &[f64], scale: Scale) -> f64 {
+        self.scaled_cost_cached(d, xs, u, scale, None)
     }
 
     /// [`scaled_cost`](Self::scaled_cost) that also stores, per stage i,
@@ -173,16 +206,16 @@ impl MpcProblem {
         d: D,
         xs: &[f64],
         u: &[f64],
-        h: f64,
+        scale: Scale,
         mut cache: Option<&mut [f64]>,
     ) -> f64 {
-        let (n, p) = (d.n(), d.p());
+        let (n, p, nh) = (d.n(), d.p(), self.horizon());
+        let (xs, u, r_w) = (&xs[..(nh + 1) * n], &u[..nh * p], &self.r_w[..p * p]);
         let q = self.cost.q();
-        let eh = (-h).exp();
         let mut state = 0.0;
-        for i in 0..=self.horizon() {
-            let r = norm(&xs[i * n..(i + 1) * n]);
-            let (a, b) = scaled_exp(r, h, eh);
+        for (i, x) in xs.chunks_exact(n).enumerate() {
+            let r = norm(x);
+            let (a, b) = scaled_exp(r, scale.h, scale.eh);
             if let Some(c) = cache.as_deref_mut() {
                 c[3 * i] = r;
                 c[3 * i + 1] = a;
@@ -191,25 +224,19 @@ impl MpcProblem {
             state += a * a;
         }
         let mut input = 0.0;
-        for i in 0..self.horizon() {
-            let ui = &u[i * p..(i + 1) * p];
-            for (j, uj) in ui.iter().enumerate() {
-                input += uj * self.r_w[j * p..(j + 1) * p].iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
+        for ui in u.chunks_exact(p) {
+            for (uj, row) in ui.iter().zip(r_w.chunks_exact(p)) {
+                input += uj * row.iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
             }
         }
-        q * state + eh * eh * input
+        q * state + scale.e2h * input
     }
 
     /// ln J(u) with the trajectory in `xs` (+∞ if the rollout overflows).
     #[inline(always)]
     pub(crate) fn log_cost_with<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
-        let h = self.rollout(d, x0, u, xs);
-        if !h.is_finite() {
-            // The predicted states overflow f64: the cost is +∞.
-            return f64::INFINITY;
-        }
-        let j = self.scaled_cost(d, xs, u, h);
-        if j > 0.0 { j.ln() + 2.0 * h } else { f64::NEG_INFINITY }
+        let scale = Scale::new(self.rollout(d, x0, u, xs));
+        scale.log_of(self.scaled_cost(d, xs, u, scale))
     }
 
     /// The cost J(u) = Σ ℓ(x̂_i, û_i) + ℓ_f(x̂_N) of an input sequence (N·κm,
