@@ -123,35 +123,41 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
         }
         let d = d.sqrt();
         a[j * n + j] = d;
+        let inv = 1.0 / d;
         for i in j + 1..n {
             let mut s = a[i * n + j];
             for k in 0..j {
                 s -= a[i * n + k] * a[j * n + k];
             }
-            a[i * n + j] = s / d;
+            a[i * n + j] = s * inv;
         }
     }
     true
 }
 
 /// Solves L Lᵀ x = b in place for `cols` right-hand sides stored as the
-/// columns of the row-major `n × cols` matrix `b`.
+/// columns of the row-major `n × cols` matrix `b`. Row by row, so there are
+/// 2n divisions whatever `cols` is (they dominate the latency for tiny n).
 #[inline(always)]
 pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64], cols: usize) {
-    for c in 0..cols {
-        for i in 0..n {
+    for i in 0..n {
+        let inv = 1.0 / l[i * n + i];
+        for c in 0..cols {
             let mut s = b[i * cols + c];
             for k in 0..i {
                 s -= l[i * n + k] * b[k * cols + c];
             }
-            b[i * cols + c] = s / l[i * n + i];
+            b[i * cols + c] = s * inv;
         }
-        for i in (0..n).rev() {
+    }
+    for i in (0..n).rev() {
+        let inv = 1.0 / l[i * n + i];
+        for c in 0..cols {
             let mut s = b[i * cols + c];
             for k in i + 1..n {
                 s -= l[k * n + i] * b[k * cols + c];
             }
-            b[i * cols + c] = s / l[i * n + i];
+            b[i * cols + c] = s * inv;
         }
     }
 }

@@ -262,7 +262,8 @@ impl FastSolver {
             // have moved far from the start (J dropped by many orders, as
             // with wildly wrong estimates), re-center it so the objective,
             // its gradient and the tests below stay O(1)-scaled.
-            let h_now = max_norm(&self.xs);
+            // |x̂_i| of the current iterate is cached in `sc`.
+            let h_now = self.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
             if (h_now - scale.h).abs() > 1.0 {
                 scale = Scale::new(h_now);
                 jt = problem.scaled_cost_cached(d, &self.xs, &self.u, scale, Some(&mut self.sc));
@@ -336,13 +337,13 @@ impl FastSolver {
                 // test is noise: accept a step that does not increase J.
                 let round_off = full && -pred <= 1e-15 * jt && jt_try <= jt * (1.0 + 1e-15);
                 if jt_try <= jt + 1e-4 * pred || round_off {
-                    accepted = Some((jt_try, round_off));
+                    accepted = Some((jt_try, round_off, pred));
                     break;
                 }
                 alpha *= 0.5;
                 full = false;
             }
-            let Some((mut jt_try, round_off)) = accepted else {
+            let Some((mut jt_try, round_off, pred)) = accepted else {
                 status = SolveStatus::Stalled;
                 break;
             };
@@ -352,8 +353,7 @@ impl FastSolver {
             // quadratic model (decrease/|pred| = ½ there, but 1 − e⁻¹ ≈ 0.63
             // for a pure exponential), extrapolate along the projection arc
             // while the cost keeps falling.
-            let pred_full: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
-            if full && jt - jt_try >= -0.6 * pred_full {
+            if full && jt - jt_try >= -0.6 * pred {
                 let mut alpha_ext = 2.0;
                 for _ in 0..30 {
                     for ((t, u), dd) in self.u_ext.iter_mut().zip(&self.u).zip(&self.d) {
