@@ -162,6 +162,51 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64], cols: usize) {
     }
 }
 
+/// Solves M X = B for an `f × f` symmetric positive definite M (row-major,
+/// overwritten) and the `cols` columns of the row-major `f × cols` matrix B
+/// (overwritten with X). Returns false if M is not (numerically) positive
+/// definite. Sizes 1 and 2 use the explicit inverse — one division and no
+/// square root, much shorter latency than a Cholesky factorization for the
+/// tiny systems of the Riccati step; larger sizes use [`cholesky`].
+#[inline(always)]
+pub(crate) fn spd_solve(m: &mut [f64], f: usize, b: &mut [f64], cols: usize) -> bool {
+    match f {
+        0 => true,
+        1 => {
+            let a = m[0];
+            if a <= 0.0 || !a.is_finite() {
+                return false;
+            }
+            let inv = 1.0 / a;
+            b[..cols].iter_mut().for_each(|v| *v *= inv);
+            true
+        }
+        2 => {
+            let (a, c, d) = (m[0], 0.5 * (m[1] + m[2]), m[3]);
+            let det = a * d - c * c;
+            // a > 0 and det > 0 is positive definiteness of a 2×2 matrix.
+            if a <= 0.0 || det <= 0.0 || !det.is_finite() {
+                return false;
+            }
+            let inv = 1.0 / det;
+            let (b0, b1) = b[..2 * cols].split_at_mut(cols);
+            for (x0, x1) in b0.iter_mut().zip(b1.iter_mut()) {
+                let (r0, r1) = (*x0, *x1);
+                *x0 = (d * r0 - c * r1) * inv;
+                *x1 = (a * r1 - c * r0) * inv;
+            }
+            true
+        }
+        _ => {
+            if !cholesky(m, f) {
+                return false;
+            }
+            cholesky_solve(m, f, b, cols);
+            true
+        }
+    }
+}
+
 /// Euclidean norm (the states the solver sees are finite; squares of
 /// |x| ≤ 1e150 do not overflow, and larger states overflow σ long before).
 #[inline(always)]
@@ -188,6 +233,35 @@ mod tests {
         }
         let mut not_pd = [1.0, 2.0, 2.0, 1.0];
         assert!(!cholesky(&mut not_pd, 2));
+    }
+
+    #[test]
+    fn spd_solve_agrees_with_cholesky_for_every_size_and_rejects_indefinite() {
+        // M = G Gᵀ + I for a fixed G, sizes 1..=4, two right-hand sides.
+        for f in 1..=4 {
+            let g: Vec<f64> = (0..f * f).map(|k| ((k * 7 % 11) as f64 - 5.0) / 4.0).collect();
+            let mut m = vec![0.0; f * f];
+            mat_mat(&g, &g.iter().enumerate().map(|(k, _)| g[(k % f) * f + k / f]).collect::<Vec<_>>(), f, f, f, &mut m);
+            (0..f).for_each(|i| m[i * f + i] += 1.0);
+            let rhs: Vec<f64> = (0..2 * f).map(|k| k as f64 - 1.5).collect();
+            let (mut m1, mut x1) = (m.clone(), rhs.clone());
+            assert!(spd_solve(&mut m1, f, &mut x1, 2));
+            // Residual M X − B, column by column.
+            for c in 0..2 {
+                for i in 0..f {
+                    let r: f64 = (0..f).map(|k| m[i * f + k] * x1[k * 2 + c]).sum::<f64>() - rhs[i * 2 + c];
+                    assert!(r.abs() < 1e-12, "f = {f}: residual {r}");
+                }
+            }
+        }
+        for f in 1..=3 {
+            let mut m = vec![0.0; f * f];
+            (0..f).for_each(|i| m[i * f + i] = if i == f - 1 { -1.0 } else { 2.0 });
+            let mut b = vec![1.0; f];
+            assert!(!spd_solve(&mut m, f, &mut b, 1), "f = {f}: indefinite accepted");
+        }
+        let mut singular = [1.0, 1.0, 1.0, 1.0];
+        assert!(!spd_solve(&mut singular, 2, &mut [1.0, 1.0], 1));
     }
 
     #[test]

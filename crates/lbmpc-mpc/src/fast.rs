@@ -24,7 +24,7 @@
 //! shifted previous solution. Since every accepted step decreases J, the
 //! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
 
-use crate::dense::{Dims, Fixed, cholesky, cholesky_solve, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm};
+use crate::dense::{Dims, Fixed, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm, spd_solve};
 use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
@@ -570,10 +570,9 @@ impl FastSolver {
                 }
                 mred[..p * p].copy_from_slice(&huu[..p * p]);
                 damp(&mut mred[..p * p], p, damping);
-                if !cholesky(&mut mred[..p * p], p) {
+                if !spd_solve(&mut mred[..p * p], p, &mut rhs[..p * cols], cols) {
                     return false;
                 }
-                cholesky_solve(&mred[..p * p], p, &mut rhs[..p * cols], cols);
                 for j in 0..p {
                     for c in 0..n {
                         kg[j * n + c] = -rhs[j * cols + c];
@@ -602,10 +601,9 @@ impl FastSolver {
                     rhs[l * cols + n] = hu[j] + coupling;
                 }
                 damp(&mut mred[..f * f], f, damping);
-                if !cholesky(&mut mred[..f * f], f) {
+                if !spd_solve(&mut mred[..f * f], f, &mut rhs[..f * cols], cols) {
                     return false;
                 }
-                cholesky_solve(&mred[..f * f], f, &mut rhs[..f * cols], cols);
                 kg.fill(0.0);
                 for (l, &j) in idx[..f].iter().enumerate() {
                     for c in 0..n {
