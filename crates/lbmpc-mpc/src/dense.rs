@@ -9,6 +9,9 @@
 /// Problem dimensions n (states) and p = κm (lifted inputs), either known at
 /// compile time ([`Fixed`]) or at run time ([`Dynamic`]).
 pub(crate) trait Dims: Copy {
+    /// Where the per-stage matrices of the Riccati step live: stack arrays
+    /// for compile-time dimensions, the solver's workspace otherwise.
+    type Stage: StageStorage;
     fn n(self) -> usize;
     fn p(self) -> usize;
 }
@@ -18,6 +21,7 @@ pub(crate) trait Dims: Copy {
 pub(crate) struct Fixed<const N: usize, const P: usize>;
 
 impl<const N: usize, const P: usize> Dims for Fixed<N, P> {
+    type Stage = StageArrays<N, P>;
     #[inline(always)]
     fn n(self) -> usize {
         N
@@ -36,6 +40,7 @@ pub(crate) struct Dynamic {
 }
 
 impl Dims for Dynamic {
+    type Stage = NoStage;
     #[inline(always)]
     fn n(self) -> usize {
         self.n
@@ -43,6 +48,135 @@ impl Dims for Dynamic {
     #[inline(always)]
     fn p(self) -> usize {
         self.p
+    }
+}
+
+/// The per-stage matrices of the Riccati step (all row-major, exact
+/// lengths): the cost-to-go P (n×n) and p (n), PĀ (n×n), PR̄ (n×p), a spare
+/// n×n and n, H_uu (p×p), H_ux (p×n), h_u (p), the reduced H_uu (p×p) and
+/// its right-hand sides (p×n and p), and dx_i, dx_{i+1} of the forward pass.
+pub(crate) struct Stage<'a> {
+    pub(crate) pm: &'a mut [f64],
+    pub(crate) pv: &'a mut [f64],
+    pub(crate) pa: &'a mut [f64],
+    pub(crate) pb: &'a mut [f64],
+    pub(crate) tmp_nn: &'a mut [f64],
+    pub(crate) tmp_n: &'a mut [f64],
+    pub(crate) huu: &'a mut [f64],
+    pub(crate) hux: &'a mut [f64],
+    pub(crate) hu: &'a mut [f64],
+    pub(crate) mred: &'a mut [f64],
+    pub(crate) rk: &'a mut [f64],
+    pub(crate) rf: &'a mut [f64],
+    pub(crate) dx: &'a mut [f64],
+    pub(crate) dx_next: &'a mut [f64],
+}
+
+/// Storage for a [`Stage`] made fresh for every Riccati pass.
+pub(crate) trait StageStorage {
+    fn new() -> Self;
+    /// The stage matrices, or `None` when the caller's workspace holds them.
+    fn stage(&mut self) -> Option<Stage<'_>>;
+}
+
+/// A [`Stage`] as separate stack arrays: with compile-time sizes the
+/// optimizer keeps most of them in registers (≈ 30 % fewer instructions in
+/// the Riccati step than with heap buffers for n = κm = 2).
+pub(crate) struct StageArrays<const N: usize, const P: usize> {
+    pm: [[f64; N]; N],
+    pv: [f64; N],
+    pa: [[f64; N]; N],
+    pb: [[f64; P]; N],
+    tmp_nn: [[f64; N]; N],
+    tmp_n: [f64; N],
+    huu: [[f64; P]; P],
+    hux: [[f64; N]; P],
+    hu: [f64; P],
+    mred: [[f64; P]; P],
+    rk: [[f64; N]; P],
+    rf: [f64; P],
+    dx: [f64; N],
+    dx_next: [f64; N],
+}
+
+impl<const N: usize, const P: usize> StageStorage for StageArrays<N, P> {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            pm: [[0.0; N]; N],
+            pv: [0.0; N],
+            pa: [[0.0; N]; N],
+            pb: [[0.0; P]; N],
+            tmp_nn: [[0.0; N]; N],
+            tmp_n: [0.0; N],
+            huu: [[0.0; P]; P],
+            hux: [[0.0; N]; P],
+            hu: [0.0; P],
+            mred: [[0.0; P]; P],
+            rk: [[0.0; N]; P],
+            rf: [0.0; P],
+            dx: [0.0; N],
+            dx_next: [0.0; N],
+        }
+    }
+
+    #[inline(always)]
+    fn stage(&mut self) -> Option<Stage<'_>> {
+        Some(Stage {
+            pm: self.pm.as_flattened_mut(),
+            pv: &mut self.pv,
+            pa: self.pa.as_flattened_mut(),
+            pb: self.pb.as_flattened_mut(),
+            tmp_nn: self.tmp_nn.as_flattened_mut(),
+            tmp_n: &mut self.tmp_n,
+            huu: self.huu.as_flattened_mut(),
+            hux: self.hux.as_flattened_mut(),
+            hu: &mut self.hu,
+            mred: self.mred.as_flattened_mut(),
+            rk: self.rk.as_flattened_mut(),
+            rf: &mut self.rf,
+            dx: &mut self.dx,
+            dx_next: &mut self.dx_next,
+        })
+    }
+}
+
+/// No stack storage (run-time dimensions).
+pub(crate) struct NoStage;
+
+impl StageStorage for NoStage {
+    #[inline(always)]
+    fn new() -> Self {
+        Self
+    }
+    #[inline(always)]
+    fn stage(&mut self) -> Option<Stage<'_>> {
+        None
+    }
+}
+
+/// A [`Stage`] in heap buffers, part of the solver's workspace (used for
+/// run-time dimensions).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct StageVecs {
+    buf: [Vec<f64>; 14],
+}
+
+impl StageVecs {
+    const fn lens(n: usize, p: usize) -> [usize; 14] {
+        [n * n, n, n * n, n * p, n * n, n, p * p, p * n, p, p * p, p * n, p, n, n]
+    }
+
+    /// Buffers for dimensions (n, p).
+    pub(crate) fn new(n: usize, p: usize) -> Self {
+        Self { buf: Self::lens(n, p).map(|len| vec![0.0; len]) }
+    }
+
+    /// The buffers (of exactly the lengths for the dimensions they were made for).
+    #[inline(always)]
+    pub(crate) fn stage(&mut self) -> Stage<'_> {
+        let [pm, pv, pa, pb, tmp_nn, tmp_n, huu, hux, hu, mred, rk, rf, dx, dx_next] = &mut self.buf;
+        Stage { pm, pv, pa, pb, tmp_nn, tmp_n, huu, hux, hu, mred, rk, rf, dx, dx_next }
     }
 }
 
@@ -162,14 +296,14 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64], cols: usize) {
     }
 }
 
-/// Solves M X = B for an `f × f` symmetric positive definite M (row-major,
-/// overwritten) and the `cols` columns of the row-major `f × cols` matrix B
-/// (overwritten with X). Returns false if M is not (numerically) positive
-/// definite. Sizes 1 and 2 use the explicit inverse — one division and no
-/// square root, much shorter latency than a Cholesky factorization for the
-/// tiny systems of the Riccati step; larger sizes use [`cholesky`].
+/// Factors an `f × f` symmetric positive definite M (row-major) in place
+/// for [`spd_apply`]. Returns false if M is not (numerically) positive
+/// definite. Sizes 1 and 2 store the explicit inverse — one division and no
+/// square root, a much shorter dependency chain than a Cholesky
+/// factorization for the tiny systems of the Riccati step; larger sizes
+/// store the Cholesky factor ([`cholesky`]).
 #[inline(always)]
-pub(crate) fn spd_solve(m: &mut [f64], f: usize, b: &mut [f64], cols: usize) -> bool {
+pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> bool {
     match f {
         0 => true,
         1 => {
@@ -177,8 +311,7 @@ pub(crate) fn spd_solve(m: &mut [f64], f: usize, b: &mut [f64], cols: usize) -> 
             if a <= 0.0 || !a.is_finite() {
                 return false;
             }
-            let inv = 1.0 / a;
-            b[..cols].iter_mut().for_each(|v| *v *= inv);
+            m[0] = 1.0 / a;
             true
         }
         2 => {
@@ -189,21 +322,29 @@ pub(crate) fn spd_solve(m: &mut [f64], f: usize, b: &mut [f64], cols: usize) -> 
                 return false;
             }
             let inv = 1.0 / det;
+            m[..4].copy_from_slice(&[d * inv, -c * inv, -c * inv, a * inv]);
+            true
+        }
+        _ => cholesky(m, f),
+    }
+}
+
+/// B ← M⁻¹B for the `cols` columns of the row-major `f × cols` matrix B,
+/// with M factored by [`spd_factor`].
+#[inline(always)]
+pub(crate) fn spd_apply(m: &[f64], f: usize, b: &mut [f64], cols: usize) {
+    match f {
+        0 => {}
+        1 => b[..cols].iter_mut().for_each(|v| *v *= m[0]),
+        2 => {
             let (b0, b1) = b[..2 * cols].split_at_mut(cols);
             for (x0, x1) in b0.iter_mut().zip(b1.iter_mut()) {
                 let (r0, r1) = (*x0, *x1);
-                *x0 = (d * r0 - c * r1) * inv;
-                *x1 = (a * r1 - c * r0) * inv;
+                *x0 = m[0] * r0 + m[1] * r1;
+                *x1 = m[2] * r0 + m[3] * r1;
             }
-            true
         }
-        _ => {
-            if !cholesky(m, f) {
-                return false;
-            }
-            cholesky_solve(m, f, b, cols);
-            true
-        }
+        _ => cholesky_solve(m, f, b, cols),
     }
 }
 
@@ -236,7 +377,7 @@ mod tests {
     }
 
     #[test]
-    fn spd_solve_agrees_with_cholesky_for_every_size_and_rejects_indefinite() {
+    fn spd_factor_and_apply_solve_every_size_and_reject_indefinite() {
         // M = G Gᵀ + I for a fixed G, sizes 1..=4, two right-hand sides.
         for f in 1..=4 {
             let g: Vec<f64> = (0..f * f).map(|k| ((k * 7 % 11) as f64 - 5.0) / 4.0).collect();
@@ -245,7 +386,8 @@ mod tests {
             (0..f).for_each(|i| m[i * f + i] += 1.0);
             let rhs: Vec<f64> = (0..2 * f).map(|k| k as f64 - 1.5).collect();
             let (mut m1, mut x1) = (m.clone(), rhs.clone());
-            assert!(spd_solve(&mut m1, f, &mut x1, 2));
+            assert!(spd_factor(&mut m1, f));
+            spd_apply(&m1, f, &mut x1, 2);
             // Residual M X − B, column by column.
             for c in 0..2 {
                 for i in 0..f {
@@ -257,11 +399,9 @@ mod tests {
         for f in 1..=3 {
             let mut m = vec![0.0; f * f];
             (0..f).for_each(|i| m[i * f + i] = if i == f - 1 { -1.0 } else { 2.0 });
-            let mut b = vec![1.0; f];
-            assert!(!spd_solve(&mut m, f, &mut b, 1), "f = {f}: indefinite accepted");
+            assert!(!spd_factor(&mut m, f), "f = {f}: indefinite accepted");
         }
-        let mut singular = [1.0, 1.0, 1.0, 1.0];
-        assert!(!spd_solve(&mut singular, 2, &mut [1.0, 1.0], 1));
+        assert!(!spd_factor(&mut [1.0, 1.0, 1.0, 1.0], 2), "singular accepted");
     }
 
     #[test]

@@ -24,7 +24,10 @@
 //! shifted previous solution. Since every accepted step decreases J, the
 //! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
 
-use crate::dense::{Dims, Fixed, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm, spd_solve};
+use crate::dense::{
+    Dims, Fixed, Stage, StageStorage, StageVecs, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm, spd_apply,
+    spd_factor,
+};
 use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
@@ -116,19 +119,12 @@ pub struct FastSolver {
     kff: Vec<f64>,
     active: Vec<i8>,
     idx: Vec<usize>,
-    pm: Vec<f64>,
-    pv: Vec<f64>,
-    pa: Vec<f64>,
-    pb: Vec<f64>,
-    tmp_nn: Vec<f64>,
-    tmp_n: Vec<f64>,
-    huu: Vec<f64>,
-    hux: Vec<f64>,
-    hu: Vec<f64>,
-    mred: Vec<f64>,
-    rhs: Vec<f64>,
-    dx: Vec<f64>,
-    dx_next: Vec<f64>,
+    /// The Riccati step's per-stage matrices for run-time dimensions (the
+    /// monomorphized sizes keep them on the stack).
+    stage: StageVecs,
+    /// Two n-vectors for the adjoint recursion and the warm start.
+    vec_n: Vec<f64>,
+    vec_n2: Vec<f64>,
     /// The last solution û, its trajectory and the feedback gains of its
     /// last Newton step, for the next warm start.
     warm: Vec<f64>,
@@ -181,19 +177,9 @@ impl FastSolver {
         self.kff = z(nh * p);
         self.active = vec![0; nh * p];
         self.idx = vec![0; p];
-        self.pm = z(n * n);
-        self.pv = z(n);
-        self.pa = z(n * n);
-        self.pb = z(n * p);
-        self.tmp_nn = z(n * n);
-        self.tmp_n = z(n);
-        self.huu = z(p * p);
-        self.hux = z(p * n);
-        self.hu = z(p);
-        self.mred = z(p * p);
-        self.rhs = z(p * (n + 1));
-        self.dx = z(n);
-        self.dx_next = z(n);
+        self.stage = StageVecs::new(n, p);
+        self.vec_n = z(n);
+        self.vec_n2 = z(n);
         self.warm = z(nh * p);
         self.warm_xs = z((nh + 1) * n);
         self.warm_gain = z(nh * p * n);
@@ -429,7 +415,7 @@ impl FastSolver {
         let (u, xs) = (&mut self.u_try[..nh * p], &mut self.xs_try[..(nh + 1) * n]);
         let (warm, warm_xs, gain) = (&self.warm[..nh * p], &self.warm_xs[..(nh + 1) * n], &self.warm_gain[..nh * p * n]);
         let (abar, rbar) = (&problem.a_bar[..n * n], &problem.r_bar[..n * p]);
-        let dx = &mut self.dx[..n];
+        let dx = &mut self.vec_n[..n];
         xs[..n].copy_from_slice(x0);
         let mut r_max = norm(x0);
         for i in 0..nh {
@@ -484,7 +470,7 @@ impl FastSolver {
     fn gradient<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale) {
         let (n, p, nh) = (d.n(), d.p(), self.horizon);
         let two_e = 2.0 * scale.e2h;
-        let (lam, tmp) = (&mut self.pv[..n], &mut self.tmp_n[..n]);
+        let (lam, tmp) = (&mut self.vec_n[..n], &mut self.vec_n2[..n]);
         lam.copy_from_slice(&self.qx[nh * n..]);
         for i in (0..nh).rev() {
             let gi = &mut self.g[i * p..(i + 1) * p];
@@ -505,39 +491,15 @@ impl FastSolver {
     #[inline(always)]
     fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, scale: Scale, b: f64, damping: f64) -> bool {
         let (n, p, nh) = (dims.n(), dims.p(), self.horizon);
-        // Disjoint borrows of the workspace, so the optimizer can keep the
-        // buffers' pointers in registers across the loops.
-        let Self {
-            pm,
-            pv,
-            pa,
-            pb,
-            huu,
-            hux,
-            hu,
-            kff: kff_all,
-            kgain,
-            idx,
-            mred,
-            rhs,
-            tmp_nn,
-            tmp_n,
-            w,
-            qx,
-            u,
-            active,
-            dx,
-            dx_next,
-            d: dir,
-            ..
-        } = self;
-        // Exact-length slices: with compile-time dimensions every index below
-        // is provably in bounds and the small loops unroll.
-        let (pm, pv, pa, pb, tmp_nn, tmp_n) =
-            (&mut pm[..n * n], &mut pv[..n], &mut pa[..n * n], &mut pb[..n * p], &mut tmp_nn[..n * n], &mut tmp_n[..n]);
-        let (huu, hux, hu, mred, rhs) =
-            (&mut huu[..p * p], &mut hux[..p * n], &mut hu[..p], &mut mred[..p * p], &mut rhs[..p * (n + 1)]);
-        let (mut dx, mut dx_next, idx) = (&mut dx[..n], &mut dx_next[..n], &mut idx[..p]);
+        // The per-stage matrices: on the stack for compile-time dimensions,
+        // in the workspace otherwise.
+        let mut arrays = D::Stage::new();
+        let Self { stage, kff: kff_all, kgain, idx, w, qx, u, active, d: dir, .. } = self;
+        let Stage { pm, pv, pa, pb, tmp_nn, tmp_n, huu, hux, hu, mred, rk, rf, mut dx, mut dx_next } = match arrays.stage() {
+            Some(on_stack) => on_stack,
+            None => stage.stage(),
+        };
+        let idx = &mut idx[..p];
         let (w, qx, u, active) = (&w[..(nh + 1) * n * n], &qx[..(nh + 1) * n], &u[..nh * p], &active[..nh * p]);
         let (kff_all, kgain, dir) = (&mut kff_all[..nh * p], &mut kgain[..nh * p * n], &mut dir[..nh * p]);
         let (abar, rbar, r_w) = (&problem.a_bar[..n * n], &problem.r_bar[..n * p], &problem.r_w[..p * p]);
@@ -560,25 +522,20 @@ impl FastSolver {
 
             let kff = &mut kff_all[i * p..(i + 1) * p];
             let kg = &mut kgain[i * p * n..(i + 1) * p * n];
-            let cols = n + 1;
             if act.iter().all(|&a| a == 0) {
-                // All inputs free (the common case): factor Huu directly; with
-                // compile-time p the whole block unrolls.
-                for j in 0..p {
-                    rhs[j * cols..j * cols + n].copy_from_slice(&hux[j * n..(j + 1) * n]);
-                    rhs[j * cols + n] = hu[j];
-                }
-                mred[..p * p].copy_from_slice(&huu[..p * p]);
-                damp(&mut mred[..p * p], p, damping);
-                if !spd_solve(&mut mred[..p * p], p, &mut rhs[..p * cols], cols) {
+                // All inputs free (the common case):
+                // K = −H_uu⁻¹H_ux, k = −H_uu⁻¹h_u; with compile-time p the
+                // whole block unrolls.
+                mred.copy_from_slice(huu);
+                damp(mred, p, damping);
+                if !spd_factor(mred, p) {
                     return false;
                 }
-                for j in 0..p {
-                    for c in 0..n {
-                        kg[j * n + c] = -rhs[j * cols + c];
-                    }
-                    kff[j] = -rhs[j * cols + n];
-                }
+                kg.copy_from_slice(hux);
+                spd_apply(mred, p, kg, n);
+                kff.copy_from_slice(hu);
+                spd_apply(mred, p, kff, 1);
+                kg.iter_mut().chain(kff.iter_mut()).for_each(|v| *v = -*v);
             } else {
                 // Fixed moves of the active inputs onto their bounds.
                 let mut f = 0;
@@ -592,24 +549,27 @@ impl FastSolver {
                         s => f64::from(s) * b - ui[j],
                     };
                 }
+                // The free inputs' reduced system.
                 for (l, &j) in idx[..f].iter().enumerate() {
                     for (l2, &j2) in idx[..f].iter().enumerate() {
                         mred[l * f + l2] = huu[j * p + j2];
                     }
-                    rhs[l * cols..l * cols + n].copy_from_slice(&hux[j * n..(j + 1) * n]);
+                    rk[l * n..(l + 1) * n].copy_from_slice(&hux[j * n..(j + 1) * n]);
                     let coupling: f64 = (0..p).filter(|&a| act[a] != 0).map(|a| huu[j * p + a] * kff[a]).sum();
-                    rhs[l * cols + n] = hu[j] + coupling;
+                    rf[l] = hu[j] + coupling;
                 }
                 damp(&mut mred[..f * f], f, damping);
-                if !spd_solve(&mut mred[..f * f], f, &mut rhs[..f * cols], cols) {
+                if !spd_factor(&mut mred[..f * f], f) {
                     return false;
                 }
+                spd_apply(&mred[..f * f], f, &mut rk[..f * n], n);
+                spd_apply(&mred[..f * f], f, &mut rf[..f], 1);
                 kg.fill(0.0);
                 for (l, &j) in idx[..f].iter().enumerate() {
                     for c in 0..n {
-                        kg[j * n + c] = -rhs[l * cols + c];
+                        kg[j * n + c] = -rk[l * n + c];
                     }
-                    kff[j] = -rhs[l * cols + n];
+                    kff[j] = -rf[l];
                 }
             }
             if i == 0 {
