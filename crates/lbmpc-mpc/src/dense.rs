@@ -296,47 +296,59 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64], cols: usize) {
     }
 }
 
+/// How [`spd_factor`] left M.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) enum SpdFactor {
+    /// M holds M⁻¹.
+    Inverse,
+    /// The lower triangle holds the Cholesky factor L.
+    Cholesky,
+}
+
 /// Factors an `f × f` symmetric positive definite M (row-major) in place
-/// for [`spd_apply`]. Returns false if M is not (numerically) positive
-/// definite. Sizes 1 and 2 store the explicit inverse — one division and no
-/// square root, a much shorter dependency chain than a Cholesky
-/// factorization for the tiny systems of the Riccati step; larger sizes
-/// store the Cholesky factor ([`cholesky`]).
+/// for [`spd_apply`]; `None` if M is not (numerically) positive definite.
+/// Sizes 1 and 2 store the explicit inverse — one division and no square
+/// root, a much shorter dependency chain than a Cholesky factorization for
+/// the tiny systems of the Riccati step. A 2×2 whose determinant leaves the
+/// normal range of f64 (entries ≲ 1e-154, as in the far tail of a horizon at
+/// |x| ≈ 1000) goes to [`cholesky`], which works on square roots and
+/// handles such scales; so does every larger size.
 #[inline(always)]
-pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> bool {
+pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> Option<SpdFactor> {
     match f {
-        0 => true,
+        0 => Some(SpdFactor::Inverse),
         1 => {
             let a = m[0];
             if a <= 0.0 || !a.is_finite() {
-                return false;
+                return None;
             }
             m[0] = 1.0 / a;
-            true
+            Some(SpdFactor::Inverse)
         }
         2 => {
             let (a, c, d) = (m[0], 0.5 * (m[1] + m[2]), m[3]);
             let det = a * d - c * c;
             // a > 0 and det > 0 is positive definiteness of a 2×2 matrix.
-            if a <= 0.0 || det <= 0.0 || !det.is_finite() {
-                return false;
+            if a > 0.0 && det >= f64::MIN_POSITIVE && det.is_finite() {
+                let inv = 1.0 / det;
+                m[..4].copy_from_slice(&[d * inv, -c * inv, -c * inv, a * inv]);
+                Some(SpdFactor::Inverse)
+            } else {
+                cholesky(m, 2).then_some(SpdFactor::Cholesky)
             }
-            let inv = 1.0 / det;
-            m[..4].copy_from_slice(&[d * inv, -c * inv, -c * inv, a * inv]);
-            true
         }
-        _ => cholesky(m, f),
+        _ => cholesky(m, f).then_some(SpdFactor::Cholesky),
     }
 }
 
 /// B ← M⁻¹B for the `cols` columns of the row-major `f × cols` matrix B,
 /// with M factored by [`spd_factor`].
 #[inline(always)]
-pub(crate) fn spd_apply(m: &[f64], f: usize, b: &mut [f64], cols: usize) {
-    match f {
-        0 => {}
-        1 => b[..cols].iter_mut().for_each(|v| *v *= m[0]),
-        2 => {
+pub(crate) fn spd_apply(m: &[f64], f: usize, factor: SpdFactor, b: &mut [f64], cols: usize) {
+    match (f, factor) {
+        (0, _) => {}
+        (1, SpdFactor::Inverse) => b[..cols].iter_mut().for_each(|v| *v *= m[0]),
+        (2, SpdFactor::Inverse) => {
             let (b0, b1) = b[..2 * cols].split_at_mut(cols);
             for (x0, x1) in b0.iter_mut().zip(b1.iter_mut()) {
                 let (r0, r1) = (*x0, *x1);
@@ -382,12 +394,19 @@ mod tests {
         for f in 1..=4 {
             let g: Vec<f64> = (0..f * f).map(|k| ((k * 7 % 11) as f64 - 5.0) / 4.0).collect();
             let mut m = vec![0.0; f * f];
-            mat_mat(&g, &g.iter().enumerate().map(|(k, _)| g[(k % f) * f + k / f]).collect::<Vec<_>>(), f, f, f, &mut m);
+            mat_mat(
+                &g,
+                &g.iter().enumerate().map(|(k, _)| g[(k % f) * f + k / f]).collect::<Vec<_>>(),
+                f,
+                f,
+                f,
+                &mut m,
+            );
             (0..f).for_each(|i| m[i * f + i] += 1.0);
             let rhs: Vec<f64> = (0..2 * f).map(|k| k as f64 - 1.5).collect();
             let (mut m1, mut x1) = (m.clone(), rhs.clone());
-            assert!(spd_factor(&mut m1, f));
-            spd_apply(&m1, f, &mut x1, 2);
+            let factor = spd_factor(&mut m1, f).unwrap();
+            spd_apply(&m1, f, factor, &mut x1, 2);
             // Residual M X − B, column by column.
             for c in 0..2 {
                 for i in 0..f {
@@ -399,9 +418,20 @@ mod tests {
         for f in 1..=3 {
             let mut m = vec![0.0; f * f];
             (0..f).for_each(|i| m[i * f + i] = if i == f - 1 { -1.0 } else { 2.0 });
-            assert!(!spd_factor(&mut m, f), "f = {f}: indefinite accepted");
+            assert!(spd_factor(&mut m, f).is_none(), "f = {f}: indefinite accepted");
         }
-        assert!(!spd_factor(&mut [1.0, 1.0, 1.0, 1.0], 2), "singular accepted");
+        assert!(spd_factor(&mut [1.0, 1.0, 1.0, 1.0], 2).is_none(), "singular accepted");
+        // A 2×2 at the scale 1e-200: the determinant underflows, Cholesky
+        // takes over (the regression of the |x| = 1000 property-test case).
+        let tiny = [1.2e-200, -3.7e-200, -3.7e-200, 1.17e-199];
+        let (mut m, mut x) = (tiny, [1.0e-200, 2.0e-200]);
+        let factor = spd_factor(&mut m, 2).unwrap();
+        assert_eq!(factor, SpdFactor::Cholesky);
+        spd_apply(&m, 2, factor, &mut x, 1);
+        for i in 0..2 {
+            let r = tiny[2 * i] * x[0] + tiny[2 * i + 1] * x[1] - [1.0e-200, 2.0e-200][i];
+            assert!(r.abs() < 1e-12 * 1e-200, "residual {r}");
+        }
     }
 
     #[test]

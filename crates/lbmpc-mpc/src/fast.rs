@@ -7,7 +7,8 @@
 //! 1. rolls the model out and forms the stage gradients/Hessians of Qσ,
 //!    W_i = Q[c₁I + (c₂ − c₁)x̂x̂ᵀ/|x̂|²] with c₁ = f'(r)/r, c₂ = f''(r),
 //!    f(r) = (e^r − 1)²;
-//! 2. finds the ε-active set (Bertsekas' projected Newton): inputs at or
+//! 2. finds the ε-active set (Bertsekas' projected Newton, ε the larger of
+//!    the projected gradient and the last Newton step): inputs at or
 //!    within ε of a bound whose gradient pushes outward are moved onto that
 //!    bound and held there;
 //! 3. computes the Newton step on the free inputs by a backward Riccati
@@ -243,6 +244,10 @@ impl FastSolver {
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         let (mut prev_step, mut prev_full) = (f64::INFINITY, false);
+        let mut last_dir = 0.0; // ‖d‖∞ of the last Newton direction
+        // The relative rounding error of a cost evaluation, a sum of N + 1
+        // stage terms.
+        let noise = 4.0 * f64::EPSILON * (nh + 1) as f64;
         while iterations < self.settings.max_iter {
             // The scale e^{−2h} is fixed within an iteration. If the iterates
             // have moved far from the start (J dropped by many orders, as
@@ -258,47 +263,59 @@ impl FastSolver {
             self.stage_derivatives(problem, d, scale);
             self.gradient(problem, d, scale);
             let pg = self.u.iter().zip(&self.g).map(|(u, g)| (u - (u - g).clamp(-b, b)).abs()).fold(0.0, f64::max);
-            if pg == 0.0 {
+            // The Frank–Wolfe gap bounds the suboptimality of a convex J on
+            // the box: J(û) − J* ≤ max_v gᵀ(û − v) = Σ_j (g_j û_j + b|g_j|).
+            // At round-off level the value is optimal to f64 precision —
+            // also where some inputs are not determined in f64 (at
+            // |x| ≳ 372 e^{−2h}R underflows, and inputs that only move a
+            // negligible tail state leave J unchanged), where Newton steps
+            // would only shuffle them.
+            let gap: f64 = self.u.iter().zip(&self.g).map(|(u, g)| g * u + b * g.abs()).sum();
+            if gap <= 1e-15 * jt {
                 status = SolveStatus::Solved;
                 break;
             }
-            let eps = pg.min(1e-3 * b);
-            let mut same_active = true;
-            for ((a, u), g) in self.active.iter_mut().zip(&self.u).zip(&self.g) {
-                let old = *a;
-                *a = if *u <= -b + eps && *g > 0.0 {
-                    -1
-                } else if *u >= b - eps && *g < 0.0 {
-                    1
-                } else {
-                    0
-                };
-                same_active &= old == *a;
-            }
-            // Levenberg–Marquardt safeguard: the undamped Newton step first;
-            // if a reduced Hessian is (numerically) singular or the Riccati
-            // cost-to-go loses definiteness — only for wild estimates, e.g.
-            // rank-deficient B̂ with states ≫ 1 — retry with growing damping.
-            let Some(&mu) =
-                [0.0, 1e-8, 1e-5, 1e-2, 1.0].iter().find(|&&mu| self.newton_direction(problem, d, scale, b, mu))
-            else {
+            // ε of the ε-active set: the projected gradient (Bertsekas), or
+            // the last Newton step if longer — the gradient alone is not
+            // scale-invariant, and when the Hessian is small an input that
+            // converges onto its bound would otherwise approach it only
+            // geometrically, the projection clipping each step.
+            let eps = pg.max(last_dir).min(1e-3 * b);
+            let mut same_active = self.mark_active(b, eps);
+            let Some(mut mu) = self.damped_direction(problem, d, scale, b) else {
                 status = SolveStatus::NumericalError;
                 self.gains_valid = false;
                 break;
             };
+            let mut slope: f64 = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
+            if (slope.is_nan() || slope >= 0.0) && eps > 0.0 {
+                // The ε-active moves onto the bounds made it no descent
+                // direction: hold only the inputs already on a bound (then
+                // d is a descent direction unless the iterate is stationary).
+                self.mark_active(b, 0.0);
+                same_active = false;
+                let Some(mu0) = self.damped_direction(problem, d, scale, b) else {
+                    status = SolveStatus::NumericalError;
+                    self.gains_valid = false;
+                    break;
+                };
+                mu = mu0;
+                slope = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
+            }
             self.gains_valid = true;
             // Only an undamped Newton step can certify convergence below.
             let mut newton = mu == 0.0;
-            let mut slope: f64 = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
+            last_dir = self.d.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
             if slope.is_nan() || slope >= 0.0 {
-                // Not a descent direction (only possible through the ε-active
-                // moves): fall back to a projected-gradient step.
+                // Still no descent direction (round-off at a stationary
+                // point): fall back to a projected-gradient step.
                 let gmax = self.g.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
                 for (d, g) in self.d.iter_mut().zip(&self.g) {
                     *d = -g * (b / gmax);
                 }
                 slope = self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum();
                 newton = false;
+                last_dir = 0.0;
             }
             debug_assert!(slope < 0.0);
             // The full Newton step would lower J by ≈ |slope|/2: at round-off
@@ -320,8 +337,9 @@ impl FastSolver {
                 let jt_try = problem.scaled_cost_cached(d, &self.xs_try, &self.u_try, scale, Some(&mut self.sc_try));
                 let pred: f64 = self.g.iter().zip(self.u_try.iter().zip(&self.u)).map(|(g, (t, u))| g * (t - u)).sum();
                 // At round-off level (judged on the full step only) the Armijo
-                // test is noise: accept a step that does not increase J.
-                let round_off = full && -pred <= 1e-15 * jt && jt_try <= jt * (1.0 + 1e-15);
+                // test is noise: accept a step that does not increase J by
+                // more than the rounding of its N + 1 terms.
+                let round_off = full && -pred <= noise * jt && jt_try <= jt * (1.0 + noise);
                 if jt_try <= jt + 1e-4 * pred || round_off {
                     accepted = Some((jt_try, round_off, pred));
                     break;
@@ -346,7 +364,8 @@ impl FastSolver {
                         *t = (u + alpha_ext * dd).clamp(-b, b);
                     }
                     problem.rollout(d, x0, &self.u_ext, &mut self.xs_ext);
-                    let jt_ext = problem.scaled_cost_cached(d, &self.xs_ext, &self.u_ext, scale, Some(&mut self.sc_ext));
+                    let jt_ext =
+                        problem.scaled_cost_cached(d, &self.xs_ext, &self.u_ext, scale, Some(&mut self.sc_ext));
                     if jt_ext.is_nan() || jt_ext >= jt_try {
                         break;
                     }
@@ -384,6 +403,35 @@ impl FastSolver {
         self.finish(status, iterations, jt, scale)
     }
 
+    /// Marks the ε-active inputs — within ε of a bound (or on it, ε = 0)
+    /// with the gradient pushing outward — in `active` (−1 lower, +1 upper,
+    /// 0 free). Returns whether the set is unchanged.
+    fn mark_active(&mut self, b: f64, eps: f64) -> bool {
+        let mut same = true;
+        for ((a, u), g) in self.active.iter_mut().zip(&self.u).zip(&self.g) {
+            let old = *a;
+            *a = if *u <= -b + eps && *g > 0.0 {
+                -1
+            } else if *u >= b - eps && *g < 0.0 {
+                1
+            } else {
+                0
+            };
+            same &= old == *a;
+        }
+        same
+    }
+
+    /// The Newton direction with a Levenberg–Marquardt safeguard: undamped
+    /// first; if a reduced Hessian is (numerically) singular or the Riccati
+    /// cost-to-go loses definiteness — only for wild estimates, e.g.
+    /// rank-deficient B̂ with states ≫ 1 — retry with growing damping.
+    /// Returns the damping used, `None` if every attempt failed.
+    #[inline(always)]
+    fn damped_direction<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale, b: f64) -> Option<f64> {
+        [0.0, 1e-8, 1e-5, 1e-2, 1.0].into_iter().find(|&mu| self.newton_direction(problem, d, scale, b, mu))
+    }
+
     /// Stores the warm start and reports; `jt` is the scaled cost of `u`.
     fn finish(&mut self, status: SolveStatus, iterations: usize, jt: f64, scale: Scale) -> MpcInfo {
         let log_value = scale.log_of(jt);
@@ -413,7 +461,8 @@ impl FastSolver {
     fn warm_candidate<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> f64 {
         let (n, p, nh) = (d.n(), d.p(), self.horizon);
         let (u, xs) = (&mut self.u_try[..nh * p], &mut self.xs_try[..(nh + 1) * n]);
-        let (warm, warm_xs, gain) = (&self.warm[..nh * p], &self.warm_xs[..(nh + 1) * n], &self.warm_gain[..nh * p * n]);
+        let (warm, warm_xs, gain) =
+            (&self.warm[..nh * p], &self.warm_xs[..(nh + 1) * n], &self.warm_gain[..nh * p * n]);
         let (abar, rbar) = (&problem.a_bar[..n * n], &problem.r_bar[..n * p]);
         let dx = &mut self.vec_n[..n];
         xs[..n].copy_from_slice(x0);
@@ -495,10 +544,11 @@ impl FastSolver {
         // in the workspace otherwise.
         let mut arrays = D::Stage::new();
         let Self { stage, kff: kff_all, kgain, idx, w, qx, u, active, d: dir, .. } = self;
-        let Stage { pm, pv, pa, pb, tmp_nn, tmp_n, huu, hux, hu, mred, rk, rf, mut dx, mut dx_next } = match arrays.stage() {
-            Some(on_stack) => on_stack,
-            None => stage.stage(),
-        };
+        let Stage { pm, pv, pa, pb, tmp_nn, tmp_n, huu, hux, hu, mred, rk, rf, mut dx, mut dx_next } =
+            match arrays.stage() {
+                Some(on_stack) => on_stack,
+                None => stage.stage(),
+            };
         let idx = &mut idx[..p];
         let (w, qx, u, active) = (&w[..(nh + 1) * n * n], &qx[..(nh + 1) * n], &u[..nh * p], &active[..nh * p]);
         let (kff_all, kgain, dir) = (&mut kff_all[..nh * p], &mut kgain[..nh * p * n], &mut dir[..nh * p]);
@@ -528,13 +578,13 @@ impl FastSolver {
                 // whole block unrolls.
                 mred.copy_from_slice(huu);
                 damp(mred, p, damping);
-                if !spd_factor(mred, p) {
+                let Some(factor) = spd_factor(mred, p) else {
                     return false;
-                }
+                };
                 kg.copy_from_slice(hux);
-                spd_apply(mred, p, kg, n);
+                spd_apply(mred, p, factor, kg, n);
                 kff.copy_from_slice(hu);
-                spd_apply(mred, p, kff, 1);
+                spd_apply(mred, p, factor, kff, 1);
                 kg.iter_mut().chain(kff.iter_mut()).for_each(|v| *v = -*v);
             } else {
                 // Fixed moves of the active inputs onto their bounds.
@@ -559,11 +609,11 @@ impl FastSolver {
                     rf[l] = hu[j] + coupling;
                 }
                 damp(&mut mred[..f * f], f, damping);
-                if !spd_factor(&mut mred[..f * f], f) {
+                let Some(factor) = spd_factor(&mut mred[..f * f], f) else {
                     return false;
-                }
-                spd_apply(&mred[..f * f], f, &mut rk[..f * n], n);
-                spd_apply(&mred[..f * f], f, &mut rf[..f], 1);
+                };
+                spd_apply(&mred[..f * f], f, factor, &mut rk[..f * n], n);
+                spd_apply(&mred[..f * f], f, factor, &mut rf[..f], 1);
                 kg.fill(0.0);
                 for (l, &j) in idx[..f].iter().enumerate() {
                     for c in 0..n {

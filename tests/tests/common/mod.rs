@@ -83,10 +83,13 @@ pub fn random_case(seed: u64, n: usize, m: usize, extra: usize) -> Option<Case> 
         xi: None,
     };
     let gamma = Constants::new(&inputs).ok()?.gamma;
-    let horizon = (1.0 + gamma * gamma).floor() as usize + 1 + extra;
-    if horizon > 40 {
+    // In f64 first: γ can be huge (a nearly uncontrollable B), and the cast
+    // would saturate and overflow the sum.
+    let horizon = (1.0 + gamma * gamma).floor() + 1.0 + extra as f64;
+    if horizon.is_nan() || horizon > 40.0 {
         return None;
     }
+    let horizon = horizon as usize;
     inputs.horizon = horizon.max(2);
     let constants = Constants::new(&inputs).ok()?;
     assert!(constants.horizon_lemma().holds, "N = {horizon}, gamma = {gamma}");
