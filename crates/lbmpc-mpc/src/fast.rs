@@ -262,7 +262,6 @@ impl FastSolver {
             }
             self.stage_derivatives(problem, d, scale);
             self.gradient(problem, d, scale);
-            let pg = self.u.iter().zip(&self.g).map(|(u, g)| (u - (u - g).clamp(-b, b)).abs()).fold(0.0, f64::max);
             // The Frank–Wolfe gap bounds the suboptimality of a convex J on
             // the box: J(û) − J* ≤ max_v gᵀ(û − v) = Σ_j (g_j û_j + b|g_j|).
             // At round-off level the value is optimal to f64 precision —
@@ -270,7 +269,10 @@ impl FastSolver {
             // |x| ≳ 372 e^{−2h}R underflows, and inputs that only move a
             // negligible tail state leave J unchanged), where Newton steps
             // would only shuffle them.
-            let gap: f64 = self.u.iter().zip(&self.g).map(|(u, g)| g * u + b * g.abs()).sum();
+            // One pass for the gap and the projected gradient ‖û − P(û − g)‖∞.
+            let (gap, pg) = self.u.iter().zip(&self.g).fold((0.0, 0.0_f64), |(gap, pg), (u, g)| {
+                (gap + g * u + b * g.abs(), pg.max((u - (u - g).clamp(-b, b)).abs()))
+            });
             if gap <= 1e-15 * jt {
                 status = SolveStatus::Solved;
                 break;
@@ -406,6 +408,7 @@ impl FastSolver {
     /// Marks the ε-active inputs — within ε of a bound (or on it, ε = 0)
     /// with the gradient pushing outward — in `active` (−1 lower, +1 upper,
     /// 0 free). Returns whether the set is unchanged.
+    #[inline(always)]
     fn mark_active(&mut self, b: f64, eps: f64) -> bool {
         let mut same = true;
         for ((a, u), g) in self.active.iter_mut().zip(&self.u).zip(&self.g) {
