@@ -172,6 +172,12 @@ impl StageVecs {
         Self { buf: Self::lens(n, p).map(|len| vec![0.0; len]) }
     }
 
+    /// The number of doubles held.
+    #[cfg(test)]
+    pub(crate) fn doubles(&self) -> usize {
+        self.buf.iter().map(Vec::len).sum()
+    }
+
     /// The buffers (of exactly the lengths for the dimensions they were made for).
     #[inline(always)]
     pub(crate) fn stage(&mut self) -> Stage<'_> {

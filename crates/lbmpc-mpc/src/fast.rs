@@ -16,14 +16,22 @@
 //!    no condensed N·κm × N·κm Hessian is ever formed);
 //! 4. backtracks along the projection arc P(û + αd) with an Armijo test.
 //!
-//! It stops when a step moves no input by more than `step_tol·b`, or when a
-//! full Newton step changes J only at round-off level. The objective is
-//! scaled by e^{−2h}, h = max_i |x̂_i| of the starting point, so that it is
-//! O(1) even when J itself overflows f64 (|x| ≳ 354).
+//! It stops when a full, undamped Newton step moves no input by more than
+//! `step_tol·b`, changes J only at round-off level, or quadratic convergence
+//! predicts the next step below `newton_tol·b`; or when the Frank–Wolfe gap
+//! Σ_j (g_j û_j + b|g_j|) ≥ J(û) − J* is at round-off level. The objective
+//! is scaled by e^{−2h}, h = max_i |x̂_i| of the starting point, so that it
+//! is O(1) even when J itself overflows f64 (|x| ≳ 354).
 //!
 //! Starting point: the better (lower cost) of the deadbeat sequence and the
-//! shifted previous solution. Since every accepted step decreases J, the
-//! result always satisfies Y_MPC ≤ Y_DB, and every iterate is feasible.
+//! warm start — the previous solution shifted by one stage and corrected to
+//! first order with the feedback gains K_i of its last Newton step,
+//! û'_i = clamp(û_{i+1} + K_{i+1}(x̂'_i − x̂_{i+1})), so that the noise
+//! between the predicted and the measured state costs one Newton iteration
+//! less (2 instead of 3 for 97 % of the paper bench's solves). Every
+//! accepted step decreases J, or at round-off level at least does not
+//! increase it beyond the rounding of its N + 1 terms, so Y_MPC ≤ Y_DB holds
+//! to that rounding; every iterate is feasible.
 
 use crate::dense::{
     Dims, Fixed, Stage, StageStorage, StageVecs, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, norm, spd_apply,
@@ -46,8 +54,9 @@ pub struct FastSettings {
     /// s_{k+1} ≈ (s_k/s_{k−1}²)·s_k², is below `newton_tol·(u_max − C)`:
     /// that step would change no input by more than this.
     pub newton_tol: f64,
-    /// Start from the shifted previous solution when it is cheaper than the
-    /// deadbeat sequence.
+    /// Start from the previous solution — shifted by one stage and corrected
+    /// with its feedback gains — when it is cheaper than the deadbeat
+    /// sequence.
     pub warm_start: bool,
 }
 
@@ -75,10 +84,11 @@ impl FastSettings {
 
 /// The dedicated MPC solver. Holds its workspace: after the first solve for
 /// given (n, κm, N) a solve allocates nothing. The workspace holds
-/// Nκm(n + 7) + (N+1)(n² + 4n + 9) + 3n² + 2nκm + 4n + 2(κm)² + κm(n + 2)
-/// doubles plus Nκm bytes and κm indices — 260 doubles (2.0 KiB) for the
+/// Nκm(2n + 7) + (N+1)(n² + 5n + 9) + 3n² + 6n + 3nκm + 2(κm)² + 2κm
+/// doubles plus Nκm bytes and κm indices — 296 doubles (2.3 KiB) for the
 /// paper problem (n = κm = 2, N = 5). It is re-sized when the dimensions
-/// change.
+/// change. (For the monomorphized sizes the Riccati step's per-stage
+/// matrices live on the stack instead of in the last five terms' buffers.)
 ///
 /// # Example
 /// ```
@@ -452,6 +462,34 @@ impl FastSolver {
             status
         };
         MpcInfo { status, iterations, log_value }
+    }
+
+    /// The number of doubles the workspace holds (for the documented size).
+    #[cfg(test)]
+    pub(crate) fn workspace_doubles(&self) -> usize {
+        let vecs = [
+            &self.u,
+            &self.u_try,
+            &self.d,
+            &self.g,
+            &self.xs,
+            &self.xs_try,
+            &self.u_ext,
+            &self.xs_ext,
+            &self.sc,
+            &self.sc_try,
+            &self.sc_ext,
+            &self.qx,
+            &self.w,
+            &self.kgain,
+            &self.kff,
+            &self.vec_n,
+            &self.vec_n2,
+            &self.warm,
+            &self.warm_xs,
+            &self.warm_gain,
+        ];
+        vecs.iter().map(|v| v.len()).sum::<usize>() + self.stage.doubles()
     }
 
     /// The warm start for `x0`, in `u_try` with its rollout in `xs_try`;

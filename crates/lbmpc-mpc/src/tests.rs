@@ -5,6 +5,7 @@ use faer::Mat;
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 use crate::{ClarabelSolver, FastSolver, MpcCost, MpcError, MpcProblem, MpcSolver, SolveStatus};
 
@@ -99,6 +100,11 @@ fn random_state(rng: &mut ChaCha8Rng, n: usize, radius: f64) -> Vec<f64> {
 
 /// Checks every property a fast solution must have; returns its value.
 fn check_fast(problem: &MpcProblem, solver: &mut FastSolver, x: &[f64], what: &str) -> f64 {
+    check_fast_info(problem, solver, x, what).value()
+}
+
+/// [`check_fast`] returning the whole report.
+fn check_fast_info(problem: &MpcProblem, solver: &mut FastSolver, x: &[f64], what: &str) -> crate::MpcInfo {
     let info = solver.solve(problem, x).unwrap();
     assert!(info.status.is_ok(), "{what}: {info:?}");
     let u = solver.inputs().to_vec();
@@ -111,7 +117,7 @@ fn check_fast(problem: &MpcProblem, solver: &mut FastSolver, x: &[f64], what: &s
     assert!(info.log_value <= y_db + tol, "{what}: Y_MPC > Y_DB");
     let kkt = kkt_violation(problem, x, &u);
     assert!(kkt < 1e-7, "{what}: first-order violation {kkt:e}");
-    info.value()
+    info
 }
 
 #[test]
@@ -257,6 +263,71 @@ fn warm_start_reproduces_the_cold_answer() {
         crate::dense::matvec(&problem.a_bar, 2, 2, &x, &mut next);
         crate::dense::matvec_add(&problem.r_bar, 2, 2, &warm.inputs()[..2], &mut next);
         x = vec![next[0] + 0.05, next[1] - 0.03];
+    }
+}
+
+/// The sensitivity warm start (shifted solution + the last Newton step's
+/// gains) under the bench's closed loop: N(0, 0.5²) noise, the box active
+/// in places, and the estimate changing every 25 steps (stale gains). Every
+/// warm solution passes `check_fast` and matches a cold solve; the warm
+/// start saves Newton iterations.
+#[test]
+fn sensitivity_warm_start_is_correct_and_saves_iterations() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut problem = paper_problem(5);
+    let c = std::f64::consts::FRAC_1_SQRT_2;
+    let mut warm = FastSolver::default();
+    let (mut warm_iters, mut cold_iters) = (0, 0);
+    let mut x = vec![2.0, -1.0];
+    for step in 0..400 {
+        if step % 25 == 24 {
+            // A new estimate: the true system perturbed by up to 5 %.
+            let mut p = |v: f64| v * (1.0 + rng.random_range(-0.05..0.05));
+            let a = Mat::from_fn(2, 2, |i, j| p([[c, c], [-c, c]][i][j]));
+            let b = Mat::from_fn(2, 2, |i, j| p([[1.0, 0.2], [-0.3, 1.0]][i][j]));
+            problem.set_model(a.as_ref(), b.as_ref()).unwrap();
+        }
+        let info = check_fast_info(&problem, &mut warm, &x, &format!("warm step {step}"));
+        let y = info.value();
+        warm_iters += info.iterations;
+        let mut cold = FastSolver::default();
+        let ci = cold.solve(&problem, &x).unwrap();
+        cold_iters += ci.iterations;
+        assert!((y - ci.value()).abs() <= 1e-10 * ci.value(), "step {step}: warm {y} vs cold {}", ci.value());
+        for (a, b) in warm.inputs().iter().zip(cold.inputs()) {
+            assert!((a - b).abs() < 1e-6, "step {step}: inputs {a} vs {b}");
+        }
+        let mut next = vec![0.0; 2];
+        crate::dense::matvec(&problem.a_bar, 2, 2, &x, &mut next);
+        crate::dense::matvec_add(&problem.r_bar, 2, 2, &warm.inputs()[..2], &mut next);
+        for v in &mut next {
+            let w: f64 = StandardNormal.sample(&mut rng);
+            *v += 0.5 * w;
+        }
+        x = if next[0].hypot(next[1]) > 2.7 {
+            vec![rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)]
+        } else {
+            next
+        };
+    }
+    // Measured: 2.0 against 3.0 iterations per solve (815 vs 1210).
+    assert!(4 * warm_iters < 3 * cold_iters, "warm {warm_iters} vs cold {cold_iters} iterations");
+}
+
+#[test]
+fn workspace_size_is_as_documented() {
+    let formula = |n: usize, p: usize, nh: usize| {
+        nh * p * (2 * n + 7) + (nh + 1) * (n * n + 5 * n + 9) + 3 * n * n + 6 * n + 3 * n * p + 2 * p * p + 2 * p
+    };
+    let mut fast = FastSolver::default();
+    fast.solve(&paper_problem(5), &[0.5, -0.3]).unwrap();
+    assert_eq!(fast.workspace_doubles(), 296);
+    assert_eq!(formula(2, 2, 5), 296);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for (n, m, kappa, nh) in [(3, 2, 2, 7), (1, 1, 1, 2), (8, 4, 1, 20)] {
+        let problem = random_problem(&mut rng, n, m, kappa, nh);
+        fast.solve(&problem, &vec![0.1; n]).unwrap();
+        assert_eq!(fast.workspace_doubles(), formula(n, m * kappa, nh), "n {n} m {m} kappa {kappa} N {nh}");
     }
 }
 
