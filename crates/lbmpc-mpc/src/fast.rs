@@ -222,8 +222,9 @@ impl FastSolver {
 
         let max_norm = |xs: &[f64]| xs[..(nh + 1) * n].chunks_exact(n).map(norm).fold(0.0, f64::max);
 
-        // Starting point: deadbeat sequence, or the shifted warm start if
-        // cheaper. The chosen one's stage cache `sc` is kept for iteration 1.
+        self.gains_valid = false;
+        // Starting point: deadbeat sequence, or the warm start if cheaper.
+        // The chosen one's stage cache `sc` is kept for iteration 1.
         problem.deadbeat_rollout(d, x0, &mut self.u, &mut self.xs);
         let mut scale = Scale::new(max_norm(&self.xs));
         let mut jt = problem.scaled_cost_cached(d, &self.xs, &self.u, scale, Some(&mut self.sc));
@@ -250,7 +251,6 @@ impl FastSolver {
             return self.finish(SolveStatus::Solved, 0, 0.0, scale);
         }
 
-        self.gains_valid = false;
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         let (mut prev_step, mut prev_full) = (f64::INFINITY, false);
@@ -278,8 +278,8 @@ impl FastSolver {
             // also where some inputs are not determined in f64 (at
             // |x| ≳ 372 e^{−2h}R underflows, and inputs that only move a
             // negligible tail state leave J unchanged), where Newton steps
-            // would only shuffle them.
-            // One pass for the gap and the projected gradient ‖û − P(û − g)‖∞.
+            // would only shuffle them. One pass for the gap and the projected
+            // gradient ‖û − P(û − g)‖∞.
             let (gap, pg) = self.u.iter().zip(&self.g).fold((0.0, 0.0_f64), |(gap, pg), (u, g)| {
                 (gap + g * u + b * g.abs(), pg.max((u - (u - g).clamp(-b, b)).abs()))
             });
