@@ -405,7 +405,12 @@ impl FastSolver {
                 && (step <= self.settings.step_tol * b
                     || round_off
                     || decrease <= 1e-15 * jt
-                    || (same_active && predicted_next <= self.settings.newton_tol * b))
+                    || (same_active && predicted_next <= self.settings.newton_tol * b)
+                    // The same quadratic model for the next step's decrease
+                    // λ²_{k+1} ≈ λ²_k (s_{k+1}/s_k)², λ²_k = −slope: below a
+                    // tenth of the round-off test at the top of the loop,
+                    // that test would stop the next iteration anyway.
+                    || (same_active && -slope * (predicted_next / step).powi(2) <= 1e-16 * jt))
             {
                 status = SolveStatus::Solved;
                 break;
