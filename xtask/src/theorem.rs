@@ -64,7 +64,7 @@ fn render(name: &str, config: &Path, exp: &lbmpc_sim::Experiment, bounds: &Value
         c.switch.c_db,
         c.switch.c3
     );
-    let _ = writeln!(s, "## Constants (SPEC §6)\n\n| quantity | value |\n|---|---|");
+    let _ = writeln!(s, "## Constants (docs/spec.md §6)\n\n| quantity | value |\n|---|---|");
     for (label, key) in [
         ("σ_min(R*)", "sigma_min"),
         ("‖R*^† A^κ‖₂", "gain_norm"),

@@ -16,7 +16,7 @@ use crate::inputs::{TheoremInputs, lambda_max_spd};
 
 /// $\|\mathcal{R}_*^\dagger A^\kappa\|_2$, the gain norm of the unsaturated
 /// deadbeat law (appears in $L$, eq. `eq:gamma`, and eq. `eq:R-sufficient-new`).
-/// The pseudo-inverse is [`lbmpc_deadbeat::pinv`] (SPEC §3 rank tolerance).
+/// The pseudo-inverse is [`lbmpc_deadbeat::pinv`] (docs/spec.md §3 rank tolerance).
 pub fn deadbeat_gain_norm(lifted: &Lifted) -> f64 {
     spectral_norm((pinv(lifted.r_b()) * lifted.a_pow()).as_ref())
 }
@@ -61,7 +61,7 @@ pub fn q3_bounds(gamma: f64, q2: f64) -> (f64, f64) {
 }
 
 /// Left side of condition `condition_ISS` with the noise factor of
-/// inequality `ineq:1` (Proposition `SLya1`, SPEC §7):
+/// inequality `ineq:1` (Proposition `SLya1`, docs/spec.md §7):
 ///
 /// $q_3^{\max}(Q\gamma(1+\bar E_w)^2 - Q)\,m_2^2 - q_3^{\min}Q + q_3^{\max}Q\gamma^2/(N-1)$.
 ///

@@ -1,11 +1,11 @@
 //! The RLS estimation-error bound of Proposition `non-asymp bound` and its
-//! burn-in time, implemented **as printed** (SPEC §6), with the definitions
+//! burn-in time, implemented **as printed** (docs/spec.md §6), with the definitions
 //! written under eq. `eq:betamax`.
 //!
 //! Literal readings of ambiguous spots (findings for the errata):
 //! - $\bar x(t) = |x_0| + \|B\| t u_{\max} + \sum_{k=0}^{t-1}\bar w(t,\delta)$:
 //!   the summand does not depend on k, so the sum is $t\,\bar w(t,\delta)$
-//!   (SPEC §7).
+//!   (docs/spec.md §7).
 //! - $\beta_{\max}(t) = \sum_{i=1}^t[\bar x^2(t) + u_{\max}^2] + \psi$: again
 //!   the summand is evaluated at t, not i, so it is $t(\bar x(t)^2 + u_{\max}^2) + \psi$.
 //! - $\Phi(T)$, by contrast, is printed with $\bar x^2(i,\delta,x_0)$ under

@@ -1,4 +1,4 @@
-//! The inputs of the theorem constants (SPEC §6) and their validation.
+//! The inputs of the theorem constants (docs/spec.md §6) and their validation.
 
 use faer::{Mat, MatRef, Side};
 use lbmpc_plant::matrix::check_finite_mat;

@@ -1,10 +1,10 @@
 //! # lbmpc-bounds — the constants of the paper's theorems
 //!
 //! For the true model θ* = (A, B), lifted over κ steps with
-//! $\mathcal{R}_* = R_\kappa(A,B)$ (SPEC §1), and the controller's
+//! $\mathcal{R}_* = R_\kappa(A,B)$ (docs/spec.md §1), and the controller's
 //! $u_{\max}, C, Q, R, N, c_{\mathrm{MPC}}, c_{\mathrm{DB}}, c_3$, this crate
 //! evaluates the quantities of Theorem `stabilitytheorem`, Corollary
-//! `corollarysufficientcondition` and Proposition `non-asymp bound` (SPEC §6):
+//! `corollarysufficientcondition` and Proposition `non-asymp bound` (docs/spec.md §6):
 //!
 //! | symbol | paper | code |
 //! |---|---|---|
@@ -28,7 +28,7 @@
 //! $$q_3^{\max}(Q\gamma - Q)m_2^2 - q_3^{\min}Q + q_3^{\max}\frac{Q\gamma^2}{N-1} < 0,$$
 //!
 //! while the proof (Proposition `SLya1`, inequality `ineq:1`) needs
-//! $(Q\gamma(1+\bar E_w)^2 - Q)$ in place of $(Q\gamma - Q)$ (SPEC §7); both
+//! $(Q\gamma(1+\bar E_w)^2 - Q)$ in place of $(Q\gamma - Q)$ (docs/spec.md §7); both
 //! are reported. With $\bar v \sim U([-C,C]^{\kappa m})$ and $\bar w$ κ stacked
 //! noise draws,
 //!

@@ -11,7 +11,7 @@ use crate::ew::{EwEstimate, EwSettings, estimate_ew};
 use crate::inputs::TheoremInputs;
 
 /// Condition `condition_ISS` with the noise factor of inequality `ineq:1`,
-/// i.e. $(Q\gamma(1+\bar E_w)^2 - Q)$ in place of $(Q\gamma - Q)$ (SPEC §7),
+/// i.e. $(Q\gamma(1+\bar E_w)^2 - Q)$ in place of $(Q\gamma - Q)$ (docs/spec.md §7),
 /// at the Monte Carlo estimate of $\bar E_w$.
 ///
 /// Non-finite numbers are `None` (JSON `null`). For noise without
@@ -61,7 +61,7 @@ impl ConditionIssWithEw {
 
 /// Every constant of Theorem `stabilitytheorem` and Corollary
 /// `corollarysufficientcondition` for one configuration. Field names are the
-/// JSON keys of `lbmpc bounds` (SPEC §9): rename nothing.
+/// JSON keys of `lbmpc bounds` (docs/spec.md §9): rename nothing.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TheoremReport {
     /// $\sigma_{\min}(\mathcal{R}_*)$.

@@ -1,4 +1,4 @@
-//! Paper values (SPEC §6 "Paper check"), the full report and error naming.
+//! Paper values (docs/spec.md §6 "Paper check"), the full report and error naming.
 
 use faer::Mat;
 use lbmpc_plant::{NoiseModel, mat_from_rows};
@@ -10,7 +10,7 @@ fn mat(rows: &[&[f64]]) -> Mat<f64> {
 }
 
 /// The paper's simulation (section "Simulation"). cos(π/4) and sin(π/4) round
-/// to 0.7071067811865476 and 0.7071067811865475, the values of SPEC §8.
+/// to 0.7071067811865476 and 0.7071067811865475, the values of docs/spec.md §8.
 pub(crate) fn paper_inputs() -> TheoremInputs {
     let (c, s) = (std::f64::consts::FRAC_PI_4.cos(), std::f64::consts::FRAC_PI_4.sin());
     TheoremInputs {
@@ -35,7 +35,7 @@ fn assert_rel(what: &str, got: f64, want: f64, rtol: f64) {
 }
 
 #[test]
-#[allow(clippy::approx_constant)] // the literals of SPEC §8 are the point of this test
+#[allow(clippy::approx_constant)] // the literals of docs/spec.md §8 are the point of this test
 fn paper_matrix_is_the_config_one() {
     let a = paper_inputs().a;
     let want = [[0.7071067811865476, 0.7071067811865475], [-0.7071067811865475, 0.7071067811865476]];
@@ -49,7 +49,7 @@ fn paper_matrix_is_the_config_one() {
 #[test]
 fn paper_constants_match_spec_values() {
     let k = Constants::new(&paper_inputs()).unwrap();
-    // SPEC §6 paper check, printed to 6–7 significant digits: 1e-5 relative.
+    // docs/spec.md §6 paper check, printed to 6–7 significant digits: 1e-5 relative.
     assert_rel("sigma_min", k.sigma_min, 0.980776, 1e-5);
     assert_rel("p", k.p, 0.0527427, 1e-5);
     assert_rel("gamma", k.gamma, 1.107038, 1e-5);

@@ -43,7 +43,7 @@ pub fn saturate(y: &mut [f64], r: f64) {
 /// let a = mat_from_rows("A", &[vec![c, c], vec![-c, c]]).unwrap();
 /// let b = mat_from_rows("B", &[vec![1.0, 0.2], vec![-0.3, 1.0]]).unwrap();
 /// let law = DeadbeatLaw::new(&Lifted::new(a.as_ref(), b.as_ref(), 1).unwrap(), 3.0).unwrap();
-/// // SPEC §3: R^†A^κ = [[0.80, 0.53], [−0.47, 0.87]] for the paper's system.
+/// // docs/spec.md §3: R^†A^κ = [[0.80, 0.53], [−0.47, 0.87]] for the paper's system.
 /// assert!((law.gain()[(0, 1)] - 0.53).abs() < 0.005);
 /// let mut u = [0.0; 2];
 /// law.input(&[0.1, -0.1], &mut u);

@@ -1,6 +1,6 @@
 //! # lbmpc-deadbeat — the saturated deadbeat law
 //!
-//! The paper's eq. `controllaw_sat` (SPEC §3):
+//! The paper's eq. `controllaw_sat` (docs/spec.md §3):
 //!
 //! ```text
 //! π_DB(x, θ̂, C) = sat_{u_max−C}( −R_κ(Â,B̂)^† Â^κ x ),

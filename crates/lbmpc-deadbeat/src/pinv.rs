@@ -1,4 +1,4 @@
-//! Moore–Penrose pseudo-inverse with the rank tolerance of SPEC §3.
+//! Moore–Penrose pseudo-inverse with the rank tolerance of docs/spec.md §3.
 
 use faer::{Mat, MatRef};
 use lbmpc_plant::matrix::rank_tolerance;

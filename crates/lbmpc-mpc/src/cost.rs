@@ -74,7 +74,7 @@ pub(crate) fn scaled_exp(r: f64, h: f64, eh: f64) -> (f64, f64) {
     }
 }
 
-/// The weights and constraint of the MPC problem P_N (SPEC §4): Q > 0, R
+/// The weights and constraint of the MPC problem P_N (docs/spec.md §4): Q > 0, R
 /// (κm × κm, symmetric positive definite), the horizon N ≥ 2 and the box
 /// ‖û_i‖∞ ≤ `bound` = u_max − C.
 #[derive(Debug, Clone, PartialEq)]

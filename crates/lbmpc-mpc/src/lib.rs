@@ -1,6 +1,6 @@
 //! # lbmpc-mpc — MPC with the exponential stage cost
 //!
-//! The paper's problem (eq. `MPCProblem`, SPEC §4) on the lifted estimated
+//! The paper's problem (eq. `MPCProblem`, docs/spec.md §4) on the lifted estimated
 //! model (Â^κ, R_κ(Â,B̂)):
 //!
 //! ```text

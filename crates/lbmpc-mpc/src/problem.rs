@@ -42,7 +42,7 @@ impl Scale {
     }
 }
 
-/// P_N(x, Â, B̂) of eq. `MPCProblem` (SPEC §4) without its initial state:
+/// P_N(x, Â, B̂) of eq. `MPCProblem` (docs/spec.md §4) without its initial state:
 ///
 /// ```text
 /// min_{û_0..û_{N−1}} Σ_{i=0}^{N−1} [Qσ(x̂_i) + û_iᵀRû_i] + Qσ(x̂_N)
@@ -165,7 +165,7 @@ impl MpcProblem {
         Ok(())
     }
 
-    /// The exact lower bound Y_MPC(x) ≥ Qσ(x) (SPEC §4, §5): the i = 0 term.
+    /// The exact lower bound Y_MPC(x) ≥ Qσ(x) (docs/spec.md §4, §5): the i = 0 term.
     /// A caller comparing Y_MPC against c_MPC can skip the solve when this is
     /// already ≥ c_MPC.
     pub fn lower_bound(&self, x0: &[f64]) -> Result<CostValue> {

@@ -1,6 +1,6 @@
 //! # lbmpc-plant — the linear plant, its noise and its κ-step lifting
 //!
-//! The system of the paper (SPEC §1):
+//! The system of the paper (docs/spec.md §1):
 //!
 //! ```text
 //! x_{t+1} = A x_t + B u_t + w_t,   x ∈ ℝⁿ, u ∈ ℝᵐ,   ‖u_t‖∞ ≤ u_max,

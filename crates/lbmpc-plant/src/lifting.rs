@@ -1,4 +1,4 @@
-//! κ-step lifting (SPEC §1) and the controllability facts of Assumption 2.
+//! κ-step lifting (docs/spec.md §1) and the controllability facts of Assumption 2.
 //!
 //! With ū_τ = [u_{τκ}; …; u_{τκ+κ−1}] and w̄_τ stacked the same way,
 //!
@@ -7,7 +7,7 @@
 //! R_κ(A,B) = [A^{κ−1}B, …, AB, B],   R_κ(A,I) = [A^{κ−1}, …, A, I].
 //! ```
 //!
-//! The block order is the dynamics-consistent one (SPEC §7: the paper's
+//! The block order is the dynamics-consistent one (docs/spec.md §7: the paper's
 //! notation section prints the reverse order, which does not match ū).
 
 use faer::{Mat, MatRef};

@@ -99,7 +99,7 @@ pub fn sigma_min(m: MatRef<'_, f64>) -> f64 {
     singular_values(m).last().copied().unwrap_or(0.0)
 }
 
-/// Numerical rank with the pseudo-inverse tolerance of SPEC §3:
+/// Numerical rank with the pseudo-inverse tolerance of docs/spec.md §3:
 /// singular values ≤ max(rows, cols)·ε·σ_max count as zero.
 pub fn numerical_rank(m: MatRef<'_, f64>) -> usize {
     let s = singular_values(m);

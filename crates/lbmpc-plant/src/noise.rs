@@ -1,4 +1,4 @@
-//! Process-noise models w_t (SPEC §1).
+//! Process-noise models w_t (docs/spec.md §1).
 //!
 //! The paper assumes i.i.d., zero-mean, sub-Gaussian noise with diagonal
 //! covariance; its experiment uses N(0, I). Besides the Gaussian, lbmpc ships

@@ -7,7 +7,7 @@ use crate::lifting::Lifted;
 use crate::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add};
 
 /// A discrete-time linear plant x_{t+1} = A x_t + B u_t + w_t with
-/// x ∈ ℝⁿ, u ∈ ℝᵐ (the paper's eq. for the system, SPEC §1).
+/// x ∈ ℝⁿ, u ∈ ℝᵐ (the paper's eq. for the system, docs/spec.md §1).
 ///
 /// # Example
 /// ```
@@ -94,7 +94,7 @@ impl LinearPlant {
         mat_vec_add(self.b.as_ref(), u, x_next);
     }
 
-    /// The κ-step lifted system of this plant (SPEC §1).
+    /// The κ-step lifted system of this plant (docs/spec.md §1).
     pub fn lift(&self, kappa: usize) -> Result<Lifted> {
         Lifted::new(self.a.as_ref(), self.b.as_ref(), kappa)
     }

@@ -75,7 +75,7 @@ fn assumption2_on_the_paper_system() {
     let r = assumption2(p.a(), p.b(), 1).unwrap();
     assert!(r.holds, "{r:?}");
     assert!((r.a_norm - 1.0).abs() < 1e-12);
-    // SPEC §6: σ_min(R*) ≈ 0.980776.
+    // docs/spec.md §6: σ_min(R*) ≈ 0.980776.
     assert!((r.sigma_min - 0.980776).abs() < 1e-6, "{}", r.sigma_min);
     // An unstable A is reported, not rejected.
     let r = assumption2(mat(&[&[1.5]]).as_ref(), mat(&[&[1.0]]).as_ref(), 1).unwrap();

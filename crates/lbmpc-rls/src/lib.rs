@@ -1,6 +1,6 @@
 //! # lbmpc-rls — recursive regularized least squares for θ = [A B]
 //!
-//! The estimator of the paper's eq. `RLS` (SPEC §2). With θ = [A B] ∈
+//! The estimator of the paper's eq. `RLS` (docs/spec.md §2). With θ = [A B] ∈
 //! ℝ^{n×(n+m)} and regressors z_s = [x_s; u_s],
 //!
 //! ```text

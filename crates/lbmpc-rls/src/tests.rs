@@ -26,7 +26,7 @@ fn bits(m: MatRef<'_, f64>) -> Vec<u64> {
     (0..m.ncols()).flat_map(|j| (0..m.nrows()).map(move |i| m[(i, j)].to_bits())).collect()
 }
 
-/// The paper's θ* = [A B], with SPEC §8's literal entries (cos and sin of π/4
+/// The paper's θ* = [A B], with docs/spec.md §8's literal entries (cos and sin of π/4
 /// as rounded there; one of them is an ulp below `FRAC_1_SQRT_2`).
 #[allow(clippy::approx_constant)]
 fn paper_theta() -> Mat<f64> {
@@ -72,7 +72,7 @@ fn paper_rls(settings: RlsSettings) -> Rls {
     Rls::from_ab(Mat::identity(2, 2).as_ref(), Mat::zeros(2, 2).as_ref(), settings).unwrap()
 }
 
-/// SPEC §2: after 10⁶ steps (|x| up to 10³) the recursion equals the batch
+/// docs/spec.md §2: after 10⁶ steps (|x| up to 10³) the recursion equals the batch
 /// formula to 1e-8 relative — checked also 255 Sherman–Morrison steps after
 /// the last refactorization, where drift would be largest.
 #[test]

@@ -1,4 +1,4 @@
-//! The experiment config as written in TOML (SPEC §8), before validation.
+//! The experiment config as written in TOML (docs/spec.md §8), before validation.
 //!
 //! Every table denies unknown keys. Defaults are the paper's experiment
 //! (u_max = 6, C = 3, Q = 1, R = 0.1·I, N = 5, c_MPC = 200, c_DB = 100,
@@ -96,7 +96,7 @@ impl Default for NoiseConfig {
     }
 }
 
-/// `[controller]`: the switch, the deadbeat law and the MPC problem (SPEC §3–§5).
+/// `[controller]`: the switch, the deadbeat law and the MPC problem (docs/spec.md §3–§5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ControllerSection {

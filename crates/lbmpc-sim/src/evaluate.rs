@@ -1,5 +1,5 @@
 //! `lbmpc evaluate`: both control laws at one state for a fixed estimate
-//! θ̂ (`[estimate]`, else the true θ*), SPEC §9.
+//! θ̂ (`[estimate]`, else the true θ*), docs/spec.md §9.
 
 use lbmpc_mpc::{CostValue, MpcProblem, MpcSolver, Solver, SolverKind};
 use serde::Serialize;

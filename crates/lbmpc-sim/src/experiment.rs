@@ -14,7 +14,7 @@ use crate::error::{Result, SimError};
 use crate::load::read_config;
 use crate::values::{Kappa, PerComponent, Rows, Weight};
 
-/// A validated experiment (SPEC §8).
+/// A validated experiment (docs/spec.md §8).
 #[derive(Debug, Clone)]
 pub struct Experiment {
     /// The config file it came from (used in messages).

@@ -1,8 +1,8 @@
 //! # lbmpc-sim — closed-loop ensembles of Algorithm 1, and the `lbmpc` CLI
 //!
 //! Runs the learning-based controller of crate `lbmpc-switch` (Algorithm 1,
-//! SPEC §5) on the true plant `x_{t+1} = A x_t + B u_t + w_t` (SPEC §1) for
-//! an ensemble of episodes, as configured by a TOML file (SPEC §8), and
+//! docs/spec.md §5) on the true plant `x_{t+1} = A x_t + B u_t + w_t` (docs/spec.md §1) for
+//! an ensemble of episodes, as configured by a TOML file (docs/spec.md §8), and
 //! writes what the paper's figure "States and estimation errors ensemble"
 //! (Fig. `estimationerror_ensemble`) shows.
 //!
@@ -17,7 +17,7 @@
 //!   ([`plot`]), each written atomically. `ensemble.csv` and the SVGs are
 //!   byte-identical across thread counts; `summary.json` differs only in
 //!   `timing`.
-//! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (SPEC §9).
+//! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (docs/spec.md §9).
 //! - [`sweep`]: `[sweep]` grids of ensembles — sharded, resumable, merged
 //!   into `sweep.csv` with the theorem verdicts of every combination.
 //!

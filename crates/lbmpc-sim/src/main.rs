@@ -1,5 +1,5 @@
 //! `lbmpc`: run ensembles of the learning-based MPC controller and evaluate
-//! its control laws (SPEC §9).
+//! its control laws (docs/spec.md §9).
 
 // The doc comments below are the CLI's `--help` text (clap), written for a
 // terminal: brackets and `<name>` are literal there, not rustdoc links/HTML.
@@ -72,7 +72,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// The paper's theorem constants for the config's true θ* (SPEC §6):
+    /// The paper's theorem constants for the config's true θ* (docs/spec.md §6):
     /// σ_min, p, γ, m₂², q₂, q₃, the horizon condition, condition_ISS as
     /// stated and with Ē_w (Monte Carlo: [bounds] ew_samples, seed), the
     /// corollary (at [bounds] xi, default ξ_max/2) and Assumption 2.

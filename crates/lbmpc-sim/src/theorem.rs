@@ -1,4 +1,4 @@
-//! The theorem commands: `lbmpc bounds` (the constants of SPEC §6 for the
+//! The theorem commands: `lbmpc bounds` (the constants of docs/spec.md §6 for the
 //! config's true θ*) and `lbmpc check` (the numerical verification of the
 //! paper's lemmas), both from crate `lbmpc-bounds`.
 //!
@@ -66,7 +66,7 @@ pub fn ew_settings(exp: &Experiment) -> EwSettings {
     }
 }
 
-/// `lbmpc bounds`: every constant and condition of SPEC §6.
+/// `lbmpc bounds`: every constant and condition of docs/spec.md §6.
 pub fn bounds_report(exp: &Experiment) -> Result<TheoremReport> {
     lbmpc_bounds::theorem_report(&theorem_inputs(exp), &ew_settings(exp)).map_err(|e| bounds_error(exp, e))
 }

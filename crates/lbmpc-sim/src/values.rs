@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-/// A matrix as an array of rows (the TOML layout of SPEC §8).
+/// A matrix as an array of rows (the TOML layout of docs/spec.md §8).
 pub type Rows = Vec<Vec<f64>>;
 
 /// The input weight R of eq. `MPCProblem`: `r = 0.1` (×I), `r = [0.1, 0.2]`

@@ -38,7 +38,7 @@ fn bounds_json_has_the_contract_keys_and_the_papers_values() {
     let dir = scratch_in("bounds");
     let config = paper_with_bounds(&dir, "ew_samples = 20000");
     let r = json(&lbmpc(&["bounds", &config, "--json"]));
-    // SPEC §6 paper check values.
+    // docs/spec.md §6 paper check values.
     assert!(close(&r["sigma_min"], 0.980776, 1e-6), "{}", r["sigma_min"]);
     assert!(close(&r["p"], 0.0527427, 1e-5));
     assert!(close(&r["gamma"], 1.107038, 1e-6));

@@ -1,6 +1,6 @@
 //! # lbmpc-switch — the learning-based MPC/deadbeat switching controller
 //!
-//! Algorithm 1 of the paper (SPEC §5): certainty-equivalence control with the
+//! Algorithm 1 of the paper (docs/spec.md §5): certainty-equivalence control with the
 //! RLS estimate θ̂ (eq. `RLS`, crate `lbmpc-rls`), hysteresis switching
 //! between the saturated deadbeat law π_DB (eq. `controllaw_sat`, crate
 //! `lbmpc-deadbeat`) and the exponential-cost MPC law π_MPC

@@ -1,4 +1,4 @@
-//! The switching constants (SPEC §5), the mode, and the full controller
+//! The switching constants (docs/spec.md §5), the mode, and the full controller
 //! configuration.
 
 use faer::Mat;
@@ -28,7 +28,7 @@ impl Mode {
     }
 }
 
-/// The constants of SPEC §5: the hard input bound u_max, the excitation level
+/// The constants of docs/spec.md §5: the hard input bound u_max, the excitation level
 /// C, and the switching levels c_MPC, c_DB with hysteresis width c₃
 /// (eq. `eq:hyswitchlevelsetconstants`). Defaults are the paper's
 /// (u_max = 6, C = 3, c_MPC = 200, c_DB = 100, c₃ = 50).

@@ -16,7 +16,7 @@ use crate::{Controller, ControllerConfig, Decision, Mode, SwitchError, SwitchSet
 
 const U_MAX: f64 = 6.0;
 
-/// The paper's plant with the SPEC's literal entries (cos π/4 and sin π/4
+/// The paper's plant with the docs/spec.md's literal entries (cos π/4 and sin π/4
 /// rounded separately, so they differ in the last bit).
 #[allow(clippy::approx_constant)]
 fn paper_plant() -> LinearPlant {

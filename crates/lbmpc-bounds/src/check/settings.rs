@@ -14,7 +14,7 @@ use crate::inputs::TheoremInputs;
 /// The defaults make `run_checks` take a few seconds on the paper's
 /// configuration in release mode.
 ///
-/// Mapping from an experiment config (SPEC §8): `[bounds] samples, seed,
+/// Mapping from an experiment config (docs/spec.md §8): `[bounds] samples, seed,
 /// delta, c_pe, p_pe`; `[estimator] psi, a0, b0`; `[run] x0`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
