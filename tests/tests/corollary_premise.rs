@@ -5,7 +5,7 @@
 //! three bounds of the corollary no longer imply the condition.
 
 use lbmpc_bounds::{
-    XI_CAP, condition_iss_lhs, gamma, horizon_bound, l_constant, lambda_max_r_max, m2_sq, p, q2, q3_bounds,
+    IssTerms, XI_CAP, condition_iss_lhs, gamma, horizon_bound, l_constant, lambda_max_r_max, m2_sq, p, q2, q3_bounds,
     smallest_integer_above, u_max_min,
 };
 use rand::{RngExt, SeedableRng};
@@ -19,7 +19,7 @@ fn lhs_at_the_corollary_bounds(xi: f64, sigma: f64, gain: f64, q: f64, c: f64, c
     let horizon = smallest_integer_above(horizon_bound(xi).unwrap()).unwrap() as usize;
     let g = gamma(q, l_constant(q, lam, gain), p(sigma, u_max, c));
     let (lo, hi) = q3_bounds(g, q2(g, ratio * c3, c3));
-    condition_iss_lhs(q, g, m2_sq(g, horizon), lo, hi, horizon, 0.0)
+    condition_iss_lhs(&IssTerms { q, gamma: g, m2_sq: m2_sq(g, horizon), q3_min: lo, q3_max: hi, horizon }, 0.0)
 }
 
 #[test]

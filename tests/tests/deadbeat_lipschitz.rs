@@ -35,8 +35,8 @@ fn singular_a_kappa_counterexample() {
         let hat = DeadbeatLaw::from_model(a_hat.as_ref(), b.as_ref(), 1, 3.0).unwrap();
         let x = [0.0, 3.0 / eps];
         let (mut u, mut u_hat) = ([0.0; 2], [0.0; 2]);
-        truth.input(&x, &mut u);
-        hat.input(&x, &mut u_hat);
+        truth.input_unchecked(&x, &mut u);
+        hat.input_unchecked(&x, &mut u_hat);
         assert!(u.iter().all(|v| v.abs() < 1e-15), "{u:?}");
         assert!((u_hat[0]).abs() < 1e-15 && (u_hat[1] + 3.0).abs() < 1e-12, "{u_hat:?}");
         // |Δπ| / ‖Δθ‖ = 3/ε: no D_DB works for ε < 3/D_DB, whatever ε̄₂ is.
@@ -112,8 +112,8 @@ proptest! {
         for (i, &scale) in common::SCALES.iter().enumerate() {
             let x = common::state(seed.wrapping_add(i as u64), n, scale);
             let (mut u, mut u_hat) = (vec![0.0; case.input_dim()], vec![0.0; case.input_dim()]);
-            case.law.input(&x, &mut u);
-            hat.input(&x, &mut u_hat);
+            case.law.input_unchecked(&x, &mut u);
+            hat.input_unchecked(&x, &mut u_hat);
             let d: Vec<f64> = u.iter().zip(&u_hat).map(|(a, b)| a - b).collect();
             prop_assert!(
                 norm2(&d) <= rho * dk * (1.0 + 1e-9) + 1e-12 * r,

@@ -103,10 +103,10 @@ fn temp2_third_step_is_false_below_the_saturation_level_but_the_result_holds() {
     let law = lbmpc_deadbeat::DeadbeatLaw::new(&lifted, 3.0).unwrap();
     let x = [1.0, 0.0];
     let mut u = [0.0; 2];
-    law.input(&x, &mut u);
+    law.input_unchecked(&x, &mut u);
     assert!(norm2(&u) < 3.0, "unsaturated: {u:?}");
     let mut g = [0.0; 2];
-    lifted.step(&x, &u, &[0.0; 2], &mut g);
+    lifted.step_unchecked(&x, &u, &[0.0; 2], &mut g);
     let lhs = norm2(&g).exp_m1(); // e^{|g|} − 1
     let third_right = (1.0 - s).exp_m1(); // e^{|x| − s} − 1
     assert!(lhs.abs() < 1e-15, "{lhs}");

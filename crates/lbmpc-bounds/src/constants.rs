@@ -69,9 +69,37 @@ pub fn q3_bounds(gamma: f64, q2: f64) -> (f64, f64) {
 /// $q_3^{\max}(Q\gamma - Q)m_2^2 - q_3^{\min}Q + q_3^{\max}Q\gamma^2/(N-1)$.
 /// The condition holds iff the value is $< 0$. ($N \ge 2$, so `ineq:1`'s
 /// $\max(N-1, 1)$ is $N-1$.) $\bar E_w = \infty$ gives $+\infty$.
-pub fn condition_iss_lhs(q: f64, gamma: f64, m2_sq: f64, q3_min: f64, q3_max: f64, horizon: usize, ew_bar: f64) -> f64 {
+///
+/// # Example
+/// ```
+/// use lbmpc_bounds::{IssTerms, condition_iss_lhs, m2_sq, q3_bounds};
+/// let (q, gamma, horizon) = (1.0, 1.2, 20);
+/// let (q3_min, q3_max) = q3_bounds(gamma, 2.0 * gamma);
+/// let terms = IssTerms { q, gamma, m2_sq: m2_sq(gamma, horizon), q3_min, q3_max, horizon };
+/// assert!(condition_iss_lhs(&terms, 0.0) < condition_iss_lhs(&terms, 0.5));
+/// ```
+pub fn condition_iss_lhs(terms: &IssTerms, ew_bar: f64) -> f64 {
+    let IssTerms { q, gamma, m2_sq, q3_min, q3_max, horizon } = *terms;
     let noise = (1.0 + ew_bar) * (1.0 + ew_bar);
     q3_max * (q * gamma * noise - q) * m2_sq - q3_min * q + q3_max * q * gamma * gamma / (horizon as f64 - 1.0)
+}
+
+/// The constants [`condition_iss_lhs`] is stated in (all but $\bar E_w$);
+/// [`Constants::iss_terms`] gives them for a configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IssTerms {
+    /// State weight $Q$.
+    pub q: f64,
+    /// $\gamma$ (eq. `eq:gamma`).
+    pub gamma: f64,
+    /// $m_2^2$ (eq. `eq:m2`).
+    pub m2_sq: f64,
+    /// $q_3^{\min}$.
+    pub q3_min: f64,
+    /// $q_3^{\max}$.
+    pub q3_max: f64,
+    /// Prediction horizon $N \ge 2$.
+    pub horizon: usize,
 }
 
 /// The smallest non-negative integer strictly greater than `x`, or `None` if that
@@ -197,7 +225,19 @@ impl Constants {
     /// [`condition_iss_lhs`] for these constants and a given $\bar E_w$
     /// (0 for the condition as stated).
     pub fn condition_iss_lhs(&self, ew_bar: f64) -> f64 {
-        condition_iss_lhs(self.q, self.gamma, self.m2_sq, self.q3_min, self.q3_max, self.horizon, ew_bar)
+        condition_iss_lhs(&self.iss_terms(), ew_bar)
+    }
+
+    /// The terms of [`condition_iss_lhs`] for these constants.
+    pub fn iss_terms(&self) -> IssTerms {
+        IssTerms {
+            q: self.q,
+            gamma: self.gamma,
+            m2_sq: self.m2_sq,
+            q3_min: self.q3_min,
+            q3_max: self.q3_max,
+            horizon: self.horizon,
+        }
     }
 
     /// Condition `condition_ISS` as stated in Theorem `stabilitytheorem`.

@@ -149,7 +149,7 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    use crate::constants::{condition_iss_lhs, gamma, l_constant, m2_sq, p, q2, q3_bounds};
+    use crate::constants::{IssTerms, condition_iss_lhs, gamma, l_constant, m2_sq, p, q2, q3_bounds};
 
     #[test]
     fn formulas_at_a_hand_computed_xi() {
@@ -198,7 +198,7 @@ mod tests {
             assert!(g <= 1.0 + xi + 1e-12, "γ = {g} > 1 + ξ = {}", 1.0 + xi);
             let m2 = m2_sq(g, horizon);
             let (lo, hi) = q3_bounds(g, q2(g, 2.0 * c3, c3));
-            let lhs = condition_iss_lhs(q, g, m2, lo, hi, horizon, 0.0);
+            let lhs = condition_iss_lhs(&IssTerms { q, gamma: g, m2_sq: m2, q3_min: lo, q3_max: hi, horizon }, 0.0);
             assert!(lhs < 0.0, "ξ = {xi}, γ = {g}, N = {horizon}: lhs = {lhs}");
         }
     }
@@ -215,8 +215,8 @@ mod tests {
         let g = gamma(q, l_constant(q, lam, gain), p(sigma, u_max, c));
         let (lo, hi) = q3_bounds(g, q2(g, 2.0, 1.0));
         let m2 = m2_sq(g, horizon);
-        assert!(condition_iss_lhs(q, g, m2, lo, hi, horizon, 0.0) < 0.0);
+        assert!(condition_iss_lhs(&IssTerms { q, gamma: g, m2_sq: m2, q3_min: lo, q3_max: hi, horizon }, 0.0) < 0.0);
         // 1/(1+Ē_w)² > ξ ⇔ Ē_w < 9; already Ē_w = 0.5 breaks it.
-        assert!(condition_iss_lhs(q, g, m2, lo, hi, horizon, 0.5) > 0.0);
+        assert!(condition_iss_lhs(&IssTerms { q, gamma: g, m2_sq: m2, q3_min: lo, q3_max: hi, horizon }, 0.5) > 0.0);
     }
 }

@@ -312,7 +312,7 @@ mod tests {
             (EstimationInputs { p_pe: -0.1, ..paper() }, "p_pe = -0.1 is invalid: must be in (0, 1] (a probability)"),
             (EstimationInputs { psi: 0.0, ..paper() }, "psi = 0 is invalid: must be finite and > 0"),
             (EstimationInputs { sigma_w: f64::NAN, ..paper() }, "sigma_w = NaN is invalid: must be finite and ≥ 0"),
-            (EstimationInputs { x0: vec![1.0], ..paper() }, "x0 has shape length 1, expected length 2"),
+            (EstimationInputs { x0: vec![1.0], ..paper() }, "x0 has length 1, expected 2"),
         ];
         for (inputs, want) in cases {
             assert_eq!(EstimationBound::new(&inputs).unwrap_err().to_string(), want);

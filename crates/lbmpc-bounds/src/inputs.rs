@@ -1,8 +1,8 @@
 //! The inputs of the theorem constants (docs/spec.md §6) and their validation.
 
-use faer::{Mat, MatRef, Side};
-use lbmpc_plant::matrix::check_finite_mat;
-use lbmpc_plant::{Lifted, LinearPlant, Noise, NoiseModel};
+use faer::{Mat, MatRef};
+use lbmpc_plant::matrix::check_spd;
+use lbmpc_plant::{Lifted, LinearPlant, Noise, NoiseModel, PlantError};
 
 use crate::corollary::XI_CAP;
 use crate::error::{BoundsError, Result, check_open, check_positive};
@@ -42,10 +42,6 @@ pub struct TheoremInputs {
     /// The corollary's ξ; `None` means ξ_max/2.
     pub xi: Option<f64>,
 }
-
-/// Relative tolerance for the symmetry of R (entries compared to the largest
-/// |R_ij|); configs written by hand are symmetric to the last digit.
-const SYMMETRY_RTOL: f64 = 1e-12;
 
 impl TheoremInputs {
     /// State dimension n.
@@ -105,8 +101,9 @@ impl TheoremInputs {
 
 /// λ_max(R) of a symmetric positive definite `r` of shape `dim`×`dim`.
 ///
-/// Errors if the shape is wrong, an entry is not finite, R is not symmetric
-/// (|R_ij − R_ji| > 1e-12·max|R_kl|) or its smallest eigenvalue is ≤ 0.
+/// Errors if the shape is wrong or [`check_spd`] (the one SPD test of
+/// lbmpc: finite, symmetric to 1e-12·max|R_kl|, smallest eigenvalue > 0)
+/// rejects it.
 pub fn lambda_max_spd(what: &str, r: MatRef<'_, f64>, dim: usize) -> Result<f64> {
     if dim == 0 || r.nrows() != dim || r.ncols() != dim {
         return Err(BoundsError::Shape {
@@ -115,29 +112,11 @@ pub fn lambda_max_spd(what: &str, r: MatRef<'_, f64>, dim: usize) -> Result<f64>
             got: format!("{}×{}", r.nrows(), r.ncols()),
         });
     }
-    check_finite_mat(what, r)?;
-    let scale = (0..dim).flat_map(|i| (0..dim).map(move |j| (i, j))).fold(0.0_f64, |s, (i, j)| s.max(r[(i, j)].abs()));
-    for i in 0..dim {
-        for j in 0..i {
-            if (r[(i, j)] - r[(j, i)]).abs() > SYMMETRY_RTOL * scale {
-                return Err(BoundsError::NotPositiveDefinite {
-                    what: what.to_owned(),
-                    detail: format!("{what}[{i},{j}] = {} but {what}[{j},{i}] = {}", r[(i, j)], r[(j, i)]),
-                });
-            }
+    match check_spd(what, r) {
+        Ok(eig) => Ok(eig.max),
+        Err(PlantError::NotPositiveDefinite { what, reason }) => {
+            Err(BoundsError::NotPositiveDefinite { what, detail: reason })
         }
+        Err(other) => Err(other.into()),
     }
-    let sym = Mat::from_fn(dim, dim, |i, j| 0.5 * (r[(i, j)] + r[(j, i)]));
-    let eig = sym.self_adjoint_eigenvalues(Side::Lower).map_err(|e| BoundsError::NotPositiveDefinite {
-        what: what.to_owned(),
-        detail: format!("the eigenvalue decomposition failed ({e:?})"),
-    })?;
-    let (lo, hi) = (eig[0], eig[dim - 1]);
-    if lo.is_nan() || lo <= 0.0 {
-        return Err(BoundsError::NotPositiveDefinite {
-            what: what.to_owned(),
-            detail: format!("smallest eigenvalue = {lo}"),
-        });
-    }
-    Ok(hi)
 }

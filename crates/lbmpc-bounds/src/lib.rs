@@ -103,8 +103,8 @@ pub use check::{
     sample_seed,
 };
 pub use constants::{
-    ConditionIss, Constants, HorizonLemma, condition_iss_lhs, deadbeat_gain_norm, gamma, l_constant, m2_sq, p, q2,
-    q3_bounds, smallest_integer_above,
+    ConditionIss, Constants, HorizonLemma, IssTerms, condition_iss_lhs, deadbeat_gain_norm, gamma, l_constant, m2_sq,
+    p, q2, q3_bounds, smallest_integer_above,
 };
 pub use corollary::{CorollaryReport, XI_CAP, corollary, horizon_bound, lambda_max_r_max, u_max_min, xi_max};
 pub use error::{BoundsError, Result};

@@ -1,8 +1,8 @@
 //! The saturated deadbeat law π_DB (eq. `controllaw_sat`).
 
-use faer::{Mat, MatRef};
-use lbmpc_plant::Lifted;
+use faer::MatRef;
 use lbmpc_plant::matrix::{check_finite_vec, check_len, norm2};
+use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::error::{DeadbeatError, Result};
 use crate::pinv::pinv;
@@ -31,7 +31,8 @@ pub fn saturate(y: &mut [f64], r: f64) {
 /// π_DB(x, θ̂, C) = sat_{u_max−C}(−R_κ(Â,B̂)^† Â^κ x) for one estimate.
 ///
 /// The gain K = R_κ(Â,B̂)^† Â^κ (κm × n) is computed once at construction;
-/// [`input`](Self::input) is then one matrix–vector product and a saturation.
+/// [`input_unchecked`](Self::input_unchecked) is then one matrix–vector
+/// product and a saturation.
 /// With the true model and no saturation, π_DB drives x to 0 in exactly κ
 /// steps (R K = I on the range of A^κ when rank R = n).
 ///
@@ -46,13 +47,12 @@ pub fn saturate(y: &mut [f64], r: f64) {
 /// // docs/spec.md §3: R^†A^κ = [[0.80, 0.53], [−0.47, 0.87]] for the paper's system.
 /// assert!((law.gain()[(0, 1)] - 0.53).abs() < 0.005);
 /// let mut u = [0.0; 2];
-/// law.input(&[0.1, -0.1], &mut u);
+/// law.input(&[0.1, -0.1], &mut u).unwrap();
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeadbeatLaw {
-    gain: Mat<f64>,
-    /// The gain row-major, for the allocation-free hot path.
-    gain_rm: Vec<f64>,
+    /// K (κm × n).
+    gain: RowMajor,
     radius: f64,
 }
 
@@ -63,10 +63,8 @@ impl DeadbeatLaw {
         if !radius.is_finite() || radius <= 0.0 {
             return Err(DeadbeatError::Radius(radius));
         }
-        let gain = pinv(lifted.r_b()) * lifted.a_pow();
-        let (rows, cols) = (gain.nrows(), gain.ncols());
-        let gain_rm = (0..rows * cols).map(|k| gain[(k / cols, k % cols)]).collect();
-        Ok(Self { gain, gain_rm, radius })
+        let gain = RowMajor::from_mat((pinv(lifted.r_b()) * lifted.a_pow()).as_ref());
+        Ok(Self { gain, radius })
     }
 
     /// The law for (Â, B̂) lifted over κ steps.
@@ -76,7 +74,7 @@ impl DeadbeatLaw {
 
     /// K = R_κ(Â,B̂)^† Â^κ (κm × n).
     pub fn gain(&self) -> MatRef<'_, f64> {
-        self.gain.as_ref()
+        self.gain.as_mat()
     }
 
     /// The saturation radius r = u_max − C.
@@ -94,25 +92,27 @@ impl DeadbeatLaw {
         self.gain.nrows()
     }
 
-    /// Writes π_DB(x) into `u` (length κm). No allocation; lengths are
-    /// debug-asserted (use [`try_input`](Self::try_input) for checked input).
-    #[inline]
-    pub fn input(&self, x: &[f64], u: &mut [f64]) {
-        debug_assert_eq!(x.len(), self.n());
-        debug_assert_eq!(u.len(), self.input_dim());
-        let n = x.len();
-        for (ui, row) in u.iter_mut().zip(self.gain_rm.chunks_exact(n)) {
-            *ui = -row.iter().zip(x).map(|(k, v)| k * v).sum::<f64>();
-        }
-        saturate(u, self.radius);
-    }
-
-    /// [`input`](Self::input) with length and finiteness checks.
-    pub fn try_input(&self, x: &[f64], u: &mut [f64]) -> Result<()> {
+    /// Writes π_DB(x) into `u` (length κm). Checks both lengths and the
+    /// finiteness of `x`; use [`input_unchecked`](Self::input_unchecked) in
+    /// hot loops whose vectors are known good.
+    pub fn input(&self, x: &[f64], u: &mut [f64]) -> Result<()> {
         check_len("x", x, self.n())?;
         check_len("u", u, self.input_dim())?;
         check_finite_vec("x", x)?;
-        self.input(x, u);
+        self.input_unchecked(x, u);
         Ok(())
+    }
+
+    /// [`input`](Self::input) without checks (lengths are debug-asserted).
+    /// No allocation.
+    #[inline]
+    pub fn input_unchecked(&self, x: &[f64], u: &mut [f64]) {
+        debug_assert_eq!(x.len(), self.n());
+        debug_assert_eq!(u.len(), self.input_dim());
+        let n = x.len();
+        for (ui, row) in u.iter_mut().zip(self.gain.chunks_exact(n)) {
+            *ui = -row.iter().zip(x).map(|(k, v)| k * v).sum::<f64>();
+        }
+        saturate(u, self.radius);
     }
 }

@@ -25,9 +25,9 @@
 //! let law = DeadbeatLaw::new(&lifted, 10.0).unwrap();
 //! let x = [0.3, -0.2];
 //! let mut u = [0.0; 2];
-//! law.input(&x, &mut u);
+//! law.input(&x, &mut u).unwrap();
 //! let mut x_next = [0.0; 2];
-//! lifted.step(&x, &u, &[0.0; 4], &mut x_next);
+//! lifted.step(&x, &u, &[0.0; 4], &mut x_next).unwrap();
 //! assert!(x_next.iter().all(|v| v.abs() < 1e-12));
 //! ```
 

@@ -19,7 +19,7 @@ fn deadbeat_residual(a: Mat<f64>, b: Mat<f64>, kappa: usize, x0: &[f64]) -> f64 
     let law = DeadbeatLaw::new(&plant.lift(kappa).unwrap(), 1e9).unwrap();
     let (n, m) = (plant.n(), plant.m());
     let mut u = vec![0.0; kappa * m];
-    law.input(x0, &mut u);
+    law.input(x0, &mut u).unwrap();
     let mut x = x0.to_vec();
     let mut next = vec![0.0; n];
     for i in 0..kappa {
@@ -62,7 +62,7 @@ fn zero_b_hat_gives_zero_input() {
     let b0 = Mat::<f64>::zeros(2, 2);
     let law = DeadbeatLaw::from_model(a.as_ref(), b0.as_ref(), 1, 3.0).unwrap();
     let mut u = [1.0; 2];
-    law.input(&[100.0, -50.0], &mut u);
+    law.input(&[100.0, -50.0], &mut u).unwrap();
     assert_eq!(u, [0.0, 0.0]);
 }
 
@@ -93,8 +93,8 @@ fn bad_radius_and_shapes_are_errors() {
     assert!(DeadbeatLaw::from_model(a.as_ref(), b_bad.as_ref(), 1, 1.0).is_err());
     let law = DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), 1, 1.0).unwrap();
     let mut u = [0.0; 2];
-    assert!(law.try_input(&[1.0], &mut u).is_err());
-    assert!(law.try_input(&[1.0, f64::NAN], &mut u).is_err());
+    assert!(law.input(&[1.0], &mut u).is_err());
+    assert!(law.input(&[1.0, f64::NAN], &mut u).is_err());
 }
 
 proptest! {
@@ -110,7 +110,7 @@ proptest! {
         let b = Mat::from_fn(2, 2, |i, j| entries[4 + 2 * i + j]);
         let law = DeadbeatLaw::new(&Lifted::new(a.as_ref(), b.as_ref(), kappa).unwrap(), r).unwrap();
         let mut u = vec![0.0; 2 * kappa];
-        law.input(&x, &mut u);
+        law.input(&x, &mut u).unwrap();
         prop_assert!(norm2(&u) <= r, "|u| = {} > r = {r}", norm2(&u));
     }
 

@@ -11,7 +11,7 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::Mat;
-use lbmpc_mpc::{ClarabelSolver, FastSolver, MpcCost, MpcProblem, MpcSolver};
+use lbmpc_mpc::{ClarabelSettings, ClarabelSolver, FastSolver, MpcCost, MpcProblem, MpcSolver};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -22,7 +22,8 @@ fn paper_problem() -> MpcProblem {
     let a = Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]);
     let b = Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]);
     let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
-    MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, 5, 3.0).unwrap()).unwrap()
+    MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::builder(r).q(1.0).horizon(5).bound(3.0).build().unwrap())
+        .unwrap()
 }
 
 /// A closed-loop trajectory of the paper system under MPC with N(0, 0.5²)
@@ -63,7 +64,7 @@ fn paper_closed_loop(c: &mut Criterion) {
             black_box(fast.solve(&problem, black_box(&states[k])).unwrap())
         })
     });
-    let mut clarabel = ClarabelSolver::default();
+    let mut clarabel = ClarabelSolver::new(ClarabelSettings::default()).unwrap();
     group.bench_function("clarabel", |bench| {
         bench.iter(|| {
             k = (k + 1) % states.len();
@@ -81,7 +82,8 @@ fn random_problem(n: usize, horizon: usize) -> MpcProblem {
     let a = Mat::from_fn(n, n, |i, j| a0[(i, j)] / s);
     let b = Mat::from_fn(n, m, |_, _| rng.random_range(-1.0..1.0));
     let r = Mat::from_fn(m, m, |i, j| if i == j { 0.1 } else { 0.0 });
-    MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, horizon, 2.0).unwrap()).unwrap()
+    MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::builder(r).q(1.0).horizon(horizon).bound(2.0).build().unwrap())
+        .unwrap()
 }
 
 fn scaling(c: &mut Criterion) {

@@ -18,28 +18,44 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
+use crate::clarabel_settings::ClarabelSettings;
 use crate::error::Result;
 use crate::problem::MpcProblem;
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 
-/// Clarabel-based reference solver (slow; for validation).
-#[derive(Debug, Clone)]
-pub struct ClarabelSolver {
-    /// Clarabel's gap and feasibility tolerances (its default is 1e-8; ours
-    /// is 1e-10, tight enough to pin the inputs to ~1e-7 as a reference).
-    pub tolerance: f64,
-    u: Vec<f64>,
-    /// The last Clarabel status, verbatim (e.g. `AlmostPrimalInfeasible`).
-    pub last_status: Option<String>,
-    /// The tolerance of the attempt whose answer was kept (`tolerance`, or
-    /// 1e-8 after a retry).
-    pub last_tolerance: f64,
+/// How Clarabel's last attempt ended: its own `SolverStatus`, or a setup
+/// error (Clarabel rejected the problem data before iterating).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClarabelStatus {
+    /// Clarabel ran and ended with this status.
+    Finished(SolverStatus),
+    /// `DefaultSolver::new` refused the problem data or settings.
+    SetupError,
 }
 
-impl Default for ClarabelSolver {
-    fn default() -> Self {
-        Self { tolerance: 1e-10, u: Vec::new(), last_status: None, last_tolerance: 1e-10 }
-    }
+/// Clarabel-based reference solver (slow; for validation).
+///
+/// # Example
+/// ```
+/// use faer::Mat;
+/// use lbmpc_mpc::{ClarabelSettings, ClarabelSolver, ClarabelStatus, MpcCost, MpcProblem};
+/// let c = std::f64::consts::FRAC_1_SQRT_2;
+/// let a = Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]);
+/// let b = Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]);
+/// let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+/// let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::builder(r).build()?)?;
+/// let mut solver = ClarabelSolver::new(ClarabelSettings::default())?;
+/// let info = solver.solve(&problem, &[0.5, -0.3])?;
+/// assert!(info.status.is_ok());
+/// assert_eq!(solver.last_status(), Some(ClarabelStatus::Finished(clarabel::solver::SolverStatus::Solved)));
+/// # Ok::<(), lbmpc_mpc::MpcError>(())
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct ClarabelSolver {
+    settings: ClarabelSettings,
+    u: Vec<f64>,
+    last_status: Option<ClarabelStatus>,
+    last_tolerance: Option<f64>,
 }
 
 struct Triplets {
@@ -59,6 +75,29 @@ impl Triplets {
 }
 
 impl ClarabelSolver {
+    /// A solver with the given settings (validated).
+    pub fn new(settings: ClarabelSettings) -> Result<Self> {
+        settings.validate()?;
+        Ok(Self { settings, ..Self::default() })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &ClarabelSettings {
+        &self.settings
+    }
+
+    /// How Clarabel's last attempt ended (`None` before the first solve).
+    pub fn last_status(&self) -> Option<ClarabelStatus> {
+        self.last_status
+    }
+
+    /// The tolerance of the attempt whose answer was kept
+    /// ([`ClarabelSettings::tolerance`], or the retry tolerance after a
+    /// retry; `None` before the first solve or after a setup error).
+    pub fn last_tolerance(&self) -> Option<f64> {
+        self.last_tolerance
+    }
+
     /// Solves P_N(x0); see [`MpcSolver::solve`].
     pub fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
         problem.check_state(x0)?;
@@ -137,18 +176,21 @@ impl ClarabelSolver {
         // once more at its own default (1e-8), and keep whichever solved.
         let mut attempt = None;
         let mut iterations = 0;
-        for tol in [self.tolerance, 1e-8_f64.max(self.tolerance)] {
+        let first = self.settings.tolerance;
+        for tol in [first, self.settings.retry_tolerance.max(first)] {
             let settings = DefaultSettings {
                 verbose: false,
                 tol_gap_abs: tol,
                 tol_gap_rel: tol,
                 tol_feas: tol,
+                max_iter: self.settings.max_iter,
                 ..DefaultSettings::default()
             };
             let mut solver = match DefaultSolver::new(&pmat, &qvec, &amat, &rhs, &cones, settings) {
                 Ok(s) => s,
-                Err(e) => {
-                    self.last_status = Some(format!("setup error: {e}"));
+                Err(_) => {
+                    self.last_status = Some(ClarabelStatus::SetupError);
+                    self.last_tolerance = None;
                     self.u = problem.deadbeat_sequence(x0)?;
                     let log_value = problem.cost_of(x0, &self.u)?.log_value;
                     return Ok(MpcInfo { status: SolveStatus::SolverFailed, iterations, log_value });
@@ -157,14 +199,14 @@ impl ClarabelSolver {
             solver.solve();
             iterations += solver.solution.iterations as usize;
             let solved = solver.solution.status == SolverStatus::Solved;
-            self.last_tolerance = tol;
+            self.last_tolerance = Some(tol);
             attempt = Some(solver.solution);
             if solved {
                 break;
             }
         }
         let Some(sol) = attempt else { unreachable!("the loop runs at least once") };
-        self.last_status = Some(format!("{:?}", sol.status));
+        self.last_status = Some(ClarabelStatus::Finished(sol.status));
         let status = match sol.status {
             SolverStatus::Solved => SolveStatus::Solved,
             SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
@@ -193,11 +235,6 @@ impl ClarabelSolver {
             status
         };
         Ok(MpcInfo { status, iterations, log_value })
-    }
-
-    /// π_MPC = û_0*, the first lifted input of the last solution.
-    pub fn first_input(&self, problem: &MpcProblem) -> &[f64] {
-        &self.u[..problem.input_dim()]
     }
 }
 

@@ -7,13 +7,14 @@
 //! the logarithm and stay exact.
 
 use faer::{Mat, MatRef};
-use lbmpc_plant::matrix::{check_finite_mat, check_shape};
+use lbmpc_plant::matrix::check_spd;
 
-use crate::error::{MpcError, Result, invalid};
+use crate::error::{Result, invalid};
 
 /// A cost value Y ≥ 0 held as ln Y (−∞ for Y = 0), so that it survives
 /// beyond the range of f64.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct CostValue {
     /// ln Y.
     pub log_value: f64,
@@ -76,7 +77,17 @@ pub(crate) fn scaled_exp(r: f64, h: f64, eh: f64) -> (f64, f64) {
 
 /// The weights and constraint of the MPC problem P_N (docs/spec.md §4): Q > 0, R
 /// (κm × κm, symmetric positive definite), the horizon N ≥ 2 and the box
-/// ‖û_i‖∞ ≤ `bound` = u_max − C.
+/// ‖û_i‖∞ ≤ `bound` = u_max − C. Built with [`MpcCost::builder`].
+///
+/// # Example
+/// ```
+/// use faer::Mat;
+/// use lbmpc_mpc::MpcCost;
+/// let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+/// let cost = MpcCost::builder(r).q(1.0).horizon(10).bound(3.0).build()?;
+/// assert_eq!((cost.q(), cost.horizon(), cost.bound()), (1.0, 10, 3.0));
+/// # Ok::<(), lbmpc_mpc::MpcError>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcCost {
     q: f64,
@@ -85,9 +96,42 @@ pub struct MpcCost {
     bound: f64,
 }
 
-impl MpcCost {
-    /// Validates and stores the weights.
-    pub fn new(q: f64, r: Mat<f64>, horizon: usize, bound: f64) -> Result<Self> {
+/// Builder of [`MpcCost`]: R is required, the rest default to the paper's
+/// experiment (Q = 1, N = 5, u_max − C = 3); [`build`](Self::build)
+/// validates.
+#[derive(Debug, Clone, PartialEq)]
+#[must_use = "a builder does nothing until `build` is called"]
+pub struct MpcCostBuilder {
+    q: f64,
+    r: Mat<f64>,
+    horizon: usize,
+    bound: f64,
+}
+
+impl MpcCostBuilder {
+    /// State weight Q > 0 (default 1).
+    pub fn q(mut self, q: f64) -> Self {
+        self.q = q;
+        self
+    }
+
+    /// Horizon N ≥ 2 (default 5).
+    pub fn horizon(mut self, horizon: usize) -> Self {
+        self.horizon = horizon;
+        self
+    }
+
+    /// Input box u_max − C > 0 (default 3).
+    pub fn bound(mut self, bound: f64) -> Self {
+        self.bound = bound;
+        self
+    }
+
+    /// Validates and returns the weights: Q finite and > 0, N ≥ 2, the bound
+    /// finite and > 0, R square, finite and symmetric positive definite
+    /// ([`check_spd`]). The error names the quantity.
+    pub fn build(self) -> Result<MpcCost> {
+        let Self { q, r, horizon, bound } = self;
         if !q.is_finite() || q <= 0.0 {
             return Err(invalid("Q", q, "must be finite and > 0"));
         }
@@ -97,11 +141,16 @@ impl MpcCost {
         if !bound.is_finite() || bound <= 0.0 {
             return Err(invalid("bound", bound, "the input bound u_max − C must be finite and > 0"));
         }
-        let p = r.nrows();
-        check_shape("R", r.as_ref(), p, p)?;
-        check_finite_mat("R", r.as_ref())?;
-        check_spd(r.as_ref())?;
-        Ok(Self { q, r, horizon, bound })
+        check_spd("R", r.as_ref())?;
+        Ok(MpcCost { q, r, horizon, bound })
+    }
+}
+
+impl MpcCost {
+    /// A builder with input weight `r` (κm × κm) and the paper's Q = 1,
+    /// N = 5, u_max − C = 3.
+    pub fn builder(r: Mat<f64>) -> MpcCostBuilder {
+        MpcCostBuilder { q: 1.0, r, horizon: 5, bound: 3.0 }
     }
 
     /// Q.
@@ -125,32 +174,11 @@ impl MpcCost {
     }
 }
 
-fn check_spd(r: MatRef<'_, f64>) -> Result<()> {
-    let p = r.nrows();
-    if p == 0 {
-        return Err(MpcError::NotSpd { reason: "R is empty".into() });
-    }
-    let scale = (0..p).map(|i| r[(i, i)].abs()).fold(0.0, f64::max);
-    for i in 0..p {
-        for j in 0..i {
-            if (r[(i, j)] - r[(j, i)]).abs() > 1e-12 * scale.max(f64::MIN_POSITIVE) {
-                return Err(MpcError::NotSpd {
-                    reason: format!("R[{i},{j}] = {} differs from R[{j},{i}] = {}", r[(i, j)], r[(j, i)]),
-                });
-            }
-        }
-    }
-    let mut l: Vec<f64> = (0..p * p).map(|k| r[(k / p, k % p)]).collect();
-    if !crate::dense::cholesky(&mut l, p) {
-        return Err(MpcError::NotSpd { reason: "Cholesky found a non-positive pivot".into() });
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests {
     use super::*;
+    use crate::MpcError;
 
     #[test]
     fn log_domain_sigma_is_exact_where_sigma_is_finite_and_finite_beyond() {
@@ -175,15 +203,22 @@ mod tests {
     #[test]
     fn weights_are_validated() {
         let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
-        assert!(MpcCost::new(1.0, r.clone(), 5, 3.0).is_ok());
-        let e = MpcCost::new(0.0, r.clone(), 5, 3.0).unwrap_err();
+        let cost = |q: f64, r: &Mat<f64>, horizon: usize, bound: f64| {
+            MpcCost::builder(r.clone()).q(q).horizon(horizon).bound(bound).build()
+        };
+        assert!(cost(1.0, &r, 5, 3.0).is_ok());
+        assert_eq!(MpcCost::builder(r.clone()).build().unwrap(), cost(1.0, &r, 5, 3.0).unwrap());
+        let e = cost(0.0, &r, 5, 3.0).unwrap_err();
         assert!(e.to_string().starts_with("Q = 0"), "{e}");
-        assert!(MpcCost::new(1.0, r.clone(), 1, 3.0).unwrap_err().to_string().contains("horizon"));
-        assert!(MpcCost::new(1.0, r.clone(), 5, -1.0).unwrap_err().to_string().contains("bound"));
+        assert!(cost(1.0, &r, 1, 3.0).unwrap_err().to_string().contains("horizon"));
+        assert!(cost(1.0, &r, 5, -1.0).unwrap_err().to_string().contains("bound"));
         let indefinite = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
-        assert!(matches!(MpcCost::new(1.0, indefinite, 5, 3.0), Err(MpcError::NotSpd { .. })));
+        assert!(matches!(
+            cost(1.0, &indefinite, 5, 3.0),
+            Err(MpcError::Plant(lbmpc_plant::PlantError::NotPositiveDefinite { .. }))
+        ));
         let asym = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { i as f64 * 0.1 });
-        assert!(MpcCost::new(1.0, asym, 5, 3.0).unwrap_err().to_string().contains("differs"));
-        assert!(MpcCost::new(1.0, Mat::zeros(2, 3), 5, 3.0).is_err());
+        assert!(cost(1.0, &asym, 5, 3.0).unwrap_err().to_string().contains("R[1,0] = 0.1 but R[0,1] = 0"));
+        assert!(cost(1.0, &Mat::zeros(2, 3), 5, 3.0).is_err());
     }
 }

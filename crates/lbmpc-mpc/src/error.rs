@@ -23,11 +23,14 @@ pub enum MpcError {
         /// What it must satisfy.
         reason: &'static str,
     },
-    /// The input weight R is not symmetric positive definite.
-    #[error("R is not symmetric positive definite: {reason}")]
-    NotSpd {
-        /// Why (asymmetry or a non-positive pivot).
-        reason: String,
+    /// The chosen solver is not compiled in (e.g. `SolverKind::Clarabel`
+    /// without the `clarabel` feature of lbmpc-mpc).
+    #[error("the {solver} solver is not available: lbmpc-mpc was built without its `{feature}` feature")]
+    SolverUnavailable {
+        /// The solver that was asked for, e.g. `"clarabel"`.
+        solver: &'static str,
+        /// The cargo feature that provides it.
+        feature: &'static str,
     },
 }
 

@@ -42,8 +42,8 @@ use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 
 /// Settings of [`FastSolver`].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default, deny_unknown_fields))]
 pub struct FastSettings {
     /// Newton iteration limit (≥ 1).
     pub max_iter: usize,
@@ -93,12 +93,12 @@ impl FastSettings {
 /// # Example
 /// ```
 /// use faer::Mat;
-/// use lbmpc_mpc::{FastSolver, MpcCost, MpcProblem};
+/// use lbmpc_mpc::{FastSolver, MpcCost, MpcProblem, MpcSolver};
 /// let c = std::f64::consts::FRAC_1_SQRT_2;
 /// let a = Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]);
 /// let b = Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]);
 /// let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
-/// let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, 5, 3.0).unwrap()).unwrap();
+/// let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::builder(r).build().unwrap()).unwrap();
 /// let mut solver = FastSolver::default();
 /// let info = solver.solve(&problem, &[0.5, -0.3]).unwrap();
 /// assert!(info.status.is_ok());
@@ -157,11 +157,6 @@ impl FastSolver {
     /// The settings.
     pub fn settings(&self) -> &FastSettings {
         &self.settings
-    }
-
-    /// π_MPC = û_0*, the first lifted input of the last solution.
-    pub fn first_input(&self, problem: &MpcProblem) -> &[f64] {
-        &self.u[..problem.input_dim()]
     }
 
     fn ensure(&mut self, problem: &MpcProblem) {

@@ -35,11 +35,11 @@
 //! let a = Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]);
 //! let b = Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]);
 //! let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
-//! let cost = MpcCost::new(1.0, r, 5, 3.0).unwrap(); // Q, R, N, u_max − C
+//! let cost = MpcCost::builder(r).q(1.0).horizon(5).bound(3.0).build().unwrap(); // bound = u_max − C
 //! let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, cost).unwrap();
 //!
 //! let x = [0.5, -0.3];
-//! let mut solver = Solver::new(SolverKind::Fast);
+//! let mut solver = Solver::of_kind(SolverKind::Fast).unwrap();
 //! let info = solver.solve(&problem, &x).unwrap();
 //! let y_db = problem.deadbeat_cost(&x).unwrap();
 //! assert!(info.status.is_ok());
@@ -47,7 +47,9 @@
 //! println!("π_MPC = {:?}", solver.first_input(&problem));
 //! ```
 
+#[cfg(feature = "clarabel")]
 mod clarabel;
+mod clarabel_settings;
 mod cost;
 mod dense;
 mod error;
@@ -55,12 +57,14 @@ mod fast;
 mod problem;
 mod solver;
 
-pub use clarabel::ClarabelSolver;
-pub use cost::{CostValue, MpcCost, ln_sigma, sigma};
+#[cfg(feature = "clarabel")]
+pub use clarabel::{ClarabelSolver, ClarabelStatus};
+pub use clarabel_settings::ClarabelSettings;
+pub use cost::{CostValue, MpcCost, MpcCostBuilder, ln_sigma, sigma};
 pub use error::{MpcError, Result};
 pub use fast::{FastSettings, FastSolver};
-pub use problem::MpcProblem;
-pub use solver::{MpcInfo, MpcSolver, SolveStatus, Solver, SolverKind};
+pub use problem::{MpcProblem, RolloutBuffers};
+pub use solver::{MpcInfo, MpcSolver, SolveStatus, Solver, SolverKind, SolverSettings};
 
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly

@@ -2,8 +2,8 @@
 
 use faer::MatRef;
 use lbmpc_deadbeat::DeadbeatLaw;
-use lbmpc_plant::Lifted;
 use lbmpc_plant::matrix::{check_finite_vec, check_len};
+use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::cost::{CostValue, MpcCost, scaled_exp};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm};
@@ -52,19 +52,47 @@ impl Scale {
 /// together with the saturated deadbeat law of the same estimate, whose
 /// N-step rollout gives Y_DB (eq. `eq:Y2hat`) and a feasible starting point.
 /// Inputs are stage-major: û = [û_0; û_1; …], each of length κm.
+///
+/// [`set_model`](Self::set_model) replaces the estimate in place; after
+/// construction it allocates nothing.
 #[derive(Debug, Clone)]
 pub struct MpcProblem {
     cost: MpcCost,
-    kappa: usize,
     n: usize,
     p: usize,
-    /// Â^κ, row-major n × n.
-    pub(crate) a_bar: Vec<f64>,
-    /// R_κ(Â,B̂), row-major n × κm.
-    pub(crate) r_bar: Vec<f64>,
-    /// R, row-major κm × κm.
-    pub(crate) r_w: Vec<f64>,
+    /// The lifted estimate (Â^κ, R_κ(Â,B̂), R_κ(Â,I)).
+    lifted: Lifted,
+    /// Â^κ (n × n).
+    pub(crate) a_bar: RowMajor,
+    /// R_κ(Â,B̂) (n × κm).
+    pub(crate) r_bar: RowMajor,
+    /// R (κm × κm).
+    pub(crate) r_w: RowMajor,
     deadbeat: DeadbeatLaw,
+}
+
+/// Caller-owned buffers for [`MpcProblem::deadbeat_cost_with`]: the deadbeat
+/// input sequence (N·κm) and its trajectory ((N+1)·n). Sized on first use
+/// for a problem's (n, κm, N); reused without allocating after that.
+#[derive(Debug, Clone, Default)]
+pub struct RolloutBuffers {
+    u: Vec<f64>,
+    xs: Vec<f64>,
+}
+
+impl RolloutBuffers {
+    /// Buffers sized for `problem`.
+    pub fn for_problem(problem: &MpcProblem) -> Self {
+        let mut buffers = Self::default();
+        buffers.fit(problem);
+        buffers
+    }
+
+    fn fit(&mut self, problem: &MpcProblem) {
+        let nh = problem.horizon();
+        self.u.resize(nh * problem.p, 0.0);
+        self.xs.resize((nh + 1) * problem.n, 0.0);
+    }
 }
 
 impl MpcProblem {
@@ -87,41 +115,31 @@ impl MpcProblem {
             }));
         }
         let deadbeat = DeadbeatLaw::new(lifted, cost.bound())?;
-        let r = cost.r();
-        let mut problem = Self {
-            kappa: lifted.kappa(),
+        Ok(Self {
             n,
             p,
-            a_bar: Vec::new(),
-            r_bar: Vec::new(),
-            r_w: (0..p * p).map(|k| r[(k / p, k % p)]).collect(),
+            a_bar: RowMajor::from_mat(lifted.a_pow()),
+            r_bar: RowMajor::from_mat(lifted.r_b()),
+            r_w: RowMajor::from_mat(cost.r()),
+            lifted: lifted.clone(),
             deadbeat,
             cost,
-        };
-        problem.store_model(lifted);
-        Ok(problem)
+        })
     }
 
     /// Replaces the model by a new estimate (same n, m, κ), keeping the cost.
+    /// Re-lifts, refreshes the deadbeat gain and the solver's copies in place.
     pub fn set_model(&mut self, a_hat: MatRef<'_, f64>, b_hat: MatRef<'_, f64>) -> Result<()> {
-        let lifted = Lifted::new(a_hat, b_hat, self.kappa)?;
-        if lifted.a_pow().nrows() != self.n || lifted.r_b().ncols() != self.p {
-            return Err(MpcError::Plant(lbmpc_plant::PlantError::Shape {
-                what: "[Â B̂]".into(),
-                expected: format!("n = {}, κm = {}", self.n, self.p),
-                got: format!("n = {}, κm = {}", lifted.a_pow().nrows(), lifted.r_b().ncols()),
-            }));
-        }
-        self.deadbeat = DeadbeatLaw::new(&lifted, self.cost.bound())?;
-        self.store_model(&lifted);
+        self.lifted.set_model(a_hat, b_hat)?;
+        self.deadbeat = DeadbeatLaw::new(&self.lifted, self.cost.bound())?;
+        self.a_bar.copy_from_mat(self.lifted.a_pow());
+        self.r_bar.copy_from_mat(self.lifted.r_b());
         Ok(())
     }
 
-    fn store_model(&mut self, lifted: &Lifted) {
-        let (n, p) = (self.n, self.p);
-        let (a, b) = (lifted.a_pow(), lifted.r_b());
-        self.a_bar = (0..n * n).map(|k| a[(k / n, k % n)]).collect();
-        self.r_bar = (0..n * p).map(|k| b[(k / p, k % p)]).collect();
+    /// The lifted estimate (Â^κ, R_κ(Â,B̂), R_κ(Â,I)) of the current model.
+    pub fn lifted(&self) -> &Lifted {
+        &self.lifted
     }
 
     /// The weights.
@@ -141,7 +159,7 @@ impl MpcProblem {
 
     /// κ.
     pub fn kappa(&self) -> usize {
-        self.kappa
+        self.lifted.kappa()
     }
 
     /// N.
@@ -259,7 +277,7 @@ impl MpcProblem {
             let (head, tail) = xs.split_at_mut((i + 1) * n);
             let xi = &head[i * n..];
             let ui = &mut u[i * p..(i + 1) * p];
-            self.deadbeat.input(xi, ui);
+            self.deadbeat.input_unchecked(xi, ui);
             if ui.iter().any(|v| !v.is_finite()) {
                 // The predicted state overflowed (a wildly wrong estimate):
                 // keep the sequence feasible; the cost is then +∞.
@@ -282,12 +300,21 @@ impl MpcProblem {
     /// Y_DB(θ̂, x) (eq. `eq:Y2hat`): the MPC cost along the N-step rollout of
     /// π_DB under the estimated lifted model. Always Y_MPC ≤ Y_DB.
     /// An overflowing rollout (wildly wrong estimate) has Y_DB = +∞.
+    ///
+    /// Allocates its two rollout vectors; hot loops call
+    /// [`deadbeat_cost_with`](Self::deadbeat_cost_with) with buffers they own.
     pub fn deadbeat_cost(&self, x0: &[f64]) -> Result<CostValue> {
+        self.deadbeat_cost_with(x0, &mut RolloutBuffers::for_problem(self))
+    }
+
+    /// [`deadbeat_cost`](Self::deadbeat_cost) in caller-owned buffers: no
+    /// allocation once `buffers` fit this problem's dimensions.
+    pub fn deadbeat_cost_with(&self, x0: &[f64], buffers: &mut RolloutBuffers) -> Result<CostValue> {
         self.check_state(x0)?;
-        let mut u = vec![0.0; self.horizon() * self.p];
-        let mut xs = vec![0.0; (self.horizon() + 1) * self.n];
-        self.deadbeat_rollout(self.dims(), x0, &mut u, &mut xs);
-        let log_value = self.log_cost_with(self.dims(), x0, &u, &mut xs);
+        buffers.fit(self);
+        let RolloutBuffers { u, xs } = buffers;
+        self.deadbeat_rollout(self.dims(), x0, u, xs);
+        let log_value = self.log_cost_with(self.dims(), x0, u, xs);
         Ok(CostValue { log_value })
     }
 }

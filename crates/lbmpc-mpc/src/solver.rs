@@ -1,16 +1,20 @@
 //! The common solver interface: status, info, the solver choice.
 
+#[cfg(feature = "clarabel")]
 use crate::clarabel::ClarabelSolver;
+use crate::clarabel_settings::ClarabelSettings;
+#[cfg(not(feature = "clarabel"))]
+use crate::error::MpcError;
 use crate::error::Result;
-use crate::fast::FastSolver;
+use crate::fast::{FastSettings, FastSolver};
 use crate::problem::MpcProblem;
 
 /// How a solve ended. Anything but [`Solved`](Self::Solved) and
 /// [`ValueOverflow`](Self::ValueOverflow) means the returned inputs are
 /// feasible but not certified optimal; the controller then falls back to the
 /// deadbeat law and counts the event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize), serde(rename_all = "snake_case"))]
 pub enum SolveStatus {
     /// Converged to the optimum (within the solver's tolerances).
     Solved,
@@ -30,8 +34,8 @@ pub enum SolveStatus {
     /// Clarabel reported (almost) primal/dual infeasibility — the known
     /// failure at large states, where σ ≈ 10²⁴ ruins its scaling.
     AlmostInfeasible,
-    /// Clarabel failed otherwise (see its status in the message of the
-    /// returned info).
+    /// Clarabel failed otherwise (its own status is
+    /// `ClarabelSolver::last_status`).
     SolverFailed,
 }
 
@@ -57,7 +61,8 @@ impl SolveStatus {
 }
 
 /// What a solve returns besides the inputs.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct MpcInfo {
     /// How the solve ended.
     pub status: SolveStatus,
@@ -81,14 +86,48 @@ impl MpcInfo {
 }
 
 /// Which solver to use, chosen by name (`"fast"` or `"clarabel"`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "snake_case"))]
 pub enum SolverKind {
     /// The dedicated projected-Newton solver ([`FastSolver`]).
     #[default]
     Fast,
-    /// The conic reference through Clarabel ([`ClarabelSolver`]).
+    /// The conic reference through Clarabel (`ClarabelSolver`, feature
+    /// `clarabel`).
     Clarabel,
+}
+
+impl SolverKind {
+    /// The snake_case name (`"fast"`, `"clarabel"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Fast => "fast",
+            Self::Clarabel => "clarabel",
+        }
+    }
+}
+
+/// The solver choice and the settings of both solvers (only those of the
+/// chosen one are used). Users write
+/// `SolverSettings { kind: SolverKind::Clarabel, ..Default::default() }`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default, deny_unknown_fields))]
+pub struct SolverSettings {
+    /// Which solver [`Solver::new`] builds.
+    pub kind: SolverKind,
+    /// Settings of the fast solver.
+    pub fast: FastSettings,
+    /// Settings of the Clarabel reference.
+    pub clarabel: ClarabelSettings,
+}
+
+impl SolverSettings {
+    /// Validates the settings of both solvers (so a config is checked
+    /// whatever solver it picks).
+    pub fn validate(&self) -> Result<()> {
+        self.fast.validate()?;
+        self.clarabel.validate()
+    }
 }
 
 impl std::str::FromStr for SolverKind {
@@ -113,6 +152,10 @@ pub trait MpcSolver {
     fn inputs(&self) -> &[f64];
     /// Forgets the warm start (e.g. after a jump in state or model).
     fn reset(&mut self);
+    /// π_MPC = û_0*, the first lifted input (κm) of the last solution.
+    fn first_input(&self, problem: &MpcProblem) -> &[f64] {
+        &self.inputs()[..problem.input_dim()]
+    }
 }
 
 /// Either solver, chosen at run time by [`SolverKind`].
@@ -124,29 +167,37 @@ pub enum Solver {
     /// The dedicated solver.
     Fast(FastSolver),
     /// The Clarabel reference.
+    #[cfg(feature = "clarabel")]
     Clarabel(ClarabelSolver),
 }
 
 impl Solver {
-    /// A solver of the given kind with default settings.
-    pub fn new(kind: SolverKind) -> Self {
-        match kind {
-            SolverKind::Fast => Self::Fast(FastSolver::default()),
-            SolverKind::Clarabel => Self::Clarabel(ClarabelSolver::default()),
+    /// The solver `settings.kind` with its settings (validated). Errors with
+    /// [`MpcError::SolverUnavailable`] for `SolverKind::Clarabel` when the
+    /// `clarabel` feature is off.
+    pub fn new(settings: &SolverSettings) -> Result<Self> {
+        settings.validate()?;
+        match settings.kind {
+            SolverKind::Fast => Ok(Self::Fast(FastSolver::new(settings.fast)?)),
+            #[cfg(feature = "clarabel")]
+            SolverKind::Clarabel => Ok(Self::Clarabel(ClarabelSolver::new(settings.clarabel)?)),
+            #[cfg(not(feature = "clarabel"))]
+            SolverKind::Clarabel => Err(MpcError::SolverUnavailable { solver: "clarabel", feature: "clarabel" }),
         }
+    }
+
+    /// A solver of the given kind with default settings.
+    pub fn of_kind(kind: SolverKind) -> Result<Self> {
+        Self::new(&SolverSettings { kind, ..SolverSettings::default() })
     }
 
     /// The kind of this solver.
     pub fn kind(&self) -> SolverKind {
         match self {
             Self::Fast(_) => SolverKind::Fast,
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(_) => SolverKind::Clarabel,
         }
-    }
-
-    /// π_MPC = û_0*, the first lifted input of the last solution.
-    pub fn first_input(&self, problem: &MpcProblem) -> &[f64] {
-        &self.inputs()[..problem.input_dim()]
     }
 }
 
@@ -154,18 +205,21 @@ impl MpcSolver for Solver {
     fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
         match self {
             Self::Fast(s) => s.solve(problem, x0),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.solve(problem, x0),
         }
     }
     fn inputs(&self) -> &[f64] {
         match self {
             Self::Fast(s) => s.inputs(),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.inputs(),
         }
     }
     fn reset(&mut self) {
         match self {
             Self::Fast(s) => s.reset(),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.reset(),
         }
     }

@@ -7,14 +7,15 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::{ClarabelSolver, FastSolver, MpcCost, MpcError, MpcProblem, MpcSolver, SolveStatus};
+use crate::{ClarabelSettings, ClarabelSolver, FastSolver, MpcCost, MpcError, MpcProblem, MpcSolver, SolveStatus};
 
 pub(crate) fn paper_problem(horizon: usize) -> MpcProblem {
     let c = std::f64::consts::FRAC_1_SQRT_2;
     let a = Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]);
     let b = Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]);
     let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
-    MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, horizon, 3.0).unwrap()).unwrap()
+    MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::builder(r).q(1.0).horizon(horizon).bound(3.0).build().unwrap())
+        .unwrap()
 }
 
 /// ∇J scaled by e^{−2h}, written independently of the solver: states from
@@ -88,8 +89,13 @@ fn random_problem(rng: &mut ChaCha8Rng, n: usize, m: usize, kappa: usize, horizo
     let r = &l * l.transpose() + Mat::<f64>::identity(p, p) * rng.random_range(0.05..0.5);
     let r = Mat::from_fn(p, p, |i, j| 0.5 * (r[(i, j)] + r[(j, i)]));
     let bound = rng.random_range(0.5..4.0);
-    MpcProblem::new(a.as_ref(), b.as_ref(), kappa, MpcCost::new(rng.random_range(0.5..2.0), r, horizon, bound).unwrap())
-        .unwrap()
+    MpcProblem::new(
+        a.as_ref(),
+        b.as_ref(),
+        kappa,
+        MpcCost::builder(r).q(rng.random_range(0.5..2.0)).horizon(horizon).bound(bound).build().unwrap(),
+    )
+    .unwrap()
 }
 
 fn random_state(rng: &mut ChaCha8Rng, n: usize, radius: f64) -> Vec<f64> {
@@ -152,7 +158,7 @@ fn fast_agrees_with_clarabel_on_random_systems() {
                 for horizon in [2, 5, 20] {
                     let problem = random_problem(&mut rng, n, m, kappa, horizon);
                     let mut fast = FastSolver::default();
-                    let mut clarabel = ClarabelSolver::default();
+                    let mut clarabel = ClarabelSolver::new(ClarabelSettings::default()).unwrap();
                     for radius in [0.01, 0.3, 1.0, 2.5, 5.0] {
                         let x = random_state(&mut rng, n, radius);
                         let what = format!("n={n} m={m} κ={kappa} N={horizon} |x|={radius}");
@@ -171,7 +177,7 @@ fn fast_agrees_with_clarabel_on_random_systems() {
                         // Inputs only where the reference itself pins them down: a
                         // 1e-8 duality gap leaves û uncertain by up to
                         // √(2·1e-8·J/λ_min(2R)), more than 1e-5 when J ≫ 1.
-                        if clarabel.last_tolerance > 1e-10 {
+                        if clarabel.last_tolerance().is_some_and(|t| t > 1e-10) {
                             continue;
                         }
                         compared_u += 1;
@@ -220,7 +226,7 @@ fn large_states_give_finite_correct_answers() {
 #[test]
 fn clarabel_failure_at_large_states_is_a_status() {
     let problem = paper_problem(5);
-    let mut clarabel = ClarabelSolver::default();
+    let mut clarabel = ClarabelSolver::new(ClarabelSettings::default()).unwrap();
     let info = clarabel.solve(&problem, &[20.0, -20.0]).unwrap();
     // Clarabel's scaling breaks down at σ ≈ 10²⁴; whatever it reports, the
     // inputs are feasible, the value is not NaN, and it is never below Y_MPC.
@@ -334,7 +340,7 @@ fn workspace_size_is_as_documented() {
 #[test]
 fn garbage_estimates_never_give_nan_or_infeasible_inputs() {
     let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
-    let cost = MpcCost::new(1.0, r, 5, 3.0).unwrap();
+    let cost = MpcCost::builder(r).q(1.0).horizon(5).bound(3.0).build().unwrap();
     let huge = Mat::from_fn(2, 2, |i, j| if i == j { 1e3 } else { 0.0 });
     let zero = Mat::<f64>::zeros(2, 2);
     let rank1 = Mat::from_fn(2, 2, |i, _| i as f64 + 1.0);
@@ -358,7 +364,9 @@ fn bad_input_is_a_typed_error() {
     assert!(e.to_string().contains("x[1]"), "{e}");
     let r3 = Mat::<f64>::identity(3, 3);
     let a = Mat::<f64>::identity(2, 2);
-    let e = MpcProblem::new(a.as_ref(), a.as_ref(), 1, MpcCost::new(1.0, r3, 5, 1.0).unwrap()).unwrap_err();
+    let e =
+        MpcProblem::new(a.as_ref(), a.as_ref(), 1, MpcCost::builder(r3).q(1.0).horizon(5).bound(1.0).build().unwrap())
+            .unwrap_err();
     assert!(e.to_string().starts_with("R has shape 3×3"), "{e}");
     assert!(crate::FastSolver::new(crate::FastSettings { max_iter: 0, ..Default::default() }).is_err());
     assert!(problem.cost_of(&[0.0, 0.0], &[0.0; 3]).is_err());
@@ -382,7 +390,7 @@ proptest! {
 fn moderately_wrong_estimates_are_solved() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
-    let cost = MpcCost::new(1.0, r, 5, 3.0).unwrap();
+    let cost = MpcCost::builder(r).q(1.0).horizon(5).bound(3.0).build().unwrap();
     let cases = 400;
     let mut ok = 0;
     let mut worst_kkt = 0.0_f64;
@@ -423,7 +431,9 @@ fn errata_i1_reproducer_is_solved() {
     let b = [[0.28289759675012005, 0.40061171432860254], [-0.02932470914984492, 0.7607060173406304]];
     let a = Mat::from_fn(2, 2, |i, j| a[i][j]);
     let b = Mat::from_fn(2, 2, |i, j| b[i][j]);
-    let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::new(1.0, r, 5, 3.0).unwrap()).unwrap();
+    let problem =
+        MpcProblem::new(a.as_ref(), b.as_ref(), 1, MpcCost::builder(r).q(1.0).horizon(5).bound(3.0).build().unwrap())
+            .unwrap();
     let x = [-3.891327625066465, 2.7279639091589574];
     let mut fast = FastSolver::default();
     let info = fast.solve(&problem, &x).unwrap();

@@ -15,6 +15,16 @@ pub enum PlantError {
         /// The shape that was given.
         got: String,
     },
+    /// A vector has the wrong length.
+    #[error("{what} has length {got}, expected {expected}")]
+    Length {
+        /// The quantity, e.g. `"x"`.
+        what: String,
+        /// The required length.
+        expected: usize,
+        /// The given length.
+        got: usize,
+    },
     /// A matrix or vector entry is NaN or infinite.
     #[error("{what}[{index}] = {value} is not finite")]
     NonFinite {
@@ -33,6 +43,14 @@ pub enum PlantError {
         /// Its value.
         value: f64,
         /// What it must satisfy.
+        reason: String,
+    },
+    /// A matrix that must be symmetric positive definite is not.
+    #[error("{what} is not symmetric positive definite: {reason}")]
+    NotPositiveDefinite {
+        /// The quantity, e.g. `"R"`.
+        what: String,
+        /// Why (the asymmetric pair or the smallest eigenvalue).
         reason: String,
     },
 }

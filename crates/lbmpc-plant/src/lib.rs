@@ -48,7 +48,7 @@ mod plant;
 
 pub use error::{PlantError, Result};
 pub use lifting::{Assumption2Report, Lifted, assumption2, reachability_index};
-pub use matrix::{mat_from_rows, mat_to_rows};
+pub use matrix::{RowMajor, mat_from_rows, mat_to_rows};
 pub use noise::{Noise, NoiseModel};
 pub use plant::LinearPlant;
 

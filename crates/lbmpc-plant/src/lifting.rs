@@ -10,21 +10,48 @@
 //! The block order is the dynamics-consistent one (docs/spec.md §7: the paper's
 //! notation section prints the reverse order, which does not match ū).
 
-use faer::{Mat, MatRef};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
 
 use crate::error::{PlantError, Result};
 use crate::matrix::{
-    check_finite_mat, check_shape, mat_vec_add, numerical_rank, rank_tolerance, sigma_min, singular_values,
-    spectral_norm,
+    check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add, numerical_rank, rank_tolerance, sigma_min,
+    singular_values, spectral_norm,
 };
 
 /// The lifted model (A^κ, R_κ(A,B), R_κ(A,I)) of a pair (A, B).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// [`Lifted::set_model`] re-lifts a new estimate of the same shape in place,
+/// without allocating (the controller does this at every decision).
+#[derive(Debug, Clone)]
 pub struct Lifted {
     kappa: usize,
     a_pow: Mat<f64>,
     r_b: Mat<f64>,
     r_i: Mat<f64>,
+    /// Scratch for the next power of A (n×n); not part of the value.
+    scratch: Mat<f64>,
+}
+
+impl PartialEq for Lifted {
+    fn eq(&self, other: &Self) -> bool {
+        (self.kappa, &self.a_pow, &self.r_b, &self.r_i) == (other.kappa, &other.a_pow, &other.r_b, &other.r_i)
+    }
+}
+
+/// Checks that `a` is square and finite and `b` finite with as many rows.
+fn check_pair(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Result<()> {
+    let n = a.nrows();
+    check_shape("A", a, n, n)?;
+    if b.nrows() != n {
+        return Err(PlantError::Shape {
+            what: "B".into(),
+            expected: format!("{n}×m"),
+            got: format!("{}×{}", b.nrows(), b.ncols()),
+        });
+    }
+    check_finite_mat("A", a)?;
+    check_finite_mat("B", b)
 }
 
 impl Lifted {
@@ -34,35 +61,73 @@ impl Lifted {
         if kappa == 0 {
             return Err(PlantError::invalid("kappa", 0.0, "the lifting horizon κ must be ≥ 1"));
         }
-        let n = a.nrows();
-        check_shape("A", a, n, n)?;
-        if b.nrows() != n {
+        check_pair(a, b)?;
+        let (n, m) = (a.nrows(), b.ncols());
+        let mut lifted = Self {
+            kappa,
+            a_pow: Mat::zeros(n, n),
+            r_b: Mat::zeros(n, kappa * m),
+            r_i: Mat::zeros(n, kappa * n),
+            scratch: Mat::zeros(n, n),
+        };
+        lifted.lift_unchecked(a, b);
+        Ok(lifted)
+    }
+
+    /// Re-lifts a new pair (A, B) of the same shape (n×n, n×m) over the same
+    /// κ, in place and without allocating. Checks shapes and finiteness;
+    /// on error `self` is unchanged.
+    pub fn set_model(&mut self, a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Result<()> {
+        check_pair(a, b)?;
+        let (n, m) = (self.a_pow.nrows(), self.r_b.ncols() / self.kappa);
+        if a.nrows() != n || b.ncols() != m {
             return Err(PlantError::Shape {
-                what: "B".into(),
-                expected: format!("{n}×m"),
-                got: format!("{}×{}", b.nrows(), b.ncols()),
+                what: "[A B]".into(),
+                expected: format!("A {n}×{n}, B {n}×{m} (the shape this lifting was built for)"),
+                got: format!("A {}×{}, B {}×{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),
             });
         }
-        check_finite_mat("A", a)?;
-        check_finite_mat("B", b)?;
-        let m = b.ncols();
-        let mut r_b = Mat::<f64>::zeros(n, kappa * m);
-        let mut r_i = Mat::<f64>::zeros(n, kappa * n);
-        // Fill from the last block (B, I) backwards, multiplying by A each time.
-        let mut pow = Mat::<f64>::identity(n, n); // A^{κ−1−block}
+        self.lift_unchecked(a, b);
+        Ok(())
+    }
+
+    /// Fills the blocks from the last one (B, I) backwards, multiplying by A
+    /// each time; `a_pow` holds A^{κ−1−block} during the loop and A^κ after.
+    fn lift_unchecked(&mut self, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
+        let (n, m, kappa) = (a.nrows(), b.ncols(), self.kappa);
+        self.a_pow.fill(0.0);
+        for i in 0..n {
+            self.a_pow[(i, i)] = 1.0;
+        }
         for k in 0..kappa {
             let block = kappa - 1 - k;
-            let ab = &pow * b;
-            r_b.as_mut().submatrix_mut(0, block * m, n, m).copy_from(&ab);
-            r_i.as_mut().submatrix_mut(0, block * n, n, n).copy_from(&pow);
-            pow = a * &pow;
+            matmul(
+                self.r_b.as_mut().submatrix_mut(0, block * m, n, m),
+                Accum::Replace,
+                self.a_pow.as_ref(),
+                b,
+                1.0,
+                Par::Seq,
+            );
+            self.r_i.as_mut().submatrix_mut(0, block * n, n, n).copy_from(&self.a_pow);
+            matmul(self.scratch.as_mut(), Accum::Replace, a, self.a_pow.as_ref(), 1.0, Par::Seq);
+            self.a_pow.copy_from(&self.scratch);
         }
-        Ok(Self { kappa, a_pow: pow, r_b, r_i })
     }
 
     /// κ.
     pub fn kappa(&self) -> usize {
         self.kappa
+    }
+
+    /// State dimension n.
+    pub fn n(&self) -> usize {
+        self.a_pow.nrows()
+    }
+
+    /// Lifted input dimension κm.
+    pub fn input_dim(&self) -> usize {
+        self.r_b.ncols()
     }
 
     /// A^κ (n×n).
@@ -80,9 +145,27 @@ impl Lifted {
         self.r_i.as_ref()
     }
 
-    /// One lifted step x̄⁺ = A^κ x̄ + R_κ(A,B) ū + R_κ(A,I) w̄ (no checks
-    /// beyond debug assertions on lengths).
-    pub fn step(&self, x: &[f64], u_bar: &[f64], w_bar: &[f64], x_next: &mut [f64]) {
+    /// One lifted step x̄⁺ = A^κ x̄ + R_κ(A,B) ū + R_κ(A,I) w̄. Checks the
+    /// lengths (n, κm, κn, n) and the finiteness of the inputs; use
+    /// [`step_unchecked`](Self::step_unchecked) in hot loops.
+    pub fn step(&self, x: &[f64], u_bar: &[f64], w_bar: &[f64], x_next: &mut [f64]) -> Result<()> {
+        let n = self.n();
+        check_len("x", x, n)?;
+        check_len("u_bar", u_bar, self.input_dim())?;
+        check_len("w_bar", w_bar, self.kappa * n)?;
+        check_len("x_next", x_next, n)?;
+        check_finite_vec("x", x)?;
+        check_finite_vec("u_bar", u_bar)?;
+        check_finite_vec("w_bar", w_bar)?;
+        self.step_unchecked(x, u_bar, w_bar, x_next);
+        Ok(())
+    }
+
+    /// [`step`](Self::step) without checks (lengths are debug-asserted).
+    pub fn step_unchecked(&self, x: &[f64], u_bar: &[f64], w_bar: &[f64], x_next: &mut [f64]) {
+        debug_assert_eq!(x.len(), self.n());
+        debug_assert_eq!(u_bar.len(), self.input_dim());
+        debug_assert_eq!(w_bar.len(), self.kappa * self.n());
         x_next.fill(0.0);
         mat_vec_add(self.a_pow.as_ref(), x, x_next);
         mat_vec_add(self.r_b.as_ref(), u_bar, x_next);

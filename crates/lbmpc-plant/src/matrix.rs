@@ -48,11 +48,7 @@ pub fn check_shape(what: &str, m: MatRef<'_, f64>, nrows: usize, ncols: usize) -
 /// Errors unless `v` has length `len`.
 pub fn check_len(what: &str, v: &[f64], len: usize) -> Result<()> {
     if v.len() != len {
-        return Err(PlantError::Shape {
-            what: what.to_owned(),
-            expected: format!("length {len}"),
-            got: format!("length {}", v.len()),
-        });
+        return Err(PlantError::Length { what: what.to_owned(), expected: len, got: v.len() });
     }
     Ok(())
 }
@@ -151,4 +147,151 @@ pub fn norm2(x: &[f64]) -> f64 {
 /// Max-norm ‖x‖∞ of a slice.
 pub fn norm_inf(x: &[f64]) -> f64 {
     x.iter().fold(0.0_f64, |s, v| s.max(v.abs()))
+}
+
+/// Relative tolerance of the symmetry test of [`check_spd`]: entries are
+/// compared to the largest |m_ij|; hand-written configs are symmetric to the
+/// last digit, so anything above round-off is a typo.
+pub const SYMMETRY_RTOL: f64 = 1e-12;
+
+/// The extreme eigenvalues of a symmetric positive definite matrix, as
+/// returned by [`check_spd`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpdEigenvalues {
+    /// λ_min > 0.
+    pub min: f64,
+    /// λ_max ≥ λ_min.
+    pub max: f64,
+}
+
+/// The one symmetric-positive-definite test of lbmpc: `m` must be square,
+/// non-empty and finite, symmetric to [`SYMMETRY_RTOL`] relative to its
+/// largest entry, and its smallest eigenvalue (faer's self-adjoint
+/// eigenvalues of the symmetrized matrix) must be > 0. Returns the extreme
+/// eigenvalues; errors name `what` and the first problem found.
+///
+/// # Example
+/// ```
+/// use lbmpc_plant::matrix::check_spd;
+/// let r = lbmpc_plant::mat_from_rows("R", &[vec![2.0, 1.0], vec![1.0, 2.0]]).unwrap();
+/// let eig = check_spd("R", r.as_ref()).unwrap();
+/// assert!((eig.min - 1.0).abs() < 1e-12 && (eig.max - 3.0).abs() < 1e-12);
+/// let indefinite = lbmpc_plant::mat_from_rows("R", &[vec![1.0, 2.0], vec![2.0, 1.0]]).unwrap();
+/// assert!(check_spd("R", indefinite.as_ref()).is_err());
+/// ```
+pub fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<SpdEigenvalues> {
+    let dim = m.nrows();
+    if dim == 0 || m.ncols() != dim {
+        return Err(PlantError::Shape {
+            what: what.to_owned(),
+            expected: "square and non-empty".to_owned(),
+            got: format!("{}×{}", m.nrows(), m.ncols()),
+        });
+    }
+    check_finite_mat(what, m)?;
+    let scale = (0..dim).flat_map(|i| (0..dim).map(move |j| (i, j))).fold(0.0_f64, |s, (i, j)| s.max(m[(i, j)].abs()));
+    for i in 0..dim {
+        for j in 0..i {
+            if (m[(i, j)] - m[(j, i)]).abs() > SYMMETRY_RTOL * scale {
+                return Err(PlantError::NotPositiveDefinite {
+                    what: what.to_owned(),
+                    reason: format!("{what}[{i},{j}] = {} but {what}[{j},{i}] = {}", m[(i, j)], m[(j, i)]),
+                });
+            }
+        }
+    }
+    let sym = Mat::from_fn(dim, dim, |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
+    let eig = sym.self_adjoint_eigenvalues(faer::Side::Lower).map_err(|e| PlantError::NotPositiveDefinite {
+        what: what.to_owned(),
+        reason: format!("the eigenvalue decomposition failed ({e:?})"),
+    })?;
+    let (min, max) = (eig[0], eig[dim - 1]);
+    if min.is_nan() || min <= 0.0 {
+        return Err(PlantError::NotPositiveDefinite {
+            what: what.to_owned(),
+            reason: format!("smallest eigenvalue = {min}"),
+        });
+    }
+    Ok(SpdEigenvalues { min, max })
+}
+
+/// A dense matrix stored **row-major** in one `Vec<f64>`: entry (i, j) is
+/// `data[i * ncols + j]`, so row i is the contiguous slice
+/// `data[i * ncols..(i + 1) * ncols]`.
+///
+/// This is the one internal layout of the lbmpc crates (docs/architecture.md,
+/// "Conventions"): the public API takes and returns faer `Mat`/`MatRef`, and
+/// every flat buffer a hot loop reads is a `RowMajor` (its matrix–vector
+/// products are dot products over contiguous rows). [`RowMajor::as_mat`]
+/// views it as a faer `MatRef` without copying, and
+/// [`RowMajor::copy_from_mat`] refreshes it in place (no allocation when the
+/// shape is unchanged). It dereferences to the flat row-major slice.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RowMajor {
+    nrows: usize,
+    ncols: usize,
+    data: Vec<f64>,
+}
+
+impl RowMajor {
+    /// The `nrows × ncols` zero matrix.
+    pub fn zeros(nrows: usize, ncols: usize) -> Self {
+        Self { nrows, ncols, data: vec![0.0; nrows * ncols] }
+    }
+
+    /// A row-major copy of `m`.
+    pub fn from_mat(m: MatRef<'_, f64>) -> Self {
+        let mut out = Self::zeros(m.nrows(), m.ncols());
+        out.copy_from_mat(m);
+        out
+    }
+
+    /// Overwrites `self` with `m`; allocates only if the number of entries grows.
+    pub fn copy_from_mat(&mut self, m: MatRef<'_, f64>) {
+        (self.nrows, self.ncols) = (m.nrows(), m.ncols());
+        self.data.resize(m.nrows() * m.ncols(), 0.0);
+        for (i, row) in self.data.chunks_exact_mut(m.ncols().max(1)).enumerate().take(m.nrows()) {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = m[(i, j)];
+            }
+        }
+    }
+
+    /// Number of rows.
+    pub fn nrows(&self) -> usize {
+        self.nrows
+    }
+
+    /// Number of columns.
+    pub fn ncols(&self) -> usize {
+        self.ncols
+    }
+
+    /// Row i (contiguous).
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.data[i * self.ncols..(i + 1) * self.ncols]
+    }
+
+    /// The matrix as a faer view (row stride `ncols`, column stride 1).
+    pub fn as_mat(&self) -> MatRef<'_, f64> {
+        MatRef::from_row_major_slice(&self.data, self.nrows, self.ncols)
+    }
+
+    /// The matrix as a mutable faer view.
+    pub fn as_mat_mut(&mut self) -> faer::MatMut<'_, f64> {
+        faer::MatMut::from_row_major_slice_mut(&mut self.data, self.nrows, self.ncols)
+    }
+}
+
+impl core::ops::Deref for RowMajor {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.data
+    }
+}
+
+impl core::ops::DerefMut for RowMajor {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
 }

@@ -34,7 +34,7 @@ proptest! {
         }
         let lifted = plant.lift(kappa).unwrap();
         let mut xl = vec![0.0; n];
-        lifted.step(&x0, &u, &w, &mut xl);
+        lifted.step(&x0, &u, &w, &mut xl).unwrap();
         for (p, q) in x.iter().zip(&xl) {
             prop_assert!((p - q).abs() <= 1e-12 * (1.0 + p.abs()), "{p} vs {q}");
         }

@@ -3,7 +3,10 @@
 
 use faer::{Mat, MatRef, Side, linalg::solvers::Solve};
 
-use crate::error::{Result, RlsError, check_finite_mat};
+use lbmpc_plant::PlantError;
+use lbmpc_plant::matrix::check_finite_mat;
+
+use crate::error::{Result, RlsError};
 use crate::settings::check_psi;
 
 /// θ̂ = (Σ x_s z_{s−1}ᵀ)(Σ z_{s−1} z_{s−1}ᵀ + ψI)⁻¹ = Xᵀ Z (Zᵀ Z + ψI)⁻¹
@@ -29,11 +32,11 @@ use crate::settings::check_psi;
 pub fn batch_estimate(z: MatRef<'_, f64>, x_next: MatRef<'_, f64>, psi: f64) -> Result<Mat<f64>> {
     check_psi(psi)?;
     if x_next.nrows() != z.nrows() {
-        return Err(RlsError::Shape {
+        return Err(RlsError::Plant(PlantError::Shape {
             what: "x_next".into(),
             expected: format!("{}×n (one row per row of z)", z.nrows()),
             got: format!("{}×{}", x_next.nrows(), x_next.ncols()),
-        });
+        }));
     }
     check_finite_mat("z", z)?;
     check_finite_mat("x_next", x_next)?;

@@ -56,7 +56,8 @@
 //! hot-loop entry point, [`Rls::update`] the checked one (it leaves the state
 //! untouched on any error).
 //!
-//! This crate depends on no other lbmpc crate.
+//! Its only lbmpc dependency is `lbmpc-plant`, for the shared shape and
+//! finiteness checks and the row-major matrix buffer.
 //!
 //! # Example
 //! ```

@@ -1,9 +1,11 @@
 //! The recursive estimator [`Rls`].
 
 use faer::{Mat, MatRef};
+use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape};
+use lbmpc_plant::{PlantError, RowMajor};
 
 use crate::chol;
-use crate::error::{Result, RlsError, check_finite_mat, check_finite_vec, check_len, check_shape};
+use crate::error::{Result, RlsError};
 use crate::settings::RlsSettings;
 
 /// Recursive regularized least-squares estimator of θ = [A B] (eq. `RLS`).
@@ -18,30 +20,31 @@ pub struct Rls {
     n: usize,
     m: usize,
     settings: RlsSettings,
-    /// θ̂_0, n×(n+m) column-major; returned by [`Rls::theta`] until the first sample.
-    theta0: Vec<f64>,
+    /// θ̂_0 (n×(n+m)); returned by [`Rls::theta`] until the first sample.
+    theta0: RowMajor,
     state: State,
     /// Copy of `state` taken by the checked [`Rls::update`] to roll back on overflow.
     backup: State,
     scratch: Scratch,
 }
 
-/// Everything a sample changes. Matrices are column-major; d = n + m.
+/// Everything a sample changes; d = n + m. Matrices are [`RowMajor`] (the
+/// workspace's one internal layout).
 #[derive(Debug, Clone)]
 struct State {
     /// θ̂_t (n×d). Before any sample it is the data-free solution 0, not θ̂_0:
     /// the recursion needs the argmin of eq. `RLS`, whose regularizer pulls to 0.
-    theta: Vec<f64>,
+    theta: RowMajor,
     /// P = S_zz⁻¹ (d×d, exactly symmetric).
-    p: Vec<f64>,
+    p: RowMajor,
     /// S_zz = Σ z zᵀ + ψI (d×d, exactly symmetric) as the compensated sum
     /// `gram + gram_lo`: `gram` is the rounded running sum, `gram_lo` collects
     /// its rounding errors.
-    gram: Vec<f64>,
-    gram_lo: Vec<f64>,
+    gram: RowMajor,
+    gram_lo: RowMajor,
     /// S_xz = Σ x zᵀ (n×d) as the compensated sum `sxz + sxz_lo`.
-    sxz: Vec<f64>,
-    sxz_lo: Vec<f64>,
+    sxz: RowMajor,
+    sxz_lo: RowMajor,
     samples: usize,
     since_refactor: usize,
     refactor_failures: usize,
@@ -56,19 +59,20 @@ struct Scratch {
     g: Vec<f64>,
     /// Prediction error x_next − θ̂ z (n).
     e: Vec<f64>,
-    /// Cholesky factor of S_zz (d×d, lower triangle used).
+    /// Cholesky factor of S_zz (d×d in the column-major lower triangle that
+    /// `chol` works on; filled from the symmetric S_zz, so the layouts agree).
     chol: Vec<f64>,
 }
 
 impl State {
     fn zeros(n: usize, d: usize) -> Self {
         Self {
-            theta: vec![0.0; n * d],
-            p: vec![0.0; d * d],
-            gram: vec![0.0; d * d],
-            gram_lo: vec![0.0; d * d],
-            sxz: vec![0.0; n * d],
-            sxz_lo: vec![0.0; n * d],
+            theta: RowMajor::zeros(n, d),
+            p: RowMajor::zeros(d, d),
+            gram: RowMajor::zeros(d, d),
+            gram_lo: RowMajor::zeros(d, d),
+            sxz: RowMajor::zeros(n, d),
+            sxz_lo: RowMajor::zeros(n, d),
             samples: 0,
             since_refactor: 0,
             refactor_failures: 0,
@@ -139,7 +143,7 @@ impl Rls {
         let d = n + m;
         check_shape("theta0", theta0.as_ref(), n, d)?;
         check_finite_mat("theta0", theta0.as_ref())?;
-        let theta0 = (0..d).flat_map(|j| (0..n).map(move |i| (i, j))).map(|(i, j)| theta0[(i, j)]).collect();
+        let theta0 = RowMajor::from_mat(theta0.as_ref());
         let mut state = State::zeros(n, d);
         state.reset(d, settings.psi);
         let backup = state.clone();
@@ -164,11 +168,11 @@ impl Rls {
         let n = a0.nrows();
         check_shape("A0", a0, n, n)?;
         if b0.nrows() != n {
-            return Err(RlsError::Shape {
+            return Err(RlsError::Plant(PlantError::Shape {
                 what: "B0".into(),
                 expected: format!("{n}×m"),
                 got: format!("{}×{}", b0.nrows(), b0.ncols()),
-            });
+            }));
         }
         check_finite_mat("A0", a0)?;
         check_finite_mat("B0", b0)?;
@@ -223,41 +227,40 @@ impl Rls {
         // The sums, compensated. S_zz stays exactly symmetric: entries (i, j)
         // and (j, i) receive the same rounded product z_i z_j.
         let gram = s.gram.chunks_exact_mut(d).zip(s.gram_lo.chunks_exact_mut(d));
-        for ((hi, lo), &zj) in gram.zip(z.iter()) {
-            for ((hi, lo), &zi) in hi.iter_mut().zip(lo.iter_mut()).zip(z.iter()) {
+        for ((hi, lo), &zi) in gram.zip(z.iter()) {
+            for ((hi, lo), &zj) in hi.iter_mut().zip(lo.iter_mut()).zip(z.iter()) {
                 two_sum_add(hi, lo, zi * zj);
             }
         }
-        let sxz = s.sxz.chunks_exact_mut(n).zip(s.sxz_lo.chunks_exact_mut(n));
-        for ((hi, lo), &zj) in sxz.zip(z.iter()) {
-            for ((hi, lo), &xi) in hi.iter_mut().zip(lo.iter_mut()).zip(x_next) {
+        let sxz = s.sxz.chunks_exact_mut(d).zip(s.sxz_lo.chunks_exact_mut(d));
+        for ((hi, lo), &xi) in sxz.zip(x_next) {
+            for ((hi, lo), &zj) in hi.iter_mut().zip(lo.iter_mut()).zip(z.iter()) {
                 two_sum_add(hi, lo, xi * zj);
             }
         }
 
         // Sherman–Morrison with g = P z: θ̂ += e gᵀ/(1 + zᵀg), P −= g gᵀ/(1 + zᵀg).
-        g.fill(0.0);
-        for (col, &zj) in s.p.chunks_exact(d).zip(z.iter()) {
-            for (gi, &pij) in g.iter_mut().zip(col) {
+        for (gi, row) in g.iter_mut().zip(s.p.chunks_exact(d)) {
+            *gi = 0.0;
+            for (&pij, &zj) in row.iter().zip(z.iter()) {
                 *gi += pij * zj;
             }
         }
         e.copy_from_slice(x_next);
-        for (col, &zj) in s.theta.chunks_exact(n).zip(z.iter()) {
-            for (ei, &tij) in e.iter_mut().zip(col) {
+        for (ei, row) in e.iter_mut().zip(s.theta.chunks_exact(d)) {
+            for (&tij, &zj) in row.iter().zip(z.iter()) {
                 *ei -= tij * zj;
             }
         }
         let inv = 1.0 / (1.0 + z.iter().zip(g.iter()).map(|(a, b)| a * b).sum::<f64>());
-        for (col, &gj) in s.theta.chunks_exact_mut(n).zip(g.iter()) {
-            let k = gj * inv;
-            for (tij, &ei) in col.iter_mut().zip(e.iter()) {
-                *tij += ei * k;
+        for (row, &ei) in s.theta.chunks_exact_mut(d).zip(e.iter()) {
+            for (tij, &gj) in row.iter_mut().zip(g.iter()) {
+                *tij += ei * (gj * inv);
             }
         }
         // (g_i g_j)·inv, not g_i (g_j·inv): keeps P exactly symmetric.
-        for (col, &gj) in s.p.chunks_exact_mut(d).zip(g.iter()) {
-            for (pij, &gi) in col.iter_mut().zip(g.iter()) {
+        for (row, &gi) in s.p.chunks_exact_mut(d).zip(g.iter()) {
+            for (pij, &gj) in row.iter_mut().zip(g.iter()) {
                 *pij -= gi * gj * inv;
             }
         }
@@ -281,18 +284,19 @@ impl Rls {
         let Scratch { g, chol, .. } = &mut self.scratch;
         let s = &mut self.state;
         s.since_refactor = 0;
-        for ((l, &hi), &lo) in chol.iter_mut().zip(&s.gram).zip(&s.gram_lo) {
+        for ((l, &hi), &lo) in chol.iter_mut().zip(s.gram.iter()).zip(s.gram_lo.iter()) {
             *l = hi + lo;
         }
         if !chol::factor_in_place(chol, d) {
             s.refactor_failures += 1;
             return false;
         }
-        for (c, col) in s.p.chunks_exact_mut(d).enumerate() {
+        // Column c of P solves S_zz p = e_c; S_zz is symmetric, so it is also row c.
+        for (c, row) in s.p.chunks_exact_mut(d).enumerate() {
             g.fill(0.0);
             g[c] = 1.0;
             chol::solve_in_place(chol, d, g);
-            col.copy_from_slice(g);
+            row.copy_from_slice(g);
         }
         for j in 0..d {
             for i in j + 1..d {
@@ -304,12 +308,10 @@ impl Rls {
         // Row i of θ̂ solves S_zz θ̂_iᵀ = (row i of S_xz)ᵀ (S_zz is symmetric).
         for i in 0..n {
             for (j, gj) in g.iter_mut().enumerate() {
-                *gj = s.sxz[j * n + i] + s.sxz_lo[j * n + i];
+                *gj = s.sxz[i * d + j] + s.sxz_lo[i * d + j];
             }
             chol::solve_in_place(chol, d, g);
-            for (j, &gj) in g.iter().enumerate() {
-                s.theta[j * n + i] = gj;
-            }
+            s.theta[i * d..(i + 1) * d].copy_from_slice(g);
         }
         true
     }
@@ -323,8 +325,7 @@ impl Rls {
     /// θ̂_t = [Â_t B̂_t] (n×(n+m)): θ̂_0 before the first sample, the
     /// minimizer of eq. `RLS` after.
     pub fn theta(&self) -> MatRef<'_, f64> {
-        let v = if self.state.samples == 0 { &self.theta0 } else { &self.state.theta };
-        MatRef::from_column_major_slice(v, self.n, self.d())
+        if self.state.samples == 0 { self.theta0.as_mat() } else { self.state.theta.as_mat() }
     }
 
     /// Â_t, the first n columns of [`Rls::theta`] (n×n).
@@ -339,14 +340,14 @@ impl Rls {
 
     /// The user-given initial estimate θ̂_0 (n×(n+m)).
     pub fn theta0(&self) -> MatRef<'_, f64> {
-        MatRef::from_column_major_slice(&self.theta0, self.n, self.d())
+        self.theta0.as_mat()
     }
 
     /// The regularized Gram matrix Σ_{s=1}^{t} z_{s−1} z_{s−1}ᵀ + ψI
     /// ((n+m)×(n+m), exactly symmetric; allocates the returned matrix).
     pub fn gram(&self) -> Mat<f64> {
         let d = self.d();
-        Mat::from_fn(d, d, |i, j| self.state.gram[j * d + i] + self.state.gram_lo[j * d + i])
+        Mat::from_fn(d, d, |i, j| self.state.gram[i * d + j] + self.state.gram_lo[i * d + j])
     }
 
     /// The number t of samples added since construction or [`Rls::reset`].

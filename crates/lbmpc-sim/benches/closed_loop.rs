@@ -16,7 +16,7 @@ use lbmpc_sim::{Experiment, Overrides, run_episode};
 fn paper(solver: SolverKind, steps: usize) -> Experiment {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml");
     let mut exp = Experiment::load(&path).expect("configs/paper.toml loads");
-    exp.controller.solver = solver;
+    exp.controller.solver.kind = solver;
     exp.apply(&Overrides { steps: Some(steps), ..Default::default() }).expect("steps ≥ 1");
     exp
 }

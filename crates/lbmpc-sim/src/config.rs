@@ -8,7 +8,7 @@
 
 use std::collections::BTreeMap;
 
-use lbmpc_mpc::SolverKind;
+use lbmpc_mpc::{ClarabelSettings, FastSettings, SolverKind};
 use serde::{Deserialize, Serialize};
 
 use crate::values::{Kappa, PerComponent, Rows, Weight};
@@ -118,8 +118,12 @@ pub struct ControllerSection {
     pub c_db: f64,
     /// c₃ > 0 with c_MPC − c₃ ≥ c_DB.
     pub c3: f64,
-    /// The MPC solver.
+    /// The MPC solver (`"fast"` or `"clarabel"`).
     pub solver: SolverKind,
+    /// `[controller.fast]`: settings of the fast solver (docs/spec.md §8).
+    pub fast: FastSettings,
+    /// `[controller.clarabel]`: settings of the Clarabel reference.
+    pub clarabel: ClarabelSettings,
 }
 
 impl Default for ControllerSection {
@@ -135,6 +139,8 @@ impl Default for ControllerSection {
             c_db: 100.0,
             c3: 50.0,
             solver: SolverKind::Fast,
+            fast: FastSettings::default(),
+            clarabel: ClarabelSettings::default(),
         }
     }
 }

@@ -1,7 +1,7 @@
 //! `lbmpc evaluate`: both control laws at one state for a fixed estimate
 //! θ̂ (`[estimate]`, else the true θ*), docs/spec.md §9.
 
-use lbmpc_mpc::{CostValue, MpcProblem, MpcSolver, Solver, SolverKind};
+use lbmpc_mpc::{CostValue, MpcProblem, MpcSolver, Solver, SolverKind, SolverSettings};
 use serde::Serialize;
 
 use crate::error::{Result, SimError};
@@ -79,11 +79,11 @@ pub fn evaluate(exp: &Experiment, state: &[f64], solver: Option<SolverKind>) -> 
     let cost = crate::experiment::mpc_cost(spec).map_err(internal)?;
     let problem = MpcProblem::new(a, b, spec.kappa, cost).map_err(internal)?;
     let mut u_db = vec![0.0; problem.input_dim()];
-    problem.deadbeat().input(state, &mut u_db);
+    problem.deadbeat().input(state, &mut u_db).map_err(|e| internal(e.into()))?;
     let y_db = problem.deadbeat_cost(state).map_err(internal)?;
     let lower = problem.lower_bound(state).map_err(internal)?;
-    let kind = solver.unwrap_or(spec.solver);
-    let mut solver = Solver::new(kind);
+    let kind = solver.unwrap_or(spec.solver.kind);
+    let mut solver = Solver::new(&SolverSettings { kind, ..spec.solver }).map_err(internal)?;
     let info = solver.solve(&problem, state).map_err(internal)?;
     Ok(Evaluation {
         state: state.to_vec(),
@@ -119,10 +119,7 @@ impl Evaluation {
         s.push_str(&format!("lower bound Qσ(x)  {}\n", fmt_cost(self.lower_bound, self.log_lower_bound)));
         s.push_str(&format!("deadbeat π_DB(x)   [{}]\n", fmt_vec(&self.deadbeat.u)));
         s.push_str(&format!("deadbeat Y_DB      {}\n", fmt_cost(self.deadbeat.cost, self.deadbeat.log_cost)));
-        let solver = match self.mpc.solver {
-            SolverKind::Fast => "fast",
-            SolverKind::Clarabel => "clarabel",
-        };
+        let solver = self.mpc.solver.as_str();
         s.push_str(&format!("MPC solver         {solver}: {}, {} iterations\n", self.mpc.status, self.mpc.iterations));
         s.push_str(&format!("MPC Y_MPC          {}\n", fmt_cost(self.mpc.value, self.mpc.log_value)));
         for (i, u) in self.mpc.u.chunks(p.max(1)).enumerate() {

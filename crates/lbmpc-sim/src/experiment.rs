@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use faer::Mat;
-use lbmpc_mpc::{MpcCost, MpcError};
-use lbmpc_plant::{LinearPlant, NoiseModel, reachability_index};
+use lbmpc_mpc::{MpcCost, MpcError, SolverSettings};
+use lbmpc_plant::{LinearPlant, NoiseModel, PlantError, reachability_index};
 use lbmpc_rls::RlsSettings;
 use lbmpc_switch::{ControllerConfig, SwitchSettings};
 
@@ -37,7 +37,7 @@ pub struct Experiment {
 
 /// The MPC weights (Q, R, N, u_max − C) of a controller configuration.
 pub fn mpc_cost(c: &ControllerConfig) -> std::result::Result<MpcCost, MpcError> {
-    MpcCost::new(c.q, c.r.clone(), c.horizon, c.switch.nominal_bound())
+    MpcCost::builder(c.r.clone()).q(c.q).horizon(c.horizon).bound(c.switch.nominal_bound()).build()
 }
 
 /// The ensemble settings.
@@ -297,13 +297,13 @@ impl Validator<'_> {
             q,
             r,
             horizon,
-            solver: c.solver,
+            solver: self.solver(c)?,
             rls,
             a0,
             b0,
         };
         mpc_cost(&spec).map_err(|e| match e {
-            MpcError::NotSpd { reason } => {
+            MpcError::Plant(PlantError::NotPositiveDefinite { reason, .. }) => {
                 self.err_key("controller.r", format!("must be symmetric positive definite: {reason}"))
             }
             other => self.err_key("controller", other.to_string()),
@@ -311,6 +311,19 @@ impl Validator<'_> {
         // Whatever the switch crate checks beyond the above.
         spec.validate().map_err(|e| self.err_key("controller", e.to_string()))?;
         Ok(spec)
+    }
+
+    /// `controller.solver`, `[controller.fast]` and `[controller.clarabel]`;
+    /// a bad value is reported at its key path, e.g. `controller.fast.max_iter`.
+    fn solver(&self, c: &crate::config::ControllerSection) -> Result<SolverSettings> {
+        let settings = SolverSettings { kind: c.solver, fast: c.fast, clarabel: c.clarabel };
+        let at = |table: &str, e: MpcError| match e {
+            MpcError::Invalid { name, value, reason } => self.err(format!("controller.{table}.{name}"), value, reason),
+            other => self.err_key(format!("controller.{table}"), other.to_string()),
+        };
+        settings.fast.validate().map_err(|e| at("fast", e))?;
+        settings.clarabel.validate().map_err(|e| at("clarabel", e))?;
+        Ok(settings)
     }
 
     fn run(&self, config: &Config, n: usize) -> Result<RunSettings> {

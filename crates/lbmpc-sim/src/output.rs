@@ -133,7 +133,7 @@ impl<'a> Summary<'a> {
                 episodes: exp.run.episodes,
                 steps: exp.run.steps,
                 seed: exp.run.seed,
-                solver: exp.controller.solver,
+                solver: exp.controller.solver.kind,
             },
             episodes: &ens.episodes,
             ensemble: EnsembleMeans::of(&ens.episodes),

@@ -187,6 +187,10 @@ fn the_errors_of_the_issue_name_the_file_the_key_and_the_reason() {
         (with("[noise]\nkind = \"gaussian\"\nstd = [1.0, -2.0]"), vec!["noise.std[1] = -2", "≥ 0"]),
         (with("[noise]\nkind = \"laplace\""), vec!["noise", "laplace"]),
         (with("[bounds]\ndelta = 1.5"), vec!["bounds.delta = 1.5", "0 < δ < 1"]),
+        (with("[controller.fast]\nmax_iter = 0"), vec!["controller.fast.max_iter = 0", "≥ 1"]),
+        (with("[controller.fast]\nstep_tol = -1e-3"), vec!["controller.fast.step_tol = -0.001", "> 0"]),
+        (with("[controller.clarabel]\ntolerance = 0"), vec!["controller.clarabel.tolerance = 0", "> 0"]),
+        (with("[controller.fast]\nmax_iterations = 5"), vec!["controller.fast.max_iterations", "unknown"]),
         (format!("name = \"a/b\"\n{PAPER_SYSTEM}"), vec!["name = \"a/b\""]),
         // types, missing tables, syntax
         (with("[controller]\nc = \"three\""), vec!["controller.c", "invalid type"]),
@@ -220,4 +224,17 @@ fn overrides_replace_run_settings_and_reject_zero() {
     assert_eq!((exp.config.run.episodes, exp.config.run.steps, exp.config.run.seed), (3, 10, 9));
     let err = exp.apply(&crate::Overrides { episodes: Some(0), ..Default::default() }).unwrap_err();
     assert_eq!(err.to_string(), "--episodes: must be ≥ 1");
+}
+
+#[test]
+fn solver_settings_reach_the_controller_from_toml() {
+    let text = with(
+        "[controller]\nsolver = \"clarabel\"\n[controller.fast]\nmax_iter = 7\nwarm_start = false\n\
+         [controller.clarabel]\ntolerance = 1e-9\nmax_iter = 50",
+    );
+    let exp = load_text(&text).unwrap();
+    let s = exp.controller.solver;
+    assert_eq!(s.kind, lbmpc_mpc::SolverKind::Clarabel);
+    assert_eq!((s.fast.max_iter, s.fast.warm_start, s.fast.step_tol), (7, false, 1e-11));
+    assert_eq!((s.clarabel.tolerance, s.clarabel.max_iter, s.clarabel.retry_tolerance), (1e-9, 50, 1e-8));
 }

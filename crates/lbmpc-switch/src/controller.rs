@@ -2,12 +2,13 @@
 //! RLS after every step.
 
 use faer::MatRef;
-use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, Solver};
+use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, RolloutBuffers, Solver};
+use lbmpc_plant::matrix::{check_finite_vec, check_len};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
 use crate::decision::{ControllerStats, Decision};
-use crate::error::{Result, SwitchError, check_finite_vec, check_len};
+use crate::error::{Result, SwitchError};
 use crate::settings::{ControllerConfig, Mode};
 
 /// A solve whose value exceeds Y_DB by more than this (in ln Y, i.e. about
@@ -36,6 +37,8 @@ pub struct Controller {
     rls: Rls,
     problem: MpcProblem,
     solver: Solver,
+    /// Buffers of the Y_DB rollout, reused at every decision.
+    rollout: RolloutBuffers,
     mode: Mode,
     /// ū_τ = π_{s_{τ+1}}(x̄_τ) + v̄_τ (κm), clamped to ±u_max.
     u_bar: Vec<f64>,
@@ -58,7 +61,8 @@ impl Controller {
         let (n, m, kappa) = (config.n(), config.m(), config.kappa);
         let rls = Rls::from_ab(config.a0.as_ref(), config.b0.as_ref(), config.rls)?;
         let problem = MpcProblem::new(config.a0.as_ref(), config.b0.as_ref(), kappa, cost)?;
-        let solver = Solver::new(config.solver);
+        let solver = Solver::new(&config.solver)?;
+        let rollout = RolloutBuffers::for_problem(&problem);
         Ok(Self {
             config,
             n,
@@ -66,6 +70,7 @@ impl Controller {
             rls,
             problem,
             solver,
+            rollout,
             mode: Mode::Deadbeat,
             u_bar: vec![0.0; kappa * m],
             x_prev: vec![0.0; n],
@@ -146,7 +151,7 @@ impl Controller {
     fn decide<R: Rng + ?Sized>(&mut self, x: &[f64], rng: &mut R) -> Result<()> {
         let s = self.config.switch;
         self.problem.set_model(self.rls.a_hat(), self.rls.b_hat())?;
-        let y_db = self.problem.deadbeat_cost(x)?;
+        let y_db = self.problem.deadbeat_cost_with(x, &mut self.rollout)?;
         let prev = self.mode;
         let mut d = Decision {
             tau: self.t / self.config.kappa,
@@ -178,7 +183,7 @@ impl Controller {
 
         match d.mode {
             Mode::Mpc => self.u_bar.copy_from_slice(self.solver.first_input(&self.problem)),
-            Mode::Deadbeat => self.problem.deadbeat().input(x, &mut self.u_bar),
+            Mode::Deadbeat => self.problem.deadbeat().input_unchecked(x, &mut self.u_bar),
         }
         for u in &mut self.u_bar {
             // π_DB is NaN only if the estimated model overflows (|θ̂| ≳

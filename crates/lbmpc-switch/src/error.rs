@@ -1,6 +1,7 @@
 //! Errors of the switching controller.
 
 use lbmpc_mpc::MpcError;
+use lbmpc_plant::PlantError;
 use lbmpc_rls::RlsError;
 
 /// Everything that can be wrong with a controller configuration or a call.
@@ -21,7 +22,8 @@ pub enum SwitchError {
         /// What it must satisfy.
         reason: String,
     },
-    /// A matrix or vector has the wrong shape.
+    /// A configuration matrix has the wrong shape for the others (e.g. `b0`
+    /// against `a0`, `r` against κm).
     #[error("{what} has shape {got}, expected {expected}")]
     Shape {
         /// The quantity, e.g. `"b0"` or `"x"`.
@@ -30,16 +32,6 @@ pub enum SwitchError {
         expected: String,
         /// The given shape.
         got: String,
-    },
-    /// A matrix or vector entry is NaN or infinite.
-    #[error("{what}[{index}] = {value} is not finite")]
-    NonFinite {
-        /// The quantity, e.g. `"x"`.
-        what: &'static str,
-        /// The entry, `"i"` for vectors or `"i,j"` for matrices.
-        index: String,
-        /// The bad value.
-        value: f64,
     },
     /// [`Controller::input`](crate::Controller::input) and
     /// [`Controller::observe`](crate::Controller::observe) must alternate,
@@ -51,6 +43,10 @@ pub enum SwitchError {
         /// What was expected instead.
         reason: &'static str,
     },
+    /// A vector of the wrong length or a non-finite entry (the shared
+    /// checks of `lbmpc-plant`; `what` names the argument or key).
+    #[error(transparent)]
+    Plant(#[from] PlantError),
     /// Bad MPC data (R not symmetric positive definite, …) from `lbmpc-mpc`.
     #[error(transparent)]
     Mpc(#[from] MpcError),
@@ -64,37 +60,4 @@ pub type Result<T> = std::result::Result<T, SwitchError>;
 
 pub(crate) fn invalid(name: &'static str, value: f64, reason: impl Into<String>) -> SwitchError {
     SwitchError::Invalid { name, value, reason: reason.into() }
-}
-
-pub(crate) fn check_len(what: &'static str, v: &[f64], len: usize) -> Result<()> {
-    if v.len() != len {
-        return Err(SwitchError::Shape { what, expected: format!("length {len}"), got: format!("length {}", v.len()) });
-    }
-    Ok(())
-}
-
-pub(crate) fn check_finite_vec(what: &'static str, v: &[f64]) -> Result<()> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(SwitchError::NonFinite { what, index: i.to_string(), value: v[i] }),
-        None => Ok(()),
-    }
-}
-
-pub(crate) fn check_mat(what: &'static str, m: faer::MatRef<'_, f64>, nrows: usize, ncols: usize) -> Result<()> {
-    if m.nrows() != nrows || m.ncols() != ncols {
-        return Err(SwitchError::Shape {
-            what,
-            expected: format!("{nrows}×{ncols}"),
-            got: format!("{}×{}", m.nrows(), m.ncols()),
-        });
-    }
-    for j in 0..ncols {
-        for i in 0..nrows {
-            let value = m[(i, j)];
-            if !value.is_finite() {
-                return Err(SwitchError::NonFinite { what, index: format!("{i},{j}"), value });
-            }
-        }
-    }
-    Ok(())
 }

@@ -2,11 +2,12 @@
 //! configuration.
 
 use faer::Mat;
-use lbmpc_mpc::{MpcCost, SolverKind};
+use lbmpc_mpc::{MpcCost, SolverSettings};
+use lbmpc_plant::matrix::{check_finite_mat, check_shape};
 use lbmpc_rls::RlsSettings;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SwitchError, check_mat, invalid};
+use crate::error::{Result, SwitchError, invalid};
 
 /// The mode s_τ of eq. `eq:switch`: which nominal law π_s is applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -113,8 +114,8 @@ pub struct ControllerConfig {
     pub r: Mat<f64>,
     /// MPC horizon N ≥ 2.
     pub horizon: usize,
-    /// Which MPC solver to use.
-    pub solver: SolverKind,
+    /// Which MPC solver to use, and the settings of both solvers.
+    pub solver: SolverSettings,
     /// Estimator settings (ψ, refactorization period).
     pub rls: RlsSettings,
     /// Â_0 (n×n).
@@ -126,7 +127,8 @@ pub struct ControllerConfig {
 impl ControllerConfig {
     /// The paper's experiment (Section "Simulation"): n = m = 2, κ = 1,
     /// u_max = 6, C = 3, Q = 1, R = 0.1·I, N = 5, c_MPC = 200, c_DB = 100,
-    /// c₃ = 50, ψ = 0.1, Â_0 = I, B̂_0 = 0, the fast solver.
+    /// c₃ = 50, ψ = 0.1, Â_0 = I, B̂_0 = 0, the fast solver with default
+    /// settings.
     pub fn paper() -> Self {
         Self {
             kappa: 1,
@@ -134,7 +136,7 @@ impl ControllerConfig {
             q: 1.0,
             r: Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 }),
             horizon: 5,
-            solver: SolverKind::Fast,
+            solver: SolverSettings::default(),
             rls: RlsSettings { psi: 0.1, ..RlsSettings::default() },
             a0: Mat::identity(2, 2),
             b0: Mat::zeros(2, 2),
@@ -154,7 +156,7 @@ impl ControllerConfig {
     /// Checks everything [`Controller::new`](crate::Controller::new) needs:
     /// κ ≥ 1, the switching constants, Q finite and > 0, N ≥ 2, `a0` n×n and
     /// `b0` n×m (n, m ≥ 1, finite), `r` κm×κm symmetric positive definite,
-    /// the estimator settings. Errors name the key.
+    /// the estimator and solver settings. Errors name the key.
     pub fn validate(&self) -> Result<()> {
         self.cost().map(|_| ())
     }
@@ -192,6 +194,17 @@ impl ControllerConfig {
         }
         check_mat("r", self.r.as_ref(), p, p)?;
         self.rls.validate()?;
-        Ok(MpcCost::new(self.q, self.r.clone(), self.horizon, self.switch.nominal_bound())?)
+        self.solver.validate()?;
+        Ok(MpcCost::builder(self.r.clone())
+            .q(self.q)
+            .horizon(self.horizon)
+            .bound(self.switch.nominal_bound())
+            .build()?)
     }
+}
+
+/// Shape and finiteness of a configuration matrix (the shared checks of `lbmpc-plant`).
+fn check_mat(what: &str, m: faer::MatRef<'_, f64>, nrows: usize, ncols: usize) -> Result<()> {
+    check_shape(what, m, nrows, ncols)?;
+    Ok(check_finite_mat(what, m)?)
 }

@@ -4,7 +4,8 @@
 //! blocks, the paper experiment and reproducibility.
 
 use faer::Mat;
-use lbmpc_mpc::{FastSolver, MpcCost, MpcProblem, MpcSolver, SolverKind};
+use lbmpc_mpc::{FastSolver, MpcCost, MpcProblem, MpcSolver, SolverKind, SolverSettings};
+use lbmpc_plant::PlantError;
 use lbmpc_plant::matrix::{norm_inf, norm2};
 use lbmpc_plant::{LinearPlant, Noise, NoiseModel, mat_from_rows};
 use lbmpc_rls::RlsSettings;
@@ -136,7 +137,12 @@ fn fresh_problem(config: &ControllerConfig, theta: &Mat<f64>) -> MpcProblem {
     let n = config.n();
     let a = theta.as_ref().submatrix(0, 0, n, n);
     let b = theta.as_ref().submatrix(0, n, n, config.m());
-    let cost = MpcCost::new(config.q, config.r.clone(), config.horizon, config.switch.nominal_bound()).unwrap();
+    let cost = MpcCost::builder(config.r.clone())
+        .q(config.q)
+        .horizon(config.horizon)
+        .bound(config.switch.nominal_bound())
+        .build()
+        .unwrap();
     MpcProblem::new(a, b, config.kappa, cost).unwrap()
 }
 
@@ -202,7 +208,7 @@ fn check_decisions(config: &ControllerConfig, records: &[StepRecord]) -> BranchC
         // ū − π_{s_{τ+1}}(x̄) is the excitation v̄ ∈ [−C, C]^{κm}.
         let slack = match d.mode {
             Mode::Deadbeat => {
-                problem.deadbeat().input(&r.x, &mut pi);
+                problem.deadbeat().input(&r.x, &mut pi).unwrap();
                 1e-12
             }
             Mode::Mpc => {
@@ -552,7 +558,8 @@ fn reset_reproduces_the_trajectory_bitwise() {
 #[test]
 fn clarabel_runs_the_same_logic() {
     let plant = paper_plant();
-    let config = ControllerConfig { solver: SolverKind::Clarabel, ..config_for(&plant, 1) };
+    let solver = SolverSettings { kind: SolverKind::Clarabel, ..SolverSettings::default() };
+    let config = ControllerConfig { solver, ..config_for(&plant, 1) };
     let mut ctrl = Controller::new(config.clone()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let (records, _) = run(&mut ctrl, &plant, 1.0, &[20.0, -20.0], 300, &mut rng);
@@ -606,7 +613,8 @@ fn invalid_constants_are_errors_naming_the_key() {
 fn invalid_dimensions_and_weights_are_errors_naming_the_quantity() {
     let paper = ControllerConfig::paper;
     let shape = |e: SwitchError| match e {
-        SwitchError::Shape { what, .. } => what,
+        SwitchError::Shape { what, .. } => what.to_owned(),
+        SwitchError::Plant(PlantError::Shape { what, .. }) => what,
         other => panic!("expected a shape error, got {other}"),
     };
     assert_eq!(shape(err_of(ControllerConfig { a0: Mat::zeros(2, 3), ..paper() })), "a0");
@@ -617,7 +625,9 @@ fn invalid_dimensions_and_weights_are_errors_naming_the_quantity() {
     assert!(Controller::new(ControllerConfig { kappa: 2, r: diag(4, 0.1), ..paper() }).is_ok());
     let mut bad_a = Mat::identity(2, 2);
     bad_a[(1, 0)] = f64::NAN;
-    assert!(matches!(err_of(ControllerConfig { a0: bad_a, ..paper() }), SwitchError::NonFinite { what: "a0", .. }));
+    assert!(
+        matches!(err_of(ControllerConfig { a0: bad_a, ..paper() }), SwitchError::Plant(PlantError::NonFinite { what, .. }) if what == "a0")
+    );
     let indefinite = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
     let e = err_of(ControllerConfig { r: indefinite, ..paper() });
     assert!(e.to_string().contains("R is not symmetric positive definite"), "{e}");
@@ -636,9 +646,15 @@ fn calls_are_checked() {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut u = [0.0; 2];
     assert!(matches!(ctrl.observe(&[0.0, 0.0]), Err(SwitchError::Order { call: "observe", .. })));
-    assert!(matches!(ctrl.input(&[1.0], &mut rng, &mut u), Err(SwitchError::Shape { what: "x", .. })));
-    assert!(matches!(ctrl.input(&[1.0, f64::NAN], &mut rng, &mut u), Err(SwitchError::NonFinite { what: "x", .. })));
-    assert!(matches!(ctrl.input(&[1.0, 1.0], &mut rng, &mut [0.0; 3]), Err(SwitchError::Shape { what: "u", .. })));
+    assert!(
+        matches!(ctrl.input(&[1.0], &mut rng, &mut u), Err(SwitchError::Plant(PlantError::Length { what, .. })) if what == "x")
+    );
+    assert!(
+        matches!(ctrl.input(&[1.0, f64::NAN], &mut rng, &mut u), Err(SwitchError::Plant(PlantError::NonFinite { what, .. })) if what == "x")
+    );
+    assert!(
+        matches!(ctrl.input(&[1.0, 1.0], &mut rng, &mut [0.0; 3]), Err(SwitchError::Plant(PlantError::Length { what, .. })) if what == "u")
+    );
     assert_eq!(ctrl.stats().decisions, 0, "rejected calls change nothing");
     ctrl.input(&[1.0, 1.0], &mut rng, &mut u).unwrap();
     assert!(matches!(ctrl.input(&[1.0, 1.0], &mut rng, &mut u), Err(SwitchError::Order { call: "input", .. })));
@@ -696,7 +712,7 @@ fn a_failed_solve_falls_back_to_deadbeat() {
     assert_eq!((ctrl.stats().solver_failures, ctrl.stats().switches, ctrl.stats().mpc_decisions), (1, 1, 0));
     // The applied law is π_DB of the estimate, plus excitation.
     let mut pi = [0.0; 2];
-    ctrl.problem().deadbeat().input(&x, &mut pi);
+    ctrl.problem().deadbeat().input(&x, &mut pi).unwrap();
     assert!(ctrl.lifted_input().iter().zip(&pi).all(|(ub, p)| (ub - p).abs() <= 3.0 + 1e-12));
     assert!(norm_inf(&u) <= U_MAX);
 }

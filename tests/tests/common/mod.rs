@@ -94,7 +94,12 @@ pub fn random_case(seed: u64, n: usize, m: usize, extra: usize) -> Option<Case> 
     let constants = Constants::new(&inputs).ok()?;
     assert!(constants.horizon_lemma().holds, "N = {horizon}, gamma = {gamma}");
     let law = DeadbeatLaw::new(&lifted, inputs.u_max - inputs.c).ok()?;
-    let cost = MpcCost::new(inputs.q, inputs.r.clone(), inputs.horizon, inputs.u_max - inputs.c).ok()?;
+    let cost = MpcCost::builder(inputs.r.clone())
+        .q(inputs.q)
+        .horizon(inputs.horizon)
+        .bound(inputs.u_max - inputs.c)
+        .build()
+        .ok()?;
     let problem = MpcProblem::from_lifted(&lifted, cost).ok()?;
     Some(Case { inputs, constants, lifted, law, problem, seed })
 }
@@ -123,14 +128,14 @@ impl Case {
     pub fn step(&self, x: &[f64], u: &[f64]) -> Vec<f64> {
         let mut next = vec![0.0; self.n()];
         let w = vec![0.0; self.inputs.kappa * self.n()];
-        self.lifted.step(x, u, &w, &mut next);
+        self.lifted.step_unchecked(x, u, &w, &mut next);
         next
     }
 
     /// g_sat(x) = A^κ x + R* π_DB(x, θ*).
     pub fn g_sat(&self, x: &[f64]) -> Vec<f64> {
         let mut u = vec![0.0; self.input_dim()];
-        self.law.input(x, &mut u);
+        self.law.input_unchecked(x, &mut u);
         self.step(x, &u)
     }
 

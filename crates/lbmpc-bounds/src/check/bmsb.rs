@@ -87,7 +87,7 @@ struct Law {
 impl Law {
     fn eval(&mut self, y: &[f64], u: &mut [f64]) -> Result<()> {
         match self.mode {
-            Mode::Deadbeat => self.deadbeat.input(y, u),
+            Mode::Deadbeat => self.deadbeat.input_unchecked(y, u),
             Mode::Mpc => {
                 let info = self.solver.solve(&self.problem, y)?;
                 self.failures += usize::from(!info.status.is_ok());

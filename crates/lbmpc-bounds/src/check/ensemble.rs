@@ -10,7 +10,7 @@
 //! t ≥ T_burn-in; only t ≤ `steps` can be checked.
 
 use faer::Mat;
-use lbmpc_mpc::SolverKind;
+use lbmpc_mpc::SolverSettings;
 use lbmpc_plant::matrix::singular_values;
 use lbmpc_plant::{LinearPlant, Noise};
 use lbmpc_rls::RlsSettings;
@@ -125,7 +125,7 @@ pub(crate) fn check_estimation_bound(
         q: inputs.q,
         r: inputs.r.clone(),
         horizon: inputs.horizon,
-        solver: SolverKind::Fast,
+        solver: SolverSettings::default(),
         rls: RlsSettings { psi: settings.psi, ..RlsSettings::default() },
         a0,
         b0,
@@ -142,7 +142,8 @@ pub(crate) fn check_estimation_bound(
     let mut errors = 0usize;
     for e in 0..settings.episodes {
         let seed = sample_seed(settings.seed, item::ESTIMATION, e as u64);
-        let ep = run_episode(&mut controller, &plant, model, &x0, seed, t_burn, steps, &eps, &theta_star);
+        let window = Window { t_burn, steps, eps: &eps, theta_star: &theta_star };
+        let ep = run_episode(&mut controller, &plant, model, &x0, seed, &window);
         ok += usize::from(ep.first_violation.is_none() && ep.error.is_none());
         errors += usize::from(ep.error.is_some());
         let key = if ep.error.is_some() { f64::INFINITY } else { ep.max_ratio };
@@ -213,6 +214,15 @@ pub(crate) fn check_estimation_bound(
     })
 }
 
+/// What an episode is checked against: ε_t for t = T_burn-in..=steps and θ*.
+struct Window<'a> {
+    t_burn: u64,
+    steps: u64,
+    /// ε_t, indexed from t = T_burn-in.
+    eps: &'a [f64],
+    theta_star: &'a Mat<f64>,
+}
+
 /// One episode from x_0; checks t = T_burn-in..=steps.
 fn run_episode(
     controller: &mut Controller,
@@ -220,11 +230,9 @@ fn run_episode(
     model: &TrueModel<'_>,
     x0: &[f64],
     seed: u64,
-    t_burn: u64,
-    steps: u64,
-    eps: &[f64],
-    theta_star: &Mat<f64>,
+    window: &Window<'_>,
 ) -> Episode {
+    let Window { t_burn, steps, eps, theta_star } = *window;
     let (n, m) = (plant.n(), plant.m());
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     controller.reset();

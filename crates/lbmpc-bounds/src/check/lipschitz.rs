@@ -72,8 +72,8 @@ fn null_space_probe(model: &TrueModel<'_>, settings: &CheckSettings) -> Result<O
         let Some((size, law)) = best.filter(|(s, _)| *s > 0.0) else { continue };
         let t = model.radius / size;
         let x: Vec<f64> = v.iter().map(|vi| t * vi).collect();
-        model.deadbeat.input(&x, &mut pi_true);
-        law.input(&x, &mut pi_hat);
+        model.deadbeat.input_unchecked(&x, &mut pi_true);
+        law.input_unchecked(&x, &mut pi_hat);
         cases.push((eps, x, diff_norm(&pi_hat, &pi_true) / eps));
     }
     Ok((!cases.is_empty()).then_some(NullSpaceProbe { cases }))
@@ -88,11 +88,12 @@ pub(crate) fn check_lipschitz_db(model: &TrueModel<'_>, settings: &CheckSettings
     let mut per_eps = vec![0.0_f64; settings.perturbations.len()];
     let mut count = 0;
     for mut s in states(settings, item::LIPSCHITZ_DB, n) {
-        model.deadbeat.input(&s.x, &mut pi_true);
+        model.deadbeat.input_unchecked(&s.x, &mut pi_true);
         for (k, &eps) in settings.perturbations.iter().enumerate() {
             let delta = perturbation(&mut s.rng, n, nm, eps);
             let (a_hat, b_hat) = model.perturbed(&delta);
-            DeadbeatLaw::from_model(a_hat.as_ref(), b_hat.as_ref(), kappa, model.radius)?.input(&s.x, &mut pi_hat);
+            DeadbeatLaw::from_model(a_hat.as_ref(), b_hat.as_ref(), kappa, model.radius)?
+                .input_unchecked(&s.x, &mut pi_hat);
             let ratio = diff_norm(&pi_hat, &pi_true) / eps;
             per_eps[k] = per_eps[k].max(ratio);
             count += 1;

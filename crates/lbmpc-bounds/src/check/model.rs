@@ -53,13 +53,13 @@ impl<'a> TrueModel<'a> {
 
     /// The noiseless lifted closed loop $A^\kappa x + \mathcal{R}_* u$.
     pub(crate) fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        self.lifted.step(x, u, &self.zero_w, x_next);
+        self.lifted.step_unchecked(x, u, &self.zero_w, x_next);
     }
 
     /// $g^{\mathrm{sat}}(x) = A^\kappa x + \mathcal{R}_*\,\mathrm{sat}_{u_{\max}-C}(-\mathcal{R}_*^\dagger A^\kappa x)$
     /// (proof of Lemma `lem:lyasat`); returns whether π_DB saturated.
     pub(crate) fn g_sat(&self, x: &[f64], u: &mut [f64], x_next: &mut [f64]) -> bool {
-        self.deadbeat.input(x, u);
+        self.deadbeat.input_unchecked(x, u);
         let mut raw = vec![0.0; u.len()];
         lbmpc_plant::matrix::mat_vec(self.deadbeat.gain(), x, &mut raw);
         self.step(x, u, x_next);
@@ -90,5 +90,5 @@ impl<'a> TrueModel<'a> {
 }
 
 fn mpc_cost(inputs: &TheoremInputs) -> Result<MpcCost> {
-    Ok(MpcCost::new(inputs.q, inputs.r.clone(), inputs.horizon, inputs.u_max - inputs.c)?)
+    Ok(MpcCost::builder(inputs.r.clone()).q(inputs.q).horizon(inputs.horizon).bound(inputs.u_max - inputs.c).build()?)
 }

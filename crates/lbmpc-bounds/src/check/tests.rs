@@ -181,7 +181,7 @@ fn bad_settings_are_named() {
         ),
         (CheckSettings { bmsb_draws: 1, ..base.clone() }, "bmsb_draws = 1 is invalid: must be ≥ 2"),
         (CheckSettings { episodes: 0, ..base.clone() }, "episodes = 0 is invalid: must be ≥ 1"),
-        (CheckSettings { x0: Some(vec![1.0]), ..base.clone() }, "x0 has shape length 1, expected length 2"),
+        (CheckSettings { x0: Some(vec![1.0]), ..base.clone() }, "x0 has length 1, expected 2"),
         (CheckSettings { a0: Some(vec![vec![1.0]]), ..base.clone() }, "a0 has shape 1×1, expected 2×2"),
     ];
     for (s, want) in cases {
