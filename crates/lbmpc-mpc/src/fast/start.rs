@@ -1,0 +1,124 @@
+//! Step 1, the starting point: the deadbeat sequence or the warm start,
+//! whichever is cheaper; the scale of the objective; and, at the end of a
+//! solve, storing the warm start for the next one.
+
+use super::tolerances::RESCALE_DRIFT;
+use super::{FastSolver, Progress};
+use crate::dense::{Dims, matvec, matvec_add, norm};
+use crate::problem::{MpcProblem, Scale};
+use crate::solver::{MpcInfo, SolveStatus};
+
+/// Where the iteration starts.
+pub(super) enum Start {
+    /// The predicted states overflow f64: nothing to optimize (the deadbeat
+    /// sequence is left in place).
+    Overflow,
+    /// J = 0 (x0 = 0, û = 0): already optimal.
+    Origin(Scale),
+    /// A feasible point (in `cur`) with its scale and scaled cost.
+    Point(Scale, f64),
+}
+
+impl FastSolver {
+    /// Puts the starting point into `cur`: the deadbeat sequence, or the warm
+    /// start if that is cheaper. The chosen one's stage cache is kept for
+    /// the first iteration.
+    #[inline(always)]
+    pub(super) fn start<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> Start {
+        let (n, nh) = (d.n(), self.horizon);
+        let max_norm = |xs: &[f64]| xs[..(nh + 1) * n].chunks_exact(n).map(norm).fold(0.0, f64::max);
+        self.gains_valid = false;
+        problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
+        let mut scale = Scale::new(max_norm(&self.cur.xs));
+        let mut jt = self.cur.cost(problem, d, scale);
+        let mut log_j = scale.log_of(jt);
+        if self.settings.warm_start && self.has_warm {
+            let scale_w = Scale::new(self.warm_candidate(problem, d, x0, b));
+            let jt_w = self.trial.cost(problem, d, scale_w);
+            let log_w = scale_w.log_of(jt_w);
+            if log_w < log_j {
+                std::mem::swap(&mut self.cur, &mut self.trial);
+                (scale, jt, log_j) = (scale_w, jt_w, log_w);
+            }
+        }
+        if log_j == f64::INFINITY {
+            problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
+            self.has_warm = false;
+            Start::Overflow
+        } else if log_j == f64::NEG_INFINITY {
+            Start::Origin(scale)
+        } else {
+            Start::Point(scale, jt)
+        }
+    }
+
+    /// The warm start for `x0`, in `trial.u` with its rollout in `trial.xs`;
+    /// returns max_i |x̂_i|. It is the last solution shifted by one stage and
+    /// corrected to first order for where the new trajectory deviates from
+    /// the predicted one, with the feedback gains K_i of the last Newton step
+    /// (the sensitivity du_i/dx_i of the solution):
+    /// û'_i = clamp(û_j + K_j(x̂'_i − x̂_j)), j = min(i + 1, N − 1).
+    #[inline(always)]
+    fn warm_candidate<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> f64 {
+        let (n, p, nh) = (d.n(), d.p(), self.horizon);
+        let (u, xs) = (&mut self.trial.u[..nh * p], &mut self.trial.xs[..(nh + 1) * n]);
+        let (warm, warm_xs, gain) =
+            (&self.warm[..nh * p], &self.warm_xs[..(nh + 1) * n], &self.warm_gain[..nh * p * n]);
+        let (abar, rbar) = (&problem.a_bar[..n * n], &problem.r_bar[..n * p]);
+        let dx = &mut self.vec_n[..n];
+        xs[..n].copy_from_slice(x0);
+        let mut r_max = norm(x0);
+        for i in 0..nh {
+            let j = (i + 1).min(nh - 1);
+            let (head, tail) = xs.split_at_mut((i + 1) * n);
+            let xi = &head[i * n..];
+            for ((e, x), r) in dx.iter_mut().zip(xi).zip(&warm_xs[j * n..(j + 1) * n]) {
+                *e = x - r;
+            }
+            let ui = &mut u[i * p..(i + 1) * p];
+            matvec(&gain[j * p * n..(j + 1) * p * n], p, n, dx, ui);
+            for (v, w) in ui.iter_mut().zip(&warm[j * p..(j + 1) * p]) {
+                *v = (*v + w).clamp(-b, b);
+            }
+            let next = &mut tail[..n];
+            matvec(abar, n, n, xi, next);
+            matvec_add(rbar, n, p, ui, next);
+            r_max = r_max.max(norm(next));
+        }
+        r_max
+    }
+
+    /// Re-centers the scale e^{−2h}, fixed within an iteration, when the
+    /// iterates have moved far from the start (J dropped by many orders, as
+    /// with wildly wrong estimates), so that the objective, its gradient and
+    /// the tests stay O(1)-scaled. |x̂_i| of the current iterate is cached.
+    #[inline(always)]
+    pub(super) fn recenter<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress) {
+        let nh = self.horizon;
+        let h_now = self.cur.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
+        if (h_now - it.scale.h).abs() > RESCALE_DRIFT {
+            it.scale = Scale::new(h_now);
+            it.jt = self.cur.cost(problem, d, it.scale);
+            it.prev_full = false;
+        }
+    }
+
+    /// Stores the warm start and reports; `jt` is the scaled cost of `cur`.
+    pub(super) fn finish(&mut self, status: SolveStatus, iterations: usize, jt: f64, scale: Scale) -> MpcInfo {
+        let log_value = scale.log_of(jt);
+        self.warm.copy_from_slice(&self.cur.u);
+        self.warm_xs.copy_from_slice(&self.cur.xs);
+        if self.gains_valid {
+            self.warm_gain.copy_from_slice(&self.kgain);
+        } else {
+            self.warm_gain.fill(0.0);
+        }
+        self.has_warm = true;
+        let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
+            SolveStatus::ValueOverflow
+        } else {
+            status
+        };
+        MpcInfo { status, iterations, log_value }
+    }
+}
