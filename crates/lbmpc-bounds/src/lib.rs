@@ -116,3 +116,8 @@ pub use report::{ConditionIssWithEw, TheoremReport, theorem_report};
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -42,3 +42,8 @@ pub use pinv::pinv;
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -173,7 +173,7 @@ pub enum Solver {
 
 impl Solver {
     /// The solver `settings.kind` with its settings (validated). Errors with
-    /// [`MpcError::SolverUnavailable`] for `SolverKind::Clarabel` when the
+    /// [`MpcError::SolverUnavailable`](crate::MpcError::SolverUnavailable) for `SolverKind::Clarabel` when the
     /// `clarabel` feature is off.
     pub fn new(settings: &SolverSettings) -> Result<Self> {
         settings.validate()?;

@@ -55,3 +55,8 @@ pub use plant::LinearPlant;
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

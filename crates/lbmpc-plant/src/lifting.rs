@@ -190,7 +190,8 @@ pub fn reachability_index(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Result<Opti
 /// Assumption 2 of the paper for a given κ: ‖A‖₂ ≤ 1 and
 /// rank R_κ(A,B) = n with σ_min(R_κ(A,B)) > 0. A report, not a panic: the
 /// controller runs either way, only the theorems need it.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Assumption2Report {
     /// ‖A‖₂.
     pub a_norm: f64,

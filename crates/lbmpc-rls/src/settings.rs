@@ -1,14 +1,12 @@
 //! Estimator settings.
 
-use serde::{Deserialize, Serialize};
-
 use crate::error::{Result, RlsError};
 
 /// Settings of [`Rls`](crate::Rls).
 ///
 /// Users write `RlsSettings { psi: 1.0, ..Default::default() }`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default, deny_unknown_fields))]
 pub struct RlsSettings {
     /// Regularization ψ > 0 of eq. `RLS` (the paper's ψ; default 0.1).
     pub psi: f64,

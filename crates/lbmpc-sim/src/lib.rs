@@ -110,3 +110,8 @@ impl Experiment {
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // loader tests compare values copied from the file
 mod tests;
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

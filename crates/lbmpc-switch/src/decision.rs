@@ -31,7 +31,8 @@ pub struct Decision {
 }
 
 /// Counters since construction or [`Controller::reset`](crate::Controller::reset).
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ControllerStats {
     /// Inputs returned (plant steps).
     pub steps: usize,

@@ -123,3 +123,8 @@ pub use settings::{ControllerConfig, Mode, SwitchSettings};
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // the reproducibility and block tests compare bitwise on purpose
 mod tests;
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -5,13 +5,12 @@ use faer::Mat;
 use lbmpc_mpc::{MpcCost, SolverSettings};
 use lbmpc_plant::matrix::{check_finite_mat, check_shape};
 use lbmpc_rls::RlsSettings;
-use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SwitchError, invalid};
 
 /// The mode s_τ of eq. `eq:switch`: which nominal law π_s is applied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "snake_case"))]
 pub enum Mode {
     /// The saturated deadbeat law π_DB (eq. `controllaw_sat`); s_0 = DB.
     Deadbeat,
@@ -33,8 +32,8 @@ impl Mode {
 /// C, and the switching levels c_MPC, c_DB with hysteresis width c₃
 /// (eq. `eq:hyswitchlevelsetconstants`). Defaults are the paper's
 /// (u_max = 6, C = 3, c_MPC = 200, c_DB = 100, c₃ = 50).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default, deny_unknown_fields))]
 pub struct SwitchSettings {
     /// Hard input bound ‖u_t‖∞ ≤ u_max (finite, > 0).
     pub u_max: f64,

@@ -555,6 +555,7 @@ fn reset_reproduces_the_trajectory_bitwise() {
     assert_eq!(first.2, second.2);
 }
 
+#[cfg(feature = "clarabel")]
 #[test]
 fn clarabel_runs_the_same_logic() {
     let plant = paper_plant();
