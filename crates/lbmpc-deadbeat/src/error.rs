@@ -14,4 +14,4 @@ pub enum DeadbeatError {
 }
 
 /// Result with [`DeadbeatError`].
-pub type Result<T> = std::result::Result<T, DeadbeatError>;
+pub type Result<T> = core::result::Result<T, DeadbeatError>;

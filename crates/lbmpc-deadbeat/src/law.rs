@@ -1,7 +1,11 @@
 //! The saturated deadbeat law π_DB (eq. `controllaw_sat`).
 
+use alloc::vec::Vec;
+
 use faer::{Mat, MatRef};
 use lbmpc_plant::Lifted;
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::{check_finite_vec, check_len, norm2};
 
 use crate::error::{DeadbeatError, Result};

@@ -13,6 +13,9 @@
 //! least-norm least-squares deadbeat input. Since |π_DB|₂ ≤ u_max − C, also
 //! ‖π_DB‖∞ ≤ u_max − C, so adding excitation in [−C, C] keeps the hard bound.
 //!
+//!
+//! Without the default `std` feature the crate is `#![no_std]` + `alloc`
+//! (math through libm; docs/architecture.md, "no_std cores").
 //! # Example
 //! ```
 //! use lbmpc_deadbeat::DeadbeatLaw;
@@ -30,6 +33,10 @@
 //! lifted.step(&x, &u, &[0.0; 4], &mut x_next);
 //! assert!(x_next.iter().all(|v| v.abs() < 1e-12));
 //! ```
+
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
 
 mod error;
 mod law;

@@ -1,6 +1,8 @@
 //! Moore–Penrose pseudo-inverse with the rank tolerance of docs/spec.md §3.
 
 use faer::{Mat, MatRef};
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::rank_tolerance;
 
 /// M^† from the thin SVD M = U Σ Vᵀ: singular values ≤ max(rows, cols)·ε·σ_max

@@ -6,7 +6,12 @@
 //! +∞ when f64 cannot hold it — comparisons against thresholds go through
 //! the logarithm and stay exact.
 
+use alloc::format;
+use alloc::vec::Vec;
+
 use faer::{Mat, MatRef};
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::{check_finite_mat, check_shape};
 
 use crate::error::{MpcError, Result, invalid};

@@ -6,6 +6,11 @@
 //! sizes: with compile-time n and κm the loops below unroll completely and
 //! most bounds checks vanish (about 3× faster for the paper problem).
 
+use alloc::vec;
+use alloc::vec::Vec;
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
+
 /// Problem dimensions n (states) and p = κm (lifted inputs), either known at
 /// compile time ([`Fixed`]) or at run time ([`Dynamic`]).
 pub(crate) trait Dims: Copy {

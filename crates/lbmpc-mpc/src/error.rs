@@ -1,5 +1,7 @@
 //! Errors of the MPC crate.
 
+use alloc::string::String;
+
 use lbmpc_deadbeat::DeadbeatError;
 use lbmpc_plant::PlantError;
 
@@ -32,7 +34,7 @@ pub enum MpcError {
 }
 
 /// Result with [`MpcError`].
-pub type Result<T> = std::result::Result<T, MpcError>;
+pub type Result<T> = core::result::Result<T, MpcError>;
 
 pub(crate) fn invalid(name: &'static str, value: f64, reason: &'static str) -> MpcError {
     MpcError::Invalid { name, value, reason }

@@ -48,6 +48,9 @@ mod riccati;
 mod start;
 mod tolerances;
 
+use alloc::vec;
+use alloc::vec::Vec;
+
 use crate::dense::{Dims, Fixed, StageVecs};
 use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
@@ -349,7 +352,7 @@ impl FastSolver {
                 break;
             };
             let step = self.cur.u.iter().zip(&self.trial.u).map(|(u, t)| (t - u).abs()).fold(0.0, f64::max);
-            std::mem::swap(&mut self.cur, &mut self.trial);
+            core::mem::swap(&mut self.cur, &mut self.trial);
             let decrease = it.jt - acc.jt;
             it.jt = acc.jt;
             iterations += 1;

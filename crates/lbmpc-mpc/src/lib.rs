@@ -26,6 +26,11 @@
 //! whose value f64 cannot hold. Every returned input sequence satisfies the
 //! box exactly.
 //!
+//! Without the default `std` feature the crate is `#![no_std]` + `alloc`:
+//! [`MpcProblem`] (also from plain slices, [`MpcProblem::from_slices`]),
+//! [`MpcCost`] and [`FastSolver`] remain; the Clarabel reference and the
+//! run-time choice [`Solver`]/[`SolverKind`] need `std` (docs/architecture.md).
+//!
 //! # Example
 //! ```
 //! use faer::Mat;
@@ -47,6 +52,11 @@
 //! println!("π_MPC = {:?}", solver.first_input(&problem));
 //! ```
 
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
+#[cfg(feature = "std")]
 mod clarabel;
 mod cost;
 mod dense;
@@ -55,13 +65,16 @@ mod fast;
 mod problem;
 mod solver;
 
+#[cfg(feature = "std")]
 pub use clarabel::ClarabelSolver;
 pub use cost::{CostValue, MpcCost, ln_sigma, sigma};
 pub use error::{MpcError, Result};
 pub use fast::{FastSettings, FastSolver};
 pub use problem::MpcProblem;
-pub use solver::{MpcInfo, MpcSolver, SolveStatus, Solver, SolverKind};
+pub use solver::{MpcInfo, MpcSolver, SolveStatus};
+#[cfg(feature = "std")]
+pub use solver::{Solver, SolverKind};
 
-#[cfg(test)]
+#[cfg(all(test, feature = "std"))]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;

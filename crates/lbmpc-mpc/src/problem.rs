@@ -1,9 +1,14 @@
 //! The problem P_N(x, Â, B̂) on the lifted estimated model, and Y_DB.
 
+use alloc::vec::Vec;
+use alloc::{format, vec};
+
 use faer::MatRef;
 use lbmpc_deadbeat::DeadbeatLaw;
 use lbmpc_plant::Lifted;
-use lbmpc_plant::matrix::{check_finite_vec, check_len};
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
+use lbmpc_plant::matrix::{check_finite_vec, check_len, mat_from_slice};
 
 use crate::cost::{CostValue, MpcCost, scaled_exp};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm};
@@ -73,6 +78,35 @@ impl MpcProblem {
     pub fn new(a_hat: MatRef<'_, f64>, b_hat: MatRef<'_, f64>, kappa: usize, cost: MpcCost) -> Result<Self> {
         let lifted = Lifted::new(a_hat, b_hat, kappa)?;
         Self::from_lifted(&lifted, cost)
+    }
+
+    /// The problem for an estimate given as plain row-major slices, for
+    /// callers without faer (e.g. on a `no_std` target): `a_hat` is n × n
+    /// and `b_hat` n × m (`a_hat[i * n + j]` = Â_ij). Build R with
+    /// [`lbmpc_plant::matrix::mat_from_slice`].
+    ///
+    /// # Example
+    /// ```
+    /// use lbmpc_mpc::{FastSolver, MpcCost, MpcProblem};
+    /// use lbmpc_plant::matrix::mat_from_slice;
+    /// let c = core::f64::consts::FRAC_1_SQRT_2;
+    /// let r = mat_from_slice("R", 2, 2, &[0.1, 0.0, 0.0, 0.1]).unwrap();
+    /// let cost = MpcCost::new(1.0, r, 5, 3.0).unwrap();
+    /// let problem = MpcProblem::from_slices(2, &[c, c, -c, c], &[1.0, 0.2, -0.3, 1.0], 1, cost).unwrap();
+    /// let mut solver = FastSolver::default();
+    /// assert!(solver.solve(&problem, &[0.5, -0.3]).unwrap().status.is_ok());
+    /// ```
+    pub fn from_slices(n: usize, a_hat: &[f64], b_hat: &[f64], kappa: usize, cost: MpcCost) -> Result<Self> {
+        if n == 0 || b_hat.len() % n != 0 {
+            return Err(MpcError::Plant(lbmpc_plant::PlantError::Shape {
+                what: "B̂".into(),
+                expected: format!("n × m = a multiple of n = {n} entries, row-major"),
+                got: format!("{} entries", b_hat.len()),
+            }));
+        }
+        let a = mat_from_slice("Â", n, n, a_hat)?;
+        let b = mat_from_slice("B̂", n, b_hat.len() / n, b_hat)?;
+        Self::new(a.as_ref(), b.as_ref(), kappa, cost)
     }
 
     /// The problem for an already lifted model.

@@ -1,7 +1,12 @@
 //! The common solver interface: status, info, the solver choice.
 
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
+
+#[cfg(feature = "std")]
 use crate::clarabel::ClarabelSolver;
 use crate::error::Result;
+#[cfg(feature = "std")]
 use crate::fast::FastSolver;
 use crate::problem::MpcProblem;
 
@@ -80,6 +85,7 @@ impl MpcInfo {
     }
 }
 
+#[cfg(feature = "std")]
 /// Which solver to use, chosen by name (`"fast"` or `"clarabel"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -91,6 +97,7 @@ pub enum SolverKind {
     Clarabel,
 }
 
+#[cfg(feature = "std")]
 impl std::str::FromStr for SolverKind {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
@@ -115,6 +122,7 @@ pub trait MpcSolver {
     fn reset(&mut self);
 }
 
+#[cfg(feature = "std")]
 /// Either solver, chosen at run time by [`SolverKind`].
 // Solvers are created once per controller and never moved in hot loops, so
 // the size difference between the variants costs nothing.
@@ -127,6 +135,7 @@ pub enum Solver {
     Clarabel(ClarabelSolver),
 }
 
+#[cfg(feature = "std")]
 impl Solver {
     /// A solver of the given kind with default settings.
     pub fn new(kind: SolverKind) -> Self {
@@ -150,6 +159,7 @@ impl Solver {
     }
 }
 
+#[cfg(feature = "std")]
 impl MpcSolver for Solver {
     fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
         match self {

@@ -431,3 +431,22 @@ fn errata_i1_reproducer_is_solved() {
     assert!((info.log_value - 14.934325219853623).abs() < 1e-9, "{info:?}");
     assert!(kkt_violation(&problem, &x, fast.inputs()) < 1e-7);
 }
+
+#[test]
+fn slice_constructor_matches_the_faer_one() {
+    let c = std::f64::consts::FRAC_1_SQRT_2;
+    let r = lbmpc_plant::matrix::mat_from_slice("R", 2, 2, &[0.1, 0.0, 0.0, 0.1]).unwrap();
+    let cost = MpcCost::new(1.0, r, 5, 3.0).unwrap();
+    let from_slices = MpcProblem::from_slices(2, &[c, c, -c, c], &[1.0, 0.2, -0.3, 1.0], 1, cost.clone()).unwrap();
+    let reference = paper_problem(5);
+    assert_eq!(
+        (from_slices.a_bar.clone(), from_slices.r_bar.clone()),
+        (reference.a_bar.clone(), reference.r_bar.clone())
+    );
+    assert_eq!(from_slices.r_w, reference.r_w);
+    // Wrong lengths name the matrix.
+    let e = MpcProblem::from_slices(2, &[c, c, -c], &[1.0, 0.2, -0.3, 1.0], 1, cost.clone()).unwrap_err();
+    assert!(e.to_string().starts_with("Â has shape 3 entries"), "{e}");
+    let e = MpcProblem::from_slices(2, &[c, c, -c, c], &[1.0, 0.2, -0.3], 1, cost).unwrap_err();
+    assert!(e.to_string().starts_with("B̂ has shape 3 entries"), "{e}");
+}

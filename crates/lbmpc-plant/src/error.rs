@@ -1,5 +1,8 @@
 //! Errors of the plant crate.
 
+use alloc::borrow::ToOwned;
+use alloc::string::String;
+
 /// Everything that can be wrong with a plant, a noise model or a lifting request.
 ///
 /// Every variant names the offending quantity so a caller can print it as is.
@@ -38,7 +41,7 @@ pub enum PlantError {
 }
 
 /// Result with [`PlantError`].
-pub type Result<T> = std::result::Result<T, PlantError>;
+pub type Result<T> = core::result::Result<T, PlantError>;
 
 impl PlantError {
     pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {

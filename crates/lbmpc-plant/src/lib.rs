@@ -21,6 +21,10 @@
 //! This crate depends on no other lbmpc crate; its [`matrix`] helpers are
 //! shared by the others.
 //!
+//! Without its default `std` feature the crate is `#![no_std]` + `alloc`:
+//! the plant, the lifting and the matrix helpers remain (math through
+//! libm, see [`math`]); the noise models need `std`.
+//!
 //! # Example
 //! ```
 //! use lbmpc_plant::{LinearPlant, Noise, NoiseModel, mat_from_rows, reachability_index};
@@ -40,18 +44,25 @@
 //! plant.step(&[1.0, 2.0, 3.0], &[0.5], &w, &mut x).unwrap();
 //! ```
 
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
 mod error;
 mod lifting;
+pub mod math;
 pub mod matrix;
+#[cfg(feature = "std")]
 mod noise;
 mod plant;
 
 pub use error::{PlantError, Result};
 pub use lifting::{Assumption2Report, Lifted, assumption2, reachability_index};
 pub use matrix::{mat_from_rows, mat_to_rows};
+#[cfg(feature = "std")]
 pub use noise::{Noise, NoiseModel};
 pub use plant::LinearPlant;
 
-#[cfg(test)]
+#[cfg(all(test, feature = "std"))]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;

@@ -10,6 +10,8 @@
 //! The block order is the dynamics-consistent one (docs/spec.md §7: the paper's
 //! notation section prints the reverse order, which does not match ū).
 
+use alloc::format;
+
 use faer::{Mat, MatRef};
 
 use crate::error::{PlantError, Result};

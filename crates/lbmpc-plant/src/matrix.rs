@@ -1,7 +1,15 @@
 //! Small helpers around `faer::Mat` shared by all lbmpc crates: building
 //! matrices from rows, validating shapes and finiteness, norms.
 
+use alloc::borrow::ToOwned;
+use alloc::string::ToString;
+use alloc::vec::Vec;
+use alloc::{format, vec};
+
 use faer::{Mat, MatRef};
+
+#[cfg(not(feature = "std"))]
+use crate::math::Float as _;
 
 use crate::error::{PlantError, Result};
 
@@ -26,6 +34,29 @@ pub fn mat_from_rows(what: &str, rows: &[Vec<f64>]) -> Result<Mat<f64>> {
     let m = Mat::from_fn(nrows, ncols, |i, j| rows[i][j]);
     check_finite_mat(what, m.as_ref())?;
     Ok(m)
+}
+
+/// Builds an `nrows × ncols` matrix from a row-major slice (`data[i * ncols
+/// + j]` is entry (i, j)), checking the length and that every entry is
+/// finite: the way to hand a matrix to the lbmpc crates without depending
+/// on faer, e.g. from a `no_std` target.
+///
+/// # Example
+/// ```
+/// let a = lbmpc_plant::matrix::mat_from_slice("A", 2, 2, &[1.0, 2.0, 3.0, 4.0]).unwrap();
+/// assert_eq!(a[(1, 0)], 3.0);
+/// assert!(lbmpc_plant::matrix::mat_from_slice("A", 2, 2, &[1.0, 2.0, 3.0]).is_err());
+/// ```
+pub fn mat_from_slice(what: &str, nrows: usize, ncols: usize, data: &[f64]) -> Result<Mat<f64>> {
+    if data.len() != nrows * ncols {
+        return Err(PlantError::Shape {
+            what: what.to_owned(),
+            expected: format!("{nrows}×{ncols} = {} entries, row-major", nrows * ncols),
+            got: format!("{} entries", data.len()),
+        });
+    }
+    check_finite_vec(what, data)?;
+    Ok(Mat::from_fn(nrows, ncols, |i, j| data[i * ncols + j]))
 }
 
 /// The rows of a matrix, the inverse of [`mat_from_rows`].

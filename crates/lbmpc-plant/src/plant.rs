@@ -1,5 +1,7 @@
 //! The true system x⁺ = A x + B u + w.
 
+use alloc::format;
+
 use faer::{Mat, MatRef};
 
 use crate::error::{PlantError, Result};

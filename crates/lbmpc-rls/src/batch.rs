@@ -1,6 +1,8 @@
 //! The batch formula of eq. `RLS`, computed directly (the reference for the
 //! recursive estimator).
 
+use alloc::format;
+
 use faer::{Mat, MatRef, Side, linalg::solvers::Solve};
 
 use crate::error::{Result, RlsError, check_finite_mat};

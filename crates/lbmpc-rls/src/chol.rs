@@ -20,7 +20,7 @@ pub(crate) fn factor_in_place(l: &mut [f64], d: usize) -> bool {
         if !(pivot.is_finite() && pivot > 0.0) {
             return false;
         }
-        let ljj = pivot.sqrt();
+        let ljj = sqrt(pivot);
         l[j * d + j] = ljj;
         for i in j + 1..d {
             let mut s = l[j * d + i];
@@ -53,6 +53,21 @@ pub(crate) fn solve_in_place(l: &[f64], d: usize, y: &mut [f64]) {
         }
         y[j] = s / l[j * d + j];
     }
+}
+
+/// √x: std's in std builds, libm's (also correctly rounded, so identical)
+/// without `std`. This crate depends on no other lbmpc crate, so it does
+/// not use `lbmpc_plant::math`.
+#[cfg(feature = "std")]
+#[inline(always)]
+fn sqrt(x: f64) -> f64 {
+    x.sqrt()
+}
+
+#[cfg(not(feature = "std"))]
+#[inline(always)]
+fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
 }
 
 #[cfg(test)]

@@ -1,5 +1,9 @@
 //! Errors of the RLS crate.
 
+use alloc::borrow::ToOwned;
+use alloc::format;
+use alloc::string::{String, ToString};
+
 /// Everything that can be wrong with estimator settings, an initial estimate
 /// or a sample.
 ///
@@ -64,7 +68,7 @@ pub enum RlsError {
 }
 
 /// Result with [`RlsError`].
-pub type Result<T> = std::result::Result<T, RlsError>;
+pub type Result<T> = core::result::Result<T, RlsError>;
 
 impl RlsError {
     pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {

@@ -58,6 +58,9 @@
 //!
 //! This crate depends on no other lbmpc crate.
 //!
+//!
+//! Without the default `std` feature the crate is `#![no_std]` + `alloc`
+//! (math through libm; docs/architecture.md, "no_std cores").
 //! # Example
 //! ```
 //! use faer::Mat;
@@ -77,6 +80,10 @@
 //! assert!((rls.b_hat()[(0, 0)] - 2.0).abs() < 1e-3);
 //! # Ok::<(), lbmpc_rls::RlsError>(())
 //! ```
+
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
 
 mod batch;
 mod chol;

@@ -1,5 +1,9 @@
 //! The recursive estimator [`Rls`].
 
+use alloc::borrow::ToOwned;
+use alloc::vec::Vec;
+use alloc::{format, vec};
+
 use faer::{Mat, MatRef};
 
 use crate::chol;

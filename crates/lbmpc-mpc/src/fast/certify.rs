@@ -1,5 +1,8 @@
 //! Step 5, certification: when an accepted step proves the iterate optimal.
 
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
+
 use super::tolerances::{DECREASE_TOL, NEXT_DECREMENT_TOL};
 use super::{Accepted, Direction, FastSolver, Progress};
 

@@ -74,7 +74,7 @@ impl FastSolver {
             }
             acc.jt = jt_ext;
             acc.full = false; // an extrapolated step certifies nothing
-            std::mem::swap(&mut self.trial, &mut self.probe);
+            core::mem::swap(&mut self.trial, &mut self.probe);
             alpha *= 2.0;
         }
     }

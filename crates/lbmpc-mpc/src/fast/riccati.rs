@@ -290,7 +290,7 @@ fn forward_pass(data: &StepData<'_>, st: &mut Stage<'_>, kgain: &[f64], kff: &[f
         }
         matvec(data.abar, n, n, dx, dx_next);
         matvec_add(data.rbar, n, p, di, dx_next);
-        std::mem::swap(&mut dx, &mut dx_next);
+        core::mem::swap(&mut dx, &mut dx_next);
     }
     dir.iter().all(|v| v.is_finite())
 }

@@ -2,6 +2,9 @@
 //! whichever is cheaper; the scale of the objective; and, at the end of a
 //! solve, storing the warm start for the next one.
 
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
+
 use super::tolerances::RESCALE_DRIFT;
 use super::{FastSolver, Progress};
 use crate::dense::{Dims, matvec, matvec_add, norm};
@@ -37,7 +40,7 @@ impl FastSolver {
             let jt_w = self.trial.cost(problem, d, scale_w);
             let log_w = scale_w.log_of(jt_w);
             if log_w < log_j {
-                std::mem::swap(&mut self.cur, &mut self.trial);
+                core::mem::swap(&mut self.cur, &mut self.trial);
                 (scale, jt, log_j) = (scale_w, jt_w, log_w);
             }
         }
