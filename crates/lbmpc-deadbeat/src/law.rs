@@ -1,6 +1,8 @@
 //! The saturated deadbeat law π_DB (eq. `controllaw_sat`).
 
 use faer::MatRef;
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::{check_finite_vec, check_len, norm2};
 use lbmpc_plant::{Lifted, RowMajor};
 

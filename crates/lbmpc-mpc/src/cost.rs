@@ -7,6 +7,8 @@
 //! the logarithm and stay exact.
 
 use faer::{Mat, MatRef};
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::check_spd;
 
 use crate::error::{Result, invalid};

@@ -35,7 +35,7 @@ pub enum MpcError {
 }
 
 /// Result with [`MpcError`].
-pub type Result<T> = std::result::Result<T, MpcError>;
+pub type Result<T> = core::result::Result<T, MpcError>;
 
 pub(crate) fn invalid(name: &'static str, value: f64, reason: &'static str) -> MpcError {
     MpcError::Invalid { name, value, reason }

@@ -26,6 +26,12 @@
 //! whose value f64 cannot hold. Every returned input sequence satisfies the
 //! box exactly.
 //!
+//! Without the default `std` feature the crate is `#![no_std]` + `alloc`:
+//! [`MpcProblem`] (also from plain slices, [`MpcProblem::from_slices`]),
+//! [`MpcCost`], [`FastSolver`] and the run-time choice [`Solver`]/[`SolverKind`]
+//! remain; the Clarabel reference needs `std` and the `clarabel` feature
+//! (docs/architecture.md).
+//!
 //! # Example
 //! ```
 //! use faer::Mat;
@@ -47,6 +53,10 @@
 //! println!("π_MPC = {:?}", solver.first_input(&problem));
 //! ```
 
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
 #[cfg(feature = "clarabel")]
 mod clarabel;
 mod clarabel_settings;
@@ -66,7 +76,7 @@ pub use fast::{FastSettings, FastSolver};
 pub use problem::{MpcProblem, RolloutBuffers};
 pub use solver::{MpcInfo, MpcSolver, SolveStatus, Solver, SolverKind, SolverSettings};
 
-#[cfg(test)]
+#[cfg(all(test, feature = "std"))]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests;
 

@@ -1,5 +1,8 @@
 //! The common solver interface: status, info, the solver choice.
 
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
+
 #[cfg(feature = "clarabel")]
 use crate::clarabel::ClarabelSolver;
 use crate::clarabel_settings::ClarabelSettings;
@@ -8,6 +11,8 @@ use crate::error::MpcError;
 use crate::error::Result;
 use crate::fast::{FastSettings, FastSolver};
 use crate::problem::MpcProblem;
+use alloc::format;
+use alloc::string::String;
 
 /// How a solve ended. Anything but [`Solved`](Self::Solved) and
 /// [`ValueOverflow`](Self::ValueOverflow) means the returned inputs are
@@ -130,9 +135,9 @@ impl SolverSettings {
     }
 }
 
-impl std::str::FromStr for SolverKind {
+impl core::str::FromStr for SolverKind {
     type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    fn from_str(s: &str) -> core::result::Result<Self, String> {
         match s {
             "fast" => Ok(Self::Fast),
             "clarabel" => Ok(Self::Clarabel),

@@ -1,6 +1,8 @@
 //! The batch formula of eq. `RLS`, computed directly (the reference for the
 //! recursive estimator).
 
+use alloc::format;
+
 use faer::{Mat, MatRef, Side, linalg::solvers::Solve};
 
 use lbmpc_plant::PlantError;

@@ -1,5 +1,7 @@
 //! Errors of the RLS crate.
 
+use alloc::borrow::ToOwned;
+use alloc::string::String;
 use lbmpc_plant::PlantError;
 
 /// Everything that can be wrong with estimator settings, an initial estimate
@@ -40,7 +42,7 @@ pub enum RlsError {
 }
 
 /// Result with [`RlsError`].
-pub type Result<T> = std::result::Result<T, RlsError>;
+pub type Result<T> = core::result::Result<T, RlsError>;
 
 impl RlsError {
     pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {

@@ -59,6 +59,9 @@
 //! Its only lbmpc dependency is `lbmpc-plant`, for the shared shape and
 //! finiteness checks and the row-major matrix buffer.
 //!
+//!
+//! Without the default `std` feature the crate is `#![no_std]` + `alloc`
+//! (math through libm; docs/architecture.md, "no_std cores").
 //! # Example
 //! ```
 //! use faer::Mat;
@@ -78,6 +81,10 @@
 //! assert!((rls.b_hat()[(0, 0)] - 2.0).abs() < 1e-3);
 //! # Ok::<(), lbmpc_rls::RlsError>(())
 //! ```
+
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
 
 mod batch;
 mod chol;

@@ -1,5 +1,9 @@
 //! The recursive estimator [`Rls`].
 
+use alloc::borrow::ToOwned;
+use alloc::vec::Vec;
+use alloc::{format, vec};
+
 use faer::{Mat, MatRef};
 use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape};
 use lbmpc_plant::{PlantError, RowMajor};
