@@ -59,33 +59,14 @@ fn pinv_two_rows(m: MatRef<'_, f64>) -> Option<Mat<f64>> {
     }))
 }
 
-/// The SVD route for every shape.
+/// The SVD route for every shape: faer's pseudo-inverse of the thin SVD.
+/// Its default cut-off — singular values ≤ max(rows, cols)·ε·σ_max count as
+/// zero — is the rank tolerance of docs/spec.md §3 ([`rank_tolerance`]).
 fn pinv_svd(m: MatRef<'_, f64>) -> Mat<f64> {
-    let (rows, cols) = (m.nrows(), m.ncols());
-    let mut out = Mat::<f64>::zeros(cols, rows);
-    let Ok(svd) = m.thin_svd() else {
-        out.fill(f64::NAN);
-        return out;
-    };
-    let s = svd.S().column_vector();
-    let tol = rank_tolerance(rows, cols, s[0]);
-    let (u, v) = (svd.U(), svd.V());
-    for k in 0..s.nrows() {
-        let sk = s[k];
-        if sk <= tol {
-            break; // sorted non-increasing
-        }
-        let inv = 1.0 / sk;
-        for j in 0..rows {
-            let ujk = u[(j, k)] * inv;
-            if ujk != 0.0 {
-                for i in 0..cols {
-                    out[(i, j)] += v[(i, k)] * ujk;
-                }
-            }
-        }
+    match m.thin_svd() {
+        Ok(svd) => svd.pseudoinverse(),
+        Err(_) => Mat::from_fn(m.ncols(), m.nrows(), |_, _| f64::NAN),
     }
-    out
 }
 
 #[cfg(test)]
