@@ -26,6 +26,7 @@ use crate::check::sampling::{item, sample_seed};
 use crate::check::settings::CheckSettings;
 use crate::error::Result;
 use crate::estimation::{EstimationBound, EstimationInputs};
+use crate::inputs::TheoremInputs;
 
 /// $P(\mathrm{Bin}(n, q) \le k)$, by summing the pmf in log form.
 pub(crate) fn binomial_cdf(k: usize, n: usize, q: f64) -> f64 {
@@ -46,6 +47,29 @@ fn not_applicable(premise: String, detail: String) -> CheckItem {
         premise,
         detail,
     }
+}
+
+/// The controller of Algorithm 1 for the true model's settings: the fast
+/// solver, ψ and θ̂_0 from `settings` (shared by the closed-loop items).
+pub(crate) fn controller_config(inputs: &TheoremInputs, settings: &CheckSettings) -> Result<ControllerConfig> {
+    let (a0, b0) = settings.theta0(inputs)?;
+    Ok(ControllerConfig {
+        kappa: inputs.kappa,
+        switch: SwitchSettings {
+            u_max: inputs.u_max,
+            c: inputs.c,
+            c_mpc: inputs.c_mpc,
+            c_db: inputs.c_db,
+            c3: inputs.c3,
+        },
+        q: inputs.q,
+        r: inputs.r.clone(),
+        horizon: inputs.horizon,
+        solver: SolverKind::Fast,
+        rls: RlsSettings { psi: settings.psi, ..RlsSettings::default() },
+        a0,
+        b0,
+    })
 }
 
 /// Result of one episode.
@@ -86,7 +110,6 @@ pub(crate) fn check_estimation_bound(
         return Ok(not_applicable(premise(""), "no positive p_PE: epsilon_t and T_burn-in do not exist".into()));
     }
     let x0 = settings.initial_state(inputs)?;
-    let (a0, b0) = settings.theta0(inputs)?;
     let bound = EstimationBound::new(&EstimationInputs {
         a: inputs.a.clone(),
         b: inputs.b.clone(),
@@ -113,23 +136,7 @@ pub(crate) fn check_estimation_bound(
     }
     let eps: Vec<f64> = (t_burn..=steps).map(|t| bound.epsilon(t)).collect::<Result<_>>()?;
 
-    let config = ControllerConfig {
-        kappa: inputs.kappa,
-        switch: SwitchSettings {
-            u_max: inputs.u_max,
-            c: inputs.c,
-            c_mpc: inputs.c_mpc,
-            c_db: inputs.c_db,
-            c3: inputs.c3,
-        },
-        q: inputs.q,
-        r: inputs.r.clone(),
-        horizon: inputs.horizon,
-        solver: SolverKind::Fast,
-        rls: RlsSettings { psi: settings.psi, ..RlsSettings::default() },
-        a0,
-        b0,
-    };
+    let config = controller_config(inputs, settings)?;
     let mut controller = match Controller::new(config) {
         Ok(c) => c,
         Err(e) => return Ok(not_applicable(premise(""), format!("the controller cannot be built: {e}"))),

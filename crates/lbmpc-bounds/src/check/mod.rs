@@ -11,6 +11,7 @@
 //! | `lipschitz_mpc` | `localxlipschitzMPC` | empirical $D_{\mathrm{MPC}}(\bar x_s)$ |
 //! | `bmsb` | `lemma_BMSB` | $\hat p_{\mathrm{PE}}$ for a given (or chosen) $c_{\mathrm{PE}}$ |
 //! | `non_asymp_bound` | `non-asymp bound` | fraction of episodes with $\|\hat\theta_t-\theta^*\|_2 \le \epsilon_t\ \forall t \ge T_{\text{burn-in}}$ is $\ge 1-\delta$ |
+//! | `slya1` | `SLya1` (`ineq:1`) | $\mathbb{E}V(g(\bar x), s_{\tau+1}) - V(\bar x, s_\tau) \le$ the proof's bound, at closed-loop points ([`Slya1Settings`]) |
 //!
 //! Here $g^{\mathrm{sat}}(x) = A^\kappa x + \mathcal{R}_*\mathrm{sat}_{u_{\max}-C}(-\mathcal{R}_*^\dagger A^\kappa x)$
 //! and $g^{\mathrm{MPC}}(x) = A^\kappa x + \mathcal{R}_*\pi_{\mathrm{MPC}}(x,\theta^*)$ are the
@@ -39,11 +40,13 @@ mod model;
 mod report;
 mod sampling;
 mod settings;
+mod slya1;
 
 pub use bmsb::{PeConstants, PeSource};
 pub use report::{CheckItem, CheckReport, ROUND_OFF_RTOL, Verdict, Worst};
 pub use sampling::sample_seed;
 pub use settings::CheckSettings;
+pub use slya1::{DRIFT_Z, Slya1Settings};
 
 use crate::error::Result;
 use crate::inputs::TheoremInputs;
@@ -90,6 +93,7 @@ pub fn run_checks(inputs: &TheoremInputs, settings: &CheckSettings) -> Result<Ch
     let (bmsb_item, pe) = bmsb::check_bmsb(&model, settings)?;
     items.push(bmsb_item);
     items.push(ensemble::check_estimation_bound(&model, settings, pe)?);
+    items.push(slya1::check_slya1(&model, settings)?);
     Ok(CheckReport { seed: settings.seed, round_off_rtol: ROUND_OFF_RTOL, items })
 }
 

@@ -4,6 +4,7 @@ use faer::Mat;
 use lbmpc_plant::mat_from_rows;
 use serde::{Deserialize, Serialize};
 
+use crate::check::slya1::Slya1Settings;
 use crate::error::{BoundsError, Result, check_open, check_positive};
 use crate::inputs::TheoremInputs;
 
@@ -58,6 +59,8 @@ pub struct CheckSettings {
     pub steps: Option<u64>,
     /// The largest T_burn-in searched and the largest episode length (≥ 2).
     pub max_steps: u64,
+    /// The sampling of item `slya1` (Proposition `SLya1`).
+    pub slya1: Slya1Settings,
 }
 
 impl Default for CheckSettings {
@@ -78,6 +81,7 @@ impl Default for CheckSettings {
             episodes: 20,
             steps: None,
             max_steps: 20_000,
+            slya1: Slya1Settings::default(),
         }
     }
 }
@@ -127,7 +131,7 @@ impl CheckSettings {
         if self.max_steps < 2 {
             return Err(BoundsError::invalid("max_steps", self.max_steps as f64, "must be ≥ 2"));
         }
-        Ok(())
+        self.slya1.validate()
     }
 
     /// θ̂_0 = (Â_0, B̂_0) for the model of `inputs` (defaults: I, 0), checked.
