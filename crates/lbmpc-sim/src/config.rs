@@ -219,4 +219,8 @@ pub struct BoundsConfig {
     /// Seed of those Monte Carlo estimates.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
+    /// Sampling of check item `slya1` (Proposition `SLya1`): episodes,
+    /// steps, points, noise_draws, c4, ew_samples.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slya1: Option<lbmpc_bounds::Slya1Settings>,
 }

@@ -18,6 +18,8 @@
 //!   byte-identical across thread counts; `summary.json` differs only in
 //!   `timing`.
 //! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (docs/spec.md §9).
+//! - [`tube`]: the (1 − 3δ)-quantile of |x_t| across episodes over t with a
+//!   confidence band (`lbmpc tube`), the measurable shape of the theorem's tube.
 //! - [`sweep`]: `[sweep]` grids of ensembles — sharded, resumable, merged
 //!   into `sweep.csv` with the theorem verdicts of every combination.
 //!
@@ -58,6 +60,7 @@ mod output;
 pub mod plot;
 pub mod sweep;
 pub mod theorem;
+pub mod tube;
 mod values;
 
 pub use ensemble::{Band, Ensemble, RunOptions, Series, quantile_sorted, run_ensemble};

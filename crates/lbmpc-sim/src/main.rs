@@ -142,6 +142,56 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Map the theorem's premises over a [sweep] grid without running the
+    /// closed loop: DIR/region.csv (every premise per combination),
+    /// DIR/boundary.csv (where each premise flips, bisected between
+    /// neighbouring grid values to --rtol) and, for two parameters,
+    /// DIR/region.svg. See docs/theorem/where-it-applies.md.
+    Region {
+        /// The sweep config (TOML with a [sweep] table, e.g.
+        /// configs/sweeps/theorem_region_noise.toml).
+        config: PathBuf,
+        /// Output directory [default: runs/<name>/region/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Relative width of each bisected bracket (integer parameters:
+        /// exact).
+        #[arg(long, value_name = "R", default_value_t = 1e-3)]
+        rtol: f64,
+        /// Worker threads [default: the available parallelism]; does not
+        /// change any result.
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        /// Only the output paths.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Measure the theorem's tube: the (1 − 3δ)-quantile of |x_t| across
+    /// episodes at every t with a distribution-free 95 % band, whether it
+    /// settles, and the closed-loop cost (mean |x|, estimation error at T).
+    /// Writes DIR/tube.csv and DIR/tube.json.
+    Tube {
+        /// The experiment config (TOML).
+        config: PathBuf,
+        /// Output directory [default: runs/<name>/tube/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Number of episodes (overrides run.episodes; ≥ 1).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        episodes: Option<u64>,
+        /// Steps per episode (overrides run.steps; ≥ 1).
+        #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
+        steps: Option<u64>,
+        /// δ of the theorem [default: [bounds] delta, else 0.05].
+        #[arg(long, value_name = "D")]
+        delta: Option<f64>,
+        /// Worker threads [default: the available parallelism].
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        /// Only the output paths.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Merge the output directories of the shards of one sweep into one
     /// complete sweep directory (sweep.csv byte-identical to an unsharded
     /// run, timing.csv, figures, runs/<index>/).
@@ -249,6 +299,50 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge { dirs, out, metric, quiet } => {
             let out = out.or_else(|| dirs.first().cloned()).unwrap_or_default();
             print!("{}", lbmpc_sim::sweep::merge(&dirs, &out, metric)?.text(quiet));
+            Ok(())
+        }
+        Command::Region { config, out, rtol, threads, quiet } => {
+            if !(rtol > 0.0 && rtol < 1.0) {
+                anyhow::bail!("--rtol = {rtol}: must be in (0, 1)");
+            }
+            let grid = lbmpc_sim::sweep::SweepGrid::load(&config)?;
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(grid.name()).join("region"));
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(to_usize(threads).unwrap_or(0)).build()?;
+            let (rows, bounds) = pool.install(|| -> anyhow::Result<_> {
+                let rows = lbmpc_sim::sweep::region_rows(&grid)?;
+                let bounds = lbmpc_sim::sweep::boundaries(&grid, &rows, &lbmpc_sim::sweep::BoundaryOptions { rtol })?;
+                Ok((rows, bounds))
+            })?;
+            let files = lbmpc_sim::sweep::write_region(&grid, &rows, &bounds, &dir)?;
+            if !quiet {
+                let all = rows.iter().filter(|r| r.get(lbmpc_sim::sweep::Premise::All)).count();
+                println!(
+                    "{}: {} combinations, {all} with every premise; {} boundaries bisected to rtol {rtol}",
+                    grid.name(),
+                    rows.len(),
+                    bounds.len()
+                );
+            }
+            for f in files {
+                println!("  {}", f.display());
+            }
+            Ok(())
+        }
+        Command::Tube { config, out, episodes, steps, delta, threads, quiet } => {
+            let mut exp = Experiment::load(&config)?;
+            exp.apply(&Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed: None })?;
+            let delta = delta.or(exp.config.bounds.as_ref().and_then(|b| b.delta)).unwrap_or(0.05);
+            let options = lbmpc_sim::tube::TubeOptions { delta, threads: to_usize(threads), ..Default::default() };
+            let tube = lbmpc_sim::tube::measure_tube(&exp, &options)?;
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("tube"));
+            std::fs::create_dir_all(&dir)?;
+            let (csv, json) = (dir.join("tube.csv"), dir.join("tube.json"));
+            lbmpc_sim::write_atomic(&csv, tube.csv().as_bytes())?;
+            lbmpc_sim::write_atomic(&json, (serde_json::to_string_pretty(&tube)? + "\n").as_bytes())?;
+            if !quiet {
+                print!("{}", tube.text(&exp.name));
+            }
+            println!("  {}\n  {}", csv.display(), json.display());
             Ok(())
         }
         Command::Evaluate { config, state, solver, json } => {

@@ -86,6 +86,7 @@ pub fn check_settings(exp: &Experiment, samples: Option<usize>, seed: Option<u64
         a0: Some(mat_to_rows(exp.controller.a0.as_ref())),
         b0: Some(mat_to_rows(exp.controller.b0.as_ref())),
         x0: Some(exp.run.x0.clone()),
+        slya1: b.slya1.unwrap_or_default(),
         ..d
     }
 }

@@ -5,7 +5,7 @@ use faer::Mat;
 use lbmpc_plant::{NoiseModel, mat_from_rows};
 
 use crate::tests::paper_inputs;
-use crate::{CheckReport, CheckSettings, TheoremInputs, Verdict, run_checks};
+use crate::{CheckReport, CheckSettings, Slya1Settings, TheoremInputs, Verdict, run_checks};
 
 fn mat(rows: &[&[f64]]) -> Mat<f64> {
     mat_from_rows("M", &rows.iter().map(|r| r.to_vec()).collect::<Vec<_>>()).unwrap()
@@ -22,6 +22,7 @@ fn small() -> CheckSettings {
         c_pe: Some(0.5),
         p_pe: Some(0.25),
         x0: Some(vec![20.0, -20.0]),
+        slya1: Slya1Settings { episodes: 1, steps: 200, points: 4, noise_draws: 16, c4: None, ew_samples: 2000 },
         ..CheckSettings::default()
     }
 }
@@ -45,6 +46,7 @@ fn paper_example_verdicts() {
             ("lipschitz_mpc", NotApplicable),
             ("bmsb", Holds),
             ("non_asymp_bound", Holds),
+            ("slya1", NotApplicable),
         ],
         "{r:#?}"
     );
@@ -76,7 +78,7 @@ fn json_has_the_contract_keys() {
     let r = run_checks(&paper_inputs(), &CheckSettings { episodes: 1, ..small() }).unwrap();
     let v = serde_json::to_value(&r).unwrap();
     let items = v["items"].as_array().unwrap();
-    assert_eq!(items.len(), 8);
+    assert_eq!(items.len(), 9);
     for item in items {
         for key in ["name", "verdict", "worst", "samples", "label", "premise", "detail"] {
             assert!(item.get(key).is_some(), "{key} missing in {item}");
@@ -183,6 +185,14 @@ fn bad_settings_are_named() {
         (CheckSettings { episodes: 0, ..base.clone() }, "episodes = 0 is invalid: must be ≥ 1"),
         (CheckSettings { x0: Some(vec![1.0]), ..base.clone() }, "x0 has shape length 1, expected length 2"),
         (CheckSettings { a0: Some(vec![vec![1.0]]), ..base.clone() }, "a0 has shape 1×1, expected 2×2"),
+        (
+            CheckSettings { slya1: Slya1Settings { noise_draws: 1, ..base.slya1.clone() }, ..base.clone() },
+            "slya1.noise_draws = 1 is invalid: must be ≥ 2",
+        ),
+        (
+            CheckSettings { slya1: Slya1Settings { c4: Some(25.0), ..base.slya1.clone() }, ..base.clone() },
+            "slya1.c4 = 25 is invalid: must be in (0, c3/2) = (0, 25): eq:rhodefinition is inconsistent otherwise",
+        ),
     ];
     for (s, want) in cases {
         assert_eq!(run_checks(&paper_inputs(), &s).unwrap_err().to_string(), want);

@@ -195,7 +195,7 @@ impl SweepGrid {
 }
 
 /// Sets the dotted `path` in `table` to `value`, creating missing tables.
-fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> std::result::Result<(), String> {
+pub(crate) fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> std::result::Result<(), String> {
     let segments: Vec<&str> = path.split('.').collect();
     let (last, parents) = segments.split_last().ok_or_else(|| "is empty".to_owned())?;
     let mut current = table;

@@ -20,6 +20,10 @@
 //!   complete, `sweep.csv` ([`table`]), `timing.csv` and the figures
 //!   ([`plot`]) are built from the result files, so the unsharded, the
 //!   resumed and the merged sweep write the same bytes.
+//! - [`region_rows`] ([`region`]), [`boundaries`] ([`boundary`]) and
+//!   [`region_plot`]: `lbmpc region`, the premises of the theorem on the
+//!   grid without running it, the bisected boundaries where each premise
+//!   flips, `region.csv`, `boundary.csv`, `region.svg`.
 //! - [`Verdicts`] ([`verdict`]): condition_ISS, N > 1 + γ² and the corollary
 //!   from lbmpc-bounds' `theorem_report`, with Ē_w from `[bounds]
 //!   ew_samples` (default [`DEFAULT_EW_SAMPLES`]) draws seeded by `[bounds]
@@ -52,17 +56,22 @@
 //! # Ok::<(), lbmpc_sim::SimError>(())
 //! ```
 
+pub mod boundary;
 pub mod collect;
 pub mod grid;
 pub mod plot;
 pub mod record;
+pub mod region;
+pub mod region_plot;
 pub mod run;
 pub mod table;
 pub mod verdict;
 
+pub use boundary::{Boundary, BoundaryOptions, boundaries, boundary_csv};
 pub use collect::{Completion, MergeReport, finish, index_ranges, merge};
 pub use grid::{MAX_COMBINATIONS, Parameter, SweepGrid};
 pub use record::{CombinationResult, Manifest, Metric, Metrics, Stats};
+pub use region::{Premise, PremiseRow, experiment_at, premises_at, region_csv, region_rows, write_region};
 pub use run::{Shard, SweepOptions, SweepRun, run_sweep};
 pub use verdict::{DEFAULT_EW_SAMPLES, DEFAULT_EW_SEED, Verdicts, ew_settings};
 

@@ -42,7 +42,7 @@ const VERDICT_COLUMNS: [&str; 12] = [
 ];
 
 /// A field quoted as RFC 4180 asks when it holds a comma, a quote or a newline.
-fn csv_field(s: &str) -> String {
+pub(crate) fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_owned() }
 }
 
