@@ -35,8 +35,10 @@
 //! consistent only when $c_{\mathrm{MPC}} - c_3 + c_4 < c_{\mathrm{MPC}} - c_4$,
 //! i.e. $c_4 < c_3/2$ — the opposite of the premise $c_3/2 < c_4$ printed
 //! with Lemma `lem:rho_nesic` (docs/errata.md, T-2). The check uses
-//! $c_4 \in (0, c_3/2)$ ([`Slya1Settings::c4`], default $c_3/4$) and
-//! $\rho(0) = 0$.
+//! $c_4 \in (0, c_3/2)$ ([`Slya1Settings::c4`], default $c_3/16$) and
+//! $\rho(0) = 0$, and requires (premise) that this ρ meets eq. `eq:lemma2_2`,
+//! $\rho(s) \ge 2\gamma s$ for $s \ge c_{\mathrm{MPC}} - c_4$, which fails for
+//! larger $c_4$ (docs/errata.md T-3).
 //!
 //! **Monte Carlo.** Each point draws `noise_draws` pairs $(\bar v, \bar w)$;
 //! a point exceeds the bound when the sample mean minus [`DRIFT_Z`]
@@ -79,7 +81,9 @@ pub struct Slya1Settings {
     pub points: usize,
     /// Draws of (v̄, w̄) per point (≥ 2).
     pub noise_draws: usize,
-    /// The threshold c₄ ∈ (0, c₃/2) of ρ (eq. `eq:rhodefinition`); `None`: c₃/4.
+    /// The threshold c₄ ∈ (0, c₃/2) of ρ (eq. `eq:rhodefinition`); `None`:
+    /// c₃/16 (small enough that ρ meets eq. `eq:lemma2_2` on the shipped
+    /// configs; c₃/4 does not, docs/errata.md T-3).
     pub c4: Option<f64>,
     /// Monte Carlo draws of Ē_w (≥ 2; seed = the check's seed).
     pub ew_samples: usize,
@@ -134,6 +138,13 @@ impl Rho {
             ));
         }
         Ok(Self { k0: 0.5 / gamma, k1: q2, a: c_mpc - c3 + c4, b: c_mpc - c4 })
+    }
+
+    /// ρ(b) − 2γb at b = c_MPC − c₄. Eq. `eq:lemma2_2` asks ρ(s) ≥ 2γs for
+    /// all s ≥ b; since ρ' = q₂ ≥ 2γ there, that holds iff this is ≥ 0.
+    /// (Eq. `eq:lemma2_1`, ρ(s) ≤ 2s/(3γ) on [0, a], always holds: ρ' = 1/(2γ).)
+    pub(crate) fn lemma2_2_gap(&self, gamma: f64) -> f64 {
+        self.value(self.b) - 2.0 * gamma * self.b
     }
 
     /// ρ(s) for s ≥ 0 (+∞ for s = +∞).
@@ -383,7 +394,7 @@ struct Premise {
     text: String,
 }
 
-fn premise(model: &TrueModel<'_>, ew: &EwEstimate, ell1: f64) -> Premise {
+fn premise(model: &TrueModel<'_>, ew: &EwEstimate, ell1: f64, rho_gap: f64) -> Premise {
     let inputs = model.inputs;
     let a2 = model.assumption2.holds;
     let h = model.constants.horizon_lemma();
@@ -391,11 +402,13 @@ fn premise(model: &TrueModel<'_>, ew: &EwEstimate, ell1: f64) -> Premise {
     let moments = ew.expectation_finite;
     let ineq1 = moments && ell1 < 0.0;
     let yes = |b: bool| if b { "holds" } else { "fails" };
+    let rho_ok = rho_gap >= 0.0;
     Premise {
-        holds: a2 && h.holds && thresholds && ineq1,
+        holds: a2 && h.holds && thresholds && ineq1 && rho_ok,
         text: format!(
             "Assumption 2 ({}); N = {} > 1 + gamma^2 = {:.6} ({}); c_MPC - c3 >= c_DB ({}); \
              exponential moments of the noise finite ({}); ineq:1 with E_w = {:.6}: lhs = {:.6} ({}); \
+             rho of eq:rhodefinition meets eq:lemma2_2: rho(b) - 2 gamma b = {:.6} ({}); \
              ineq:2 not checkable (epsilon_1..3 not explicit) except at theta_hat = theta*",
             yes(a2),
             inputs.horizon,
@@ -406,6 +419,8 @@ fn premise(model: &TrueModel<'_>, ew: &EwEstimate, ell1: f64) -> Premise {
             ew.ew_bar,
             ell1,
             yes(ineq1),
+            rho_gap,
+            yes(rho_ok),
         ),
     }
 }
@@ -416,7 +431,7 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
     s.validate()?;
     let inputs = model.inputs;
     let k = &model.constants;
-    let c4 = s.c4.unwrap_or(0.25 * inputs.c3);
+    let c4 = s.c4.unwrap_or(inputs.c3 / 16.0);
     let rho = Rho::new(k.gamma, k.q2, inputs.c_mpc, inputs.c3, c4)?;
     let ew = estimate_ew(
         &model.lifted,
@@ -426,7 +441,7 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
     )?;
     let ell1 = if ew.expectation_finite { k.condition_iss_lhs(ew.ew_bar) } else { f64::INFINITY };
     let bound = DriftBound { ell1, k: k.q3_max * k.q * k.gamma, m2_sq: k.m2_sq, ew: ew.ew_bar };
-    let premise = premise(model, &ew, ell1);
+    let premise = premise(model, &ew, ell1, rho.lemma2_2_gap(k.gamma));
 
     let taus = point_times(s.steps.div_ceil(inputs.kappa as u64), s.points);
     let mut eval = DriftEvaluator::new(model, rho, s.noise_draws);
@@ -661,6 +676,13 @@ mod tests {
             assert!((rho.value(s + 1e-9) - rho.value(s - 1e-9)).abs() < 1e-7, "jump at {s}");
         }
         assert_eq!(rho.value(0.0).to_bits(), 0.0_f64.to_bits());
+        // T-3: with c₄ = c₃/4 (c_MPC = 2c₃ = 100, γ ≈ 1, q₂ = 8γ) ρ misses eq:lemma2_2 at
+        // b = 87.5: ρ(b) = 0.5·62.5 + (0.5 + 8)·25/2 = 137.5 < 2γb = 175; c₄ = c₃/16 meets it.
+        let g1 = 1.0 + 1e-5;
+        let quarter = Rho::new(g1, 8.0 * g1, 100.0, 50.0, 12.5).unwrap();
+        assert!((quarter.value(87.5) - (0.5 / g1 * 62.5 + (0.5 / g1 + 8.0 * g1) * 12.5)).abs() < 1e-9);
+        assert!(quarter.lemma2_2_gap(g1) < -37.0, "{}", quarter.lemma2_2_gap(g1));
+        assert!(Rho::new(g1, 8.0 * g1, 100.0, 50.0, 50.0 / 16.0).unwrap().lemma2_2_gap(g1) > 18.0);
         // The printed premise c₃/2 < c₄ makes the pieces overlap: refused, with the reason.
         let e = Rho::new(gamma, q2, 100.0, 50.0, 30.0).unwrap_err().to_string();
         assert!(e.contains("slya1.c4 = 30 is invalid: must be in (0, c3/2) = (0, 25)"), "{e}");
