@@ -26,8 +26,11 @@
 //! history estimate $\hat\theta \ne \theta^*$ the bound with $\bar E_w$ is
 //! the smallest the proposition can mean: a drift below it holds for the
 //! true $E_w$ a fortiori; a drift above it is undecidable from the paper
-//! (verdict `not_applicable`, said so in the detail). Every history point
-//! is therefore evaluated twice, with its $\hat\theta$ and with $\theta^*$.
+//! (and `ineq:2` cannot be checked there either). Every history point is
+//! therefore evaluated twice, with its $\hat\theta$ and with $\theta^*$; the
+//! verdict rests on the $\theta^*$ evaluations, and the history ones are
+//! reported next to it (count above the bound, the smallest estimation
+//! error at which that happens).
 //!
 //! **ρ.** Eq. `eq:rhodefinition` sets $\rho' = 1/(2\gamma)$ on
 //! $[0, c_{\mathrm{MPC}} - c_3 + c_4]$, $\rho' = q_2$ on
@@ -386,6 +389,10 @@ struct Tally {
     unrepresentable: usize,
     /// The smallest (bound − drift)/(|bound| + V(x̄)) seen.
     min_margin: f64,
+    /// The smallest ‖θ̂ − θ*‖₂ of a point above the bound.
+    min_error_exceeding: f64,
+    /// The largest ‖θ̂ − θ*‖₂ of a point.
+    max_error: f64,
 }
 
 /// What the premise of Proposition `SLya1` needs, as far as it is computable.
@@ -423,6 +430,15 @@ fn premise(model: &TrueModel<'_>, ew: &EwEstimate, ell1: f64, rho_gap: f64) -> P
             yes(rho_ok),
         ),
     }
+}
+
+/// ‖[Â B̂] − [A B]‖₂ of a point.
+fn estimation_error(point: &DriftPoint, a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+    let (n, m) = (a.nrows(), b.ncols());
+    let diff = Mat::from_fn(n, n + m, |i, j| {
+        if j < n { point.a_hat[(i, j)] - a[(i, j)] } else { point.b_hat[(i, j - n)] - b[(i, j - n)] }
+    });
+    lbmpc_plant::matrix::spectral_norm(diff.as_ref())
 }
 
 /// Item `slya1`.
@@ -477,6 +493,11 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
                 let scale = b.abs() + d.v_x.abs() + (d.mean + d.v_x).abs();
                 let exceeds = !leq(d.mean - DRIFT_Z * d.stderr, b, scale);
                 tally.exceed += usize::from(exceeds);
+                let error = estimation_error(point, &a_star, &b_star);
+                tally.max_error = tally.max_error.max(error);
+                if exceeds {
+                    tally.min_error_exceeding = tally.min_error_exceeding.min(error);
+                }
                 let margin = (b - d.mean) / (b.abs() + d.v_x);
                 tally.min_margin = tally.min_margin.min(margin);
                 worst.offer(-margin, || Worst {
@@ -488,6 +509,7 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
                     state: p.x.clone(),
                     context: context([
                         ("estimate", Value::String(family.into())),
+                        ("estimation_error", num(error)),
                         ("episode", num(e as f64)),
                         ("tau", num(taus[j] as f64)),
                         ("mode", Value::String(point.mode.as_str().into())),
@@ -504,12 +526,12 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
             }
         }
     }
-    let verdict = if !premise.holds {
+    // Only θ̂ = θ* is decidable (module docs): the verdict rests on those
+    // points; the history points are reported alongside.
+    let verdict = if !premise.holds || star.count == star.unrepresentable {
         Verdict::NotApplicable
     } else if star.exceed > 0 {
         Verdict::Violated
-    } else if hist.exceed > 0 || !episode_errors.is_empty() || hist.count + star.count == 0 {
-        Verdict::NotApplicable
     } else {
         Verdict::Holds
     };
