@@ -169,7 +169,7 @@ enum Command {
     /// Measure the theorem's tube: the (1 − 3δ)-quantile of |x_t| across
     /// episodes at every t with a distribution-free 95 % band, whether it
     /// settles, and the closed-loop cost (mean |x|, estimation error at T).
-    /// Writes DIR/tube.csv and DIR/tube.json.
+    /// Writes DIR/tube.csv, DIR/tube.json and DIR/tube.svg.
     Tube {
         /// The experiment config (TOML).
         config: PathBuf,
@@ -336,13 +336,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let tube = lbmpc_sim::tube::measure_tube(&exp, &options)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("tube"));
             std::fs::create_dir_all(&dir)?;
-            let (csv, json) = (dir.join("tube.csv"), dir.join("tube.json"));
+            let (csv, json, svg) = (dir.join("tube.csv"), dir.join("tube.json"), dir.join("tube.svg"));
             lbmpc_sim::write_atomic(&csv, tube.csv().as_bytes())?;
+            lbmpc_sim::write_atomic(&svg, tube.svg(&exp.name, &svg)?.as_bytes())?;
             lbmpc_sim::write_atomic(&json, (serde_json::to_string_pretty(&tube)? + "\n").as_bytes())?;
             if !quiet {
                 print!("{}", tube.text(&exp.name));
             }
-            println!("  {}\n  {}", csv.display(), json.display());
+            println!("  {}\n  {}\n  {}", csv.display(), json.display(), svg.display());
             Ok(())
         }
         Command::Evaluate { config, state, solver, json } => {

@@ -219,6 +219,70 @@ impl Tube {
     }
 }
 
+/// Points drawn per curve of `tube.svg` (every k-th t, and the last).
+const MAX_POINTS: usize = 2000;
+
+impl Tube {
+    /// `tube.svg`: the quantile (line), its band (shaded) and the mean of
+    /// |x_t| (dashed grey) over t, on a log axis; `path` only names the
+    /// file in errors.
+    pub fn svg(&self, name: &str, path: &std::path::Path) -> Result<String> {
+        use plotters::prelude::*;
+        let stride = (self.quantile.len()).div_ceil(MAX_POINTS).max(1);
+        let mut ts: Vec<usize> = (0..self.quantile.len()).step_by(stride).collect();
+        if ts.last() != Some(&self.steps) {
+            ts.push(self.steps);
+        }
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let all = self.lower.iter().chain(&self.upper).chain(&self.mean).copied().filter(|v| positive(*v));
+        let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let (lo, hi) = if lo < hi { (lo / 1.5, hi * 1.5) } else { (1e-3, 1.0) };
+        let clamp = |v: f64| v.max(lo);
+        let title = format!("{name} — {:.0}% quantile of |x_t| across {} episodes", 100.0 * self.level, self.episodes);
+        crate::plot::render(path, (1000, 560), &title, |area| {
+            let e = crate::plot::err;
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!(
+                        "shaded: {:.0}% distribution-free band (order statistics {}–{}); dashed: mean |x_t|",
+                        100.0 * self.coverage,
+                        self.band_order_statistics.0,
+                        self.band_order_statistics.1
+                    ),
+                    ("sans-serif", 15),
+                )
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(64)
+                .build_cartesian_2d(0.0..self.steps.max(1) as f64, (lo..hi).log_scale())
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .bold_line_style(BLACK.mix(0.15))
+                .light_line_style(BLACK.mix(0.04))
+                .x_desc("t")
+                .y_desc("|x_t|")
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .draw()
+                .map_err(e)?;
+            let blue = RGBColor(31, 119, 180);
+            let band: Vec<(f64, f64)> = ts
+                .iter()
+                .map(|&t| (t as f64, clamp(self.upper[t])))
+                .chain(ts.iter().rev().map(|&t| (t as f64, clamp(self.lower[t]))))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(band, blue.mix(0.2).filled()))).map_err(e)?;
+            let line = |v: &[f64]| ts.iter().map(|&t| (t as f64, clamp(v[t]))).collect::<Vec<_>>();
+            chart.draw_series(LineSeries::new(line(&self.quantile), blue.stroke_width(2))).map_err(e)?;
+            chart
+                .draw_series(DashedLineSeries::new(line(&self.mean), 6, 4, RGBColor(90, 90, 90).stroke_width(1)))
+                .map_err(e)?;
+            Ok(())
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
