@@ -48,7 +48,20 @@ fn every_shipped_sweep_config_validates_in_every_combination() {
         }
     }
     names.sort();
-    assert_eq!(names, ["paper_corollary", "paper_horizon_excitation"]);
+    assert_eq!(
+        names,
+        [
+            "certification_cost_certified_tuning",
+            "certification_cost_paper_tuning",
+            "paper_corollary",
+            "paper_horizon_excitation",
+            "theorem_region_heavy_tail",
+            "theorem_region_horizon",
+            "theorem_region_noise",
+            "theorem_region_paper_tuning",
+            "theorem_region_tuning",
+        ]
+    );
 }
 
 /// The premise of the corollary holds exactly in the corner of the grid
