@@ -83,7 +83,7 @@ fn check_both_sides(g: &SweepGrid, bs: &[lbmpc_sim::sweep::Boundary], rtol: f64,
             assert_eq!(premises_at(g, &a).unwrap().get(b.premise), want, "{b:?} at {x}");
         }
         if integer {
-            assert_eq!(b.hi - b.lo, 1.0, "{b:?}");
+            assert_eq!((b.hi - b.lo).to_bits(), 1.0_f64.to_bits(), "{b:?}");
         } else {
             assert!(b.hi - b.lo <= rtol * b.hi.abs(), "{b:?}");
         }
@@ -119,10 +119,13 @@ fn integer_horizon_boundaries_are_exact() {
     let at = |p: Premise| bs.iter().find(|b| b.premise == p).unwrap();
     // N > 1 + γ² with γ ≈ 1.00001: N_min = 3.
     let h = at(Premise::HorizonLemma);
-    assert_eq!((h.lo, h.hi, h.holds_at_lo, h.holds_at_hi), (2.0, 3.0, false, true));
+    assert_eq!(
+        (h.lo.to_bits(), h.hi.to_bits(), h.holds_at_lo, h.holds_at_hi),
+        (2.0_f64.to_bits(), 3.0_f64.to_bits(), false, true)
+    );
     // The corollary asks N ≥ 35 at ξ = ξ_max/2 (docs/theorem/where-it-applies.md).
     let c = at(Premise::CorollaryHorizon);
-    assert_eq!((c.lo, c.hi), (34.0, 35.0));
+    assert_eq!((c.lo.to_bits(), c.hi.to_bits()), (34.0_f64.to_bits(), 35.0_f64.to_bits()));
 }
 
 #[test]

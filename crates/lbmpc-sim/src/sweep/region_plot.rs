@@ -89,7 +89,11 @@ impl Axis {
             };
         }
         let v = if self.log { t.exp() } else { t };
-        format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_owned().replace("-0", "-0")
+        if v != 0.0 && !(1e-2..1e4).contains(&v.abs()) {
+            format!("{v:.1e}")
+        } else {
+            format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_owned()
+        }
     }
 }
 
