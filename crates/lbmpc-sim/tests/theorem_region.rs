@@ -129,6 +129,24 @@ fn integer_horizon_boundaries_are_exact() {
 }
 
 #[test]
+fn a_two_parameter_map_writes_csvs_and_a_figure_with_the_grid_values() {
+    let g = grid("\"noise.std\" = [0.01, 1.0]\n\"controller.c\" = [0.05, 1.0]");
+    let rows = region_rows(&g).unwrap();
+    let bs = boundaries(&g, &rows, &BoundaryOptions { rtol: 1e-2 }).unwrap();
+    let dir = std::env::temp_dir().join(format!("lbmpc-region-{}", std::process::id()));
+    let files = lbmpc_sim::sweep::write_region(&g, &rows, &bs, &dir).unwrap();
+    assert_eq!(files.len(), 3);
+    let svg = std::fs::read_to_string(dir.join("region.svg")).unwrap();
+    for label in ["controller.c", "noise.std (log)", "0.05", "0.01"] {
+        assert!(svg.contains(label), "{label} missing");
+    }
+    let boundary = std::fs::read_to_string(dir.join("boundary.csv")).unwrap();
+    assert_eq!(boundary.lines().count(), bs.len() + 1);
+    assert!(boundary.starts_with("premise,parameter,fixed,lo,hi,holds_at_lo,holds_at_hi,steps\n"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn the_tube_of_the_certified_config_starts_at_x0_and_settles() {
     let mut exp = Experiment::load(&repo("configs/certified_paper.toml")).unwrap();
     exp.run.episodes = 12;

@@ -28,7 +28,6 @@ use crate::sweep::table::value_text;
 struct Axis {
     log: bool,
     coords: Vec<f64>,
-    numeric: bool,
 }
 
 impl Axis {
@@ -39,9 +38,9 @@ impl Axis {
             Some(n) => {
                 let (lo, hi) = n.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
                 let log = lo > 0.0 && hi / lo >= 10.0;
-                Self { log, coords: n.iter().map(|&v| if log { v.ln() } else { v }).collect(), numeric: true }
+                Self { log, coords: n.iter().map(|&v| if log { v.ln() } else { v }).collect() }
             }
-            None => Self { log: false, coords: (0..p.values.len()).map(|i| i as f64).collect(), numeric: false },
+            None => Self { log: false, coords: (0..p.values.len()).map(|i| i as f64).collect() },
         }
     }
 
@@ -77,23 +76,6 @@ impl Axis {
         (0..self.coords.len())
             .map(|i| self.cell(i))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (l, h)| (a.min(l), b.max(h)))
-    }
-
-    fn label(&self, p: &Parameter, t: f64) -> String {
-        if !self.numeric {
-            let i = t.round();
-            return if (t - i).abs() < 1e-9 && i >= 0.0 {
-                p.values.get(i as usize).map(value_text).unwrap_or_default()
-            } else {
-                String::new()
-            };
-        }
-        let v = if self.log { t.exp() } else { t };
-        if v != 0.0 && !(1e-2..1e4).contains(&v.abs()) {
-            format!("{v:.1e}")
-        } else {
-            format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_owned()
-        }
     }
 }
 
@@ -147,17 +129,30 @@ pub fn region_svg(grid: &SweepGrid, rows: &[PremiseRow], boundaries: &[Boundary]
             .y_label_area_size(90)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
+        // Ticks at the grid values themselves (auto ticks on a log axis land
+        // on odd numbers): the mesh draws the axes, the labels are placed by hand.
         chart
             .configure_mesh()
             .disable_mesh()
+            .x_labels(0)
+            .y_labels(0)
             .x_desc(format!("{}{}", pc.path, if ax.log { " (log)" } else { "" }))
             .y_desc(format!("{}{}", pr.path, if ay.log { " (log)" } else { "" }))
-            .x_label_formatter(&|t| ax.label(pc, *t))
-            .y_label_formatter(&|t| ay.label(pr, *t))
-            .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 15))
             .draw()
             .map_err(err)?;
+        let base = area.get_base_pixel();
+        let rel = |(x, y): (i32, i32)| (x - base.0, y - base.1);
+        for (c, v) in pc.values.iter().enumerate() {
+            let (x, y) = rel(chart.backend_coord(&(ax.coords[c], y0)));
+            let style = ("sans-serif", 13).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+            area.draw(&Text::new(value_text(v), (x, y + 6), style)).map_err(err)?;
+        }
+        for (r, v) in pr.values.iter().enumerate() {
+            let (x, y) = rel(chart.backend_coord(&(x0, ay.coords[r])));
+            let style = ("sans-serif", 13).into_font().color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center));
+            area.draw(&Text::new(value_text(v), (x - 6, y), style)).map_err(err)?;
+        }
         let cells: Vec<(usize, usize)> = (0..nr).flat_map(|r| (0..nc).map(move |c| (r, c))).collect();
         chart
             .draw_series(cells.iter().map(|&(r, c)| {
