@@ -537,9 +537,17 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
     };
     let family = |t: &Tally, what: &str| {
         format!(
-            "{what}: {} of {} points above the bound{}, smallest margin (bound - drift)/(|bound| + V) = {:.4}",
+            "{what}: {} of {} points above the bound{}{}, smallest margin (bound - drift)/(|bound| + V) = {:.4}",
             t.exceed,
             t.count,
+            if t.exceed > 0 {
+                format!(
+                    " (all at ||theta_hat - theta*||_2 >= {:.4}; largest error sampled {:.4})",
+                    t.min_error_exceeding, t.max_error
+                )
+            } else {
+                String::new()
+            },
             if t.unrepresentable > 0 {
                 format!(" ({} beyond f64, not compared)", t.unrepresentable)
             } else {
@@ -559,7 +567,8 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
         family(&star, "at theta*"),
         family(
             &hist,
-            "at the history theta_hat (E_w >= E_w bar there: an exceedance is undecidable, D_DB and D_MPC are not explicit)"
+            "at the history theta_hat (not in the verdict: E_w >= E_w bar there and ineq:2 is not checkable, \
+             D_DB, D_MPC and epsilon_1..3 are not explicit)"
         ),
         if episode_errors.is_empty() { String::new() } else { format!("; stopped: {}", episode_errors.join("; ")) },
         if premise.holds { String::new() } else { "; the premise fails, so nothing is claimed".into() },
@@ -727,8 +736,10 @@ mod tests {
         assert_eq!(item.samples, 2 * 2 * 8);
         let again = check_slya1(&model, &settings()).unwrap();
         assert_eq!(format!("{item:?}"), format!("{again:?}"));
+        assert!(item.detail.contains("at theta*: 0 of 16 points above the bound"), "{}", item.detail);
+        assert!(item.detail.contains("not in the verdict"), "{}", item.detail);
         let w = item.worst.unwrap();
-        assert!(w.value < 0.0, "largest normalized excess {}", w.value);
+        assert!(w.context.contains_key("estimation_error"), "{w:?}");
     }
 
     /// N = 3: ineq:1 fails (ℓ₁ > 0). The drifts are still measured, but the
