@@ -19,6 +19,7 @@ fn key_of(name: &str) -> String {
         "psi" => "estimator.psi".into(),
         "u_max" | "c" | "q" | "c_mpc" | "c_db" | "c3" | "horizon" | "kappa" => format!("controller.{name}"),
         "R" | "r" => "controller.r".into(),
+        slya1 if slya1.starts_with("slya1.") => format!("bounds.{slya1}"),
         other => other.to_owned(),
     }
 }

@@ -147,6 +147,16 @@ fn a_two_parameter_map_writes_csvs_and_a_figure_with_the_grid_values() {
 }
 
 #[test]
+fn a_bad_slya1_setting_names_its_key_path() {
+    let mut exp = Experiment::load(&repo("configs/certified_paper.toml")).unwrap();
+    let bounds = exp.config.bounds.get_or_insert_with(Default::default);
+    bounds.slya1 = Some(lbmpc_bounds::Slya1Settings { c4: Some(30.0), ..Default::default() });
+    bounds.samples = Some(1);
+    let err = lbmpc_sim::theorem::check_report(&exp, Some(1), None).unwrap_err().to_string();
+    assert!(err.contains("bounds.slya1.c4 = 30: must be in (0, c3/2) = (0, 25)"), "{err}");
+}
+
+#[test]
 fn the_tube_of_the_certified_config_starts_at_x0_and_settles() {
     let mut exp = Experiment::load(&repo("configs/certified_paper.toml")).unwrap();
     exp.run.episodes = 12;

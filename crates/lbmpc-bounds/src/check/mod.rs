@@ -86,6 +86,7 @@ pub fn run_checks(inputs: &TheoremInputs, settings: &CheckSettings) -> Result<Ch
     let model = TrueModel::new(inputs)?;
     settings.theta0(inputs)?;
     settings.initial_state(inputs)?;
+    slya1::rho_for(&model, settings)?;
     let mut items = vec![contraction::check_temp2(&model, settings)];
     items.extend(lyapunov::check_lyapunov(&model, settings)?);
     items.push(lipschitz::check_lipschitz_db(&model, settings)?);

@@ -441,14 +441,22 @@ fn estimation_error(point: &DriftPoint, a: &Mat<f64>, b: &Mat<f64>) -> f64 {
     lbmpc_plant::matrix::spectral_norm(diff.as_ref())
 }
 
+/// The ρ of the item and its c₄ (`settings.slya1.c4`, default c₃/16);
+/// errors unless 0 < c₄ < c₃/2. [`run_checks`](crate::run_checks) calls
+/// it before the first item, so a bad c₄ fails fast.
+pub(crate) fn rho_for(model: &TrueModel<'_>, settings: &CheckSettings) -> Result<(Rho, f64)> {
+    let (inputs, k) = (model.inputs, &model.constants);
+    let c4 = settings.slya1.c4.unwrap_or(inputs.c3 / 16.0);
+    Ok((Rho::new(k.gamma, k.q2, inputs.c_mpc, inputs.c3, c4)?, c4))
+}
+
 /// Item `slya1`.
 pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Result<CheckItem> {
     let s = &settings.slya1;
     s.validate()?;
     let inputs = model.inputs;
     let k = &model.constants;
-    let c4 = s.c4.unwrap_or(inputs.c3 / 16.0);
-    let rho = Rho::new(k.gamma, k.q2, inputs.c_mpc, inputs.c3, c4)?;
+    let (rho, c4) = rho_for(model, settings)?;
     let ew = estimate_ew(
         &model.lifted,
         inputs.c,
