@@ -395,6 +395,13 @@ struct Tally {
     max_error: f64,
 }
 
+impl Tally {
+    /// Empty, with the minima at +∞.
+    fn new() -> Self {
+        Self { min_margin: f64::INFINITY, min_error_exceeding: f64::INFINITY, ..Self::default() }
+    }
+}
+
 /// What the premise of Proposition `SLya1` needs, as far as it is computable.
 struct Premise {
     holds: bool,
@@ -471,10 +478,7 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
     let mut eval = DriftEvaluator::new(model, rho, s.noise_draws);
     let (a_star, b_star) = (inputs.a.clone(), inputs.b.clone());
     let mut worst = WorstTracker::default();
-    let (mut hist, mut star) = (
-        Tally { min_margin: f64::INFINITY, ..Tally::default() },
-        Tally { min_margin: f64::INFINITY, ..Tally::default() },
-    );
+    let (mut hist, mut star) = (Tally::new(), Tally::new());
     let mut episode_errors = Vec::new();
     for e in 0..s.episodes {
         let seed = sample_seed(settings.seed, item::SLYA1, e as u64);
@@ -746,8 +750,26 @@ mod tests {
         assert_eq!(format!("{item:?}"), format!("{again:?}"));
         assert!(item.detail.contains("at theta*: 0 of 16 points above the bound"), "{}", item.detail);
         assert!(item.detail.contains("not in the verdict"), "{}", item.detail);
+        assert!(!item.detail.contains(">= 0.0000;"), "a history estimate is never θ*: {}", item.detail);
         let w = item.worst.unwrap();
         assert!(w.context.contains_key("estimation_error"), "{w:?}");
+    }
+
+    /// The integrator x⁺ = x + u + w from θ̂₀ = [1 0]: at τ = 0 the prior's
+    /// deadbeat law is zero, V cannot decrease, and the history point
+    /// exceeds the bound at ‖θ̂₀ − θ*‖₂ = 1 — reported, not in the verdict.
+    #[test]
+    fn the_prior_estimate_exceeds_the_bound_and_is_reported_not_judged() {
+        let inputs = TheoremInputs { a: mat_from_rows("A", &[vec![1.0]]).unwrap(), ..scalar(35) };
+        let model = TrueModel::new(&inputs).unwrap();
+        let item = check_slya1(&model, &settings()).unwrap();
+        assert_eq!(item.verdict, Verdict::Holds, "{item:#?}");
+        assert!(item.detail.contains("at theta*: 0 of 16 points above the bound"), "{}", item.detail);
+        assert!(item.detail.contains("all at ||theta_hat - theta*||_2 >= 1.0000;"), "{}", item.detail);
+        let w = item.worst.unwrap();
+        assert_eq!(w.context["tau"], 0.0);
+        assert_eq!(w.context["estimate"], "theta_hat");
+        assert!(w.value > 0.0, "{w:?}");
     }
 
     /// N = 3: ineq:1 fails (ℓ₁ > 0). The drifts are still measured, but the
