@@ -19,6 +19,7 @@ fn key_of(name: &str) -> String {
         "psi" => "estimator.psi".into(),
         "u_max" | "c" | "q" | "c_mpc" | "c_db" | "c3" | "horizon" | "kappa" => format!("controller.{name}"),
         "R" | "r" => "controller.r".into(),
+        slya1 if slya1.starts_with("slya1.") => format!("bounds.{slya1}"),
         other => other.to_owned(),
     }
 }
@@ -86,6 +87,7 @@ pub fn check_settings(exp: &Experiment, samples: Option<usize>, seed: Option<u64
         a0: Some(mat_to_rows(exp.controller.a0.as_ref())),
         b0: Some(mat_to_rows(exp.controller.b0.as_ref())),
         x0: Some(exp.run.x0.clone()),
+        slya1: b.slya1.unwrap_or_default(),
         ..d
     }
 }
