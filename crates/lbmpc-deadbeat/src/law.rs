@@ -5,7 +5,7 @@ use lbmpc_plant::matrix::{check_finite_vec, check_len, norm2};
 use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::error::{DeadbeatError, Result};
-use crate::pinv::pinv;
+use crate::gain::GainWorkspace;
 
 /// Euclidean saturation sat_r(y) = y if |y|₂ ≤ r, else r·y/|y|₂, in place.
 ///
@@ -49,11 +49,19 @@ pub fn saturate(y: &mut [f64], r: f64) {
 /// let mut u = [0.0; 2];
 /// law.input(&[0.1, -0.1], &mut u).unwrap();
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct DeadbeatLaw {
     /// K (κm × n).
     gain: RowMajor,
     radius: f64,
+    /// Buffers of the gain computation, reused by [`set_model`](Self::set_model).
+    workspace: GainWorkspace,
+}
+
+impl PartialEq for DeadbeatLaw {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.gain, self.radius) == (&other.gain, other.radius)
+    }
 }
 
 impl DeadbeatLaw {
@@ -63,8 +71,25 @@ impl DeadbeatLaw {
         if !radius.is_finite() || radius <= 0.0 {
             return Err(DeadbeatError::Radius(radius));
         }
-        let gain = RowMajor::from_mat((pinv(lifted.r_b()) * lifted.a_pow()).as_ref());
-        Ok(Self { gain, radius })
+        let (n, p) = (lifted.n(), lifted.input_dim());
+        let mut workspace = GainWorkspace::new(n, p);
+        let gain = RowMajor::from_mat(workspace.gain(lifted.r_b(), lifted.a_pow()));
+        Ok(Self { gain, radius, workspace })
+    }
+
+    /// Re-gains the law for a new lifted estimate of the same shape (n, κm),
+    /// keeping the radius; allocation-free. Errors (leaving the law
+    /// unchanged) if the shape differs.
+    pub fn set_model(&mut self, lifted: &Lifted) -> Result<()> {
+        if (lifted.n(), lifted.input_dim()) != (self.n(), self.input_dim()) {
+            return Err(DeadbeatError::Plant(lbmpc_plant::PlantError::Shape {
+                what: "lifted model (n, κm)".into(),
+                expected: format!("({}, {})", self.n(), self.input_dim()),
+                got: format!("({}, {})", lifted.n(), lifted.input_dim()),
+            }));
+        }
+        self.gain.copy_from_mat(self.workspace.gain(lifted.r_b(), lifted.a_pow()));
+        Ok(())
     }
 
     /// The law for (Â, B̂) lifted over κ steps.

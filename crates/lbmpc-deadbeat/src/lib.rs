@@ -32,6 +32,7 @@
 //! ```
 
 mod error;
+mod gain;
 mod law;
 mod pinv;
 

@@ -124,3 +124,50 @@ proptest! {
         else { prop_assert!((norm2(&s) - r).abs() <= 1e-12 * r); }
     }
 }
+
+/// The in-place gain of `DeadbeatLaw::new`/`set_model` is bitwise the
+/// allocating `pinv(R)·A^κ`, on both routes (closed form for ≤ 2 rows, SVD
+/// otherwise) and through rank deficiency; `set_model` equals `new`.
+#[test]
+fn in_place_gain_is_bitwise_pinv_times_a_pow() {
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let bits = |m: faer::MatRef<'_, f64>| {
+        (0..m.nrows())
+            .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+            .map(|(i, j)| m[(i, j)].to_bits())
+            .collect::<Vec<_>>()
+    };
+    for case in 0..300 {
+        let n = 1 + case % 4;
+        let m = 1 + (case / 4) % 3;
+        let kappa = 1 + (case / 12) % 3;
+        let squeeze = [1.0, 1e-3, 0.0][case % 3];
+        let a = Mat::from_fn(n, n, |_, _| next());
+        let b = Mat::from_fn(n, m, |i, _| if i + 1 == n { squeeze * next() } else { next() });
+        let lifted = Lifted::new(a.as_ref(), b.as_ref(), kappa).unwrap();
+        let reference = lbmpc_deadbeat_pinv_times(&lifted);
+        let law = DeadbeatLaw::new(&lifted, 1.0).unwrap();
+        assert_eq!(bits(law.gain()), bits(reference.as_ref()), "case {case}: n={n} m={m} κ={kappa}");
+        let other = Lifted::new(Mat::<f64>::identity(n, n).as_ref(), Mat::<f64>::zeros(n, m).as_ref(), kappa).unwrap();
+        let mut refreshed = DeadbeatLaw::new(&other, 1.0).unwrap();
+        refreshed.set_model(&lifted).unwrap();
+        assert_eq!(refreshed, law, "case {case}");
+    }
+    let wrong = Lifted::new(Mat::<f64>::identity(2, 2).as_ref(), Mat::<f64>::zeros(2, 1).as_ref(), 1).unwrap();
+    let mut law = DeadbeatLaw::new(
+        &Lifted::new(Mat::<f64>::identity(3, 3).as_ref(), Mat::<f64>::zeros(3, 1).as_ref(), 1).unwrap(),
+        1.0,
+    )
+    .unwrap();
+    assert!(law.set_model(&wrong).is_err());
+}
+
+fn lbmpc_deadbeat_pinv_times(lifted: &Lifted) -> Mat<f64> {
+    crate::pinv(lifted.r_b()) * lifted.a_pow()
+}

@@ -128,10 +128,11 @@ impl MpcProblem {
     }
 
     /// Replaces the model by a new estimate (same n, m, κ), keeping the cost.
-    /// Re-lifts, refreshes the deadbeat gain and the solver's copies in place.
+    /// Re-lifts, refreshes the deadbeat gain and the solver's copies in
+    /// place: no allocation. On error the problem is unchanged.
     pub fn set_model(&mut self, a_hat: MatRef<'_, f64>, b_hat: MatRef<'_, f64>) -> Result<()> {
         self.lifted.set_model(a_hat, b_hat)?;
-        self.deadbeat = DeadbeatLaw::new(&self.lifted, self.cost.bound())?;
+        self.deadbeat.set_model(&self.lifted)?;
         self.a_bar.copy_from_mat(self.lifted.a_pow());
         self.r_bar.copy_from_mat(self.lifted.r_b());
         Ok(())

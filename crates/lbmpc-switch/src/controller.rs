@@ -2,7 +2,7 @@
 //! RLS after every step.
 
 use faer::MatRef;
-use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, RolloutBuffers, Solver};
+use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, RolloutBuffers, Solver, SolverKind};
 use lbmpc_plant::matrix::{check_finite_vec, check_len};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
@@ -26,9 +26,12 @@ const ABOVE_Y_DB_SLACK: f64 = 1e-6;
 ///
 /// Memory: the estimator, one [`MpcProblem`] and one [`Solver`] (reused
 /// across decisions, so the fast solver's warm start carries over) and
-/// 2n + m + κm doubles of its own, all allocated in [`new`](Self::new).
-/// Per decision, only `MpcProblem::set_model` and `deadbeat_cost`
-/// allocate (a few small vectors); steps between decisions allocate nothing.
+/// 2n + m + κm doubles of its own, all allocated in [`new`](Self::new),
+/// which also sizes the fast solver's workspace with one solve at x = 0.
+/// After that no step allocates: not the decision (model refresh in place,
+/// Y_DB in reused buffers), not the solve, not the RLS update
+/// (`crates/lbmpc-switch/tests/no_alloc.rs` counts it for κ = 1 and 3). The
+/// Clarabel reference solver allocates on every solve.
 #[derive(Debug)]
 pub struct Controller {
     config: ControllerConfig,
@@ -61,7 +64,14 @@ impl Controller {
         let (n, m, kappa) = (config.n(), config.m(), config.kappa);
         let rls = Rls::from_ab(config.a0.as_ref(), config.b0.as_ref(), config.rls)?;
         let problem = MpcProblem::new(config.a0.as_ref(), config.b0.as_ref(), kappa, cost)?;
-        let solver = Solver::new(&config.solver)?;
+        let mut solver = Solver::new(&config.solver)?;
+        if solver.kind() == SolverKind::Fast {
+            // Size the fast solver's workspace now, so that the first real
+            // solve does not allocate (x = 0 is a trivial problem); no warm
+            // start is kept.
+            solver.solve(&problem, &vec![0.0; n])?;
+            solver.reset();
+        }
         let rollout = RolloutBuffers::for_problem(&problem);
         Ok(Self {
             config,

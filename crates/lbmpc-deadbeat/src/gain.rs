@@ -1,0 +1,145 @@
+//! The deadbeat gain K = R_κ(Â,B̂)^† Â^κ computed into caller-owned
+//! buffers, so that re-gaining the law for a new estimate allocates nothing
+//! (the controller does it at every decision).
+//!
+//! The pseudo-inverse follows [`pinv`](crate::pinv) exactly — the same
+//! rank tolerance max(rows, cols)·ε·σ_max, the same closed form for one or
+//! two well-conditioned rows and the same SVD route otherwise — so the gain
+//! is bitwise the one of `pinv(R) · A^κ` (a test checks it). The SVD is
+//! faer's, with its scratch in a [`MemBuffer`] sized once.
+
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::matmul::matmul;
+use faer::linalg::svd::{ComputeSvdVectors, svd, svd_scratch};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+use lbmpc_plant::matrix::rank_tolerance;
+
+/// Largest ratio σ_max/σ_min for which the closed form is used: its error
+/// grows like (σ_max/σ_min)²·ε, ≤ 1e4·ε here (as in [`pinv`](crate::pinv)).
+const GRAM_MAX_CONDITION: f64 = 1e2;
+
+/// Buffers of the gain computation for an n × κm matrix R (shape fixed at
+/// construction).
+pub(crate) struct GainWorkspace {
+    /// R^† (κm × n).
+    pinv: Mat<f64>,
+    /// K = R^† A^κ (κm × n).
+    gain: Mat<f64>,
+    u: Mat<f64>,
+    v: Mat<f64>,
+    s: Diag<f64>,
+    stack: MemBuffer,
+}
+
+impl Clone for GainWorkspace {
+    /// Fresh buffers of the same shape (the contents are scratch).
+    fn clone(&self) -> Self {
+        Self::new(self.pinv.ncols(), self.pinv.nrows())
+    }
+}
+
+impl core::fmt::Debug for GainWorkspace {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "GainWorkspace {{ R: {}×{} }}", self.pinv.ncols(), self.pinv.nrows())
+    }
+}
+
+impl GainWorkspace {
+    /// Buffers for R of shape `rows × cols`.
+    pub(crate) fn new(rows: usize, cols: usize) -> Self {
+        let size = rows.min(cols);
+        let thin = ComputeSvdVectors::Thin;
+        let req = svd_scratch::<f64>(rows, cols, thin, thin, Par::Seq, Default::default());
+        Self {
+            pinv: Mat::zeros(cols, rows),
+            gain: Mat::zeros(cols, rows),
+            u: Mat::zeros(rows, size),
+            v: Mat::zeros(cols, size),
+            s: Diag::zeros(size),
+            stack: MemBuffer::new(req),
+        }
+    }
+
+    /// K = R^† A^κ for R = `r_b` (n × κm) and `a_pow` (n × n); the entries
+    /// must be finite. Allocation-free. NaN entries if faer's SVD does not
+    /// converge (callers see them as a non-finite law).
+    pub(crate) fn gain(&mut self, r_b: MatRef<'_, f64>, a_pow: MatRef<'_, f64>) -> MatRef<'_, f64> {
+        debug_assert_eq!((r_b.ncols(), r_b.nrows()), self.pinv.shape());
+        if r_b.nrows() == 0 || r_b.ncols() == 0 {
+            self.pinv.fill(0.0);
+        } else if !pinv_two_rows(r_b, self.pinv.as_mut()) {
+            self.pinv_svd(r_b);
+        }
+        matmul(self.gain.as_mut(), Accum::Replace, self.pinv.as_ref(), a_pow, 1.0, Par::Seq);
+        self.gain.as_ref()
+    }
+
+    /// The SVD route for every shape: R^† = Σ_k v_k u_kᵀ/σ_k over σ_k > tol.
+    fn pinv_svd(&mut self, m: MatRef<'_, f64>) {
+        let (rows, cols) = (m.nrows(), m.ncols());
+        let out = &mut self.pinv;
+        out.fill(0.0);
+        let stack = MemStack::new(&mut self.stack);
+        let done =
+            svd(m, self.s.as_mut(), Some(self.u.as_mut()), Some(self.v.as_mut()), Par::Seq, stack, Default::default());
+        if done.is_err() {
+            out.fill(f64::NAN);
+            return;
+        }
+        let s = self.s.column_vector();
+        let tol = rank_tolerance(rows, cols, s[0]);
+        let (u, v) = (self.u.as_ref(), self.v.as_ref());
+        for k in 0..s.nrows() {
+            let sk = s[k];
+            if sk <= tol {
+                break; // sorted non-increasing
+            }
+            let inv = 1.0 / sk;
+            for j in 0..rows {
+                let ujk = u[(j, k)] * inv;
+                if ujk != 0.0 {
+                    for i in 0..cols {
+                        out[(i, j)] += v[(i, k)] * ujk;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The closed form for one or two rows (n ≤ 2, e.g. the paper's R_κ(Â,B̂)):
+/// with full row rank M^† = Mᵀ(MMᵀ)⁻¹, the singular values in closed form
+/// from the 2×2 Gram matrix so the rank decision is the SVD's. Writes `out`
+/// and returns `true`, or returns `false` (use the SVD) when the rank is not
+/// full or M is not well conditioned.
+fn pinv_two_rows(m: MatRef<'_, f64>, mut out: MatMut<'_, f64>) -> bool {
+    let (rows, cols) = (m.nrows(), m.ncols());
+    if rows > 2 || cols < rows {
+        return false;
+    }
+    let dot = |i: usize, j: usize| (0..cols).map(|k| m[(i, k)] * m[(j, k)]).sum::<f64>();
+    let (g00, g01, g11) = if rows == 1 { (dot(0, 0), 0.0, 1.0) } else { (dot(0, 0), dot(0, 1), dot(1, 1)) };
+    // Eigenvalues of the Gram matrix = squared singular values (for one row
+    // the placeholder 1 is not a singular value and is excluded below).
+    let (l_max, l_min) = if rows == 1 {
+        (g00, g00)
+    } else {
+        let half_gap = (0.25 * (g00 - g11) * (g00 - g11) + g01 * g01).sqrt();
+        let l_max = 0.5 * (g00 + g11) + half_gap;
+        (l_max, if l_max > 0.0 { (g00 * g11 - g01 * g01) / l_max } else { 0.0 })
+    };
+    let (s_max, s_min) = (l_max.sqrt(), l_min.max(0.0).sqrt());
+    if !(s_max.is_finite() && s_min > rank_tolerance(rows, cols, s_max) && s_max <= GRAM_MAX_CONDITION * s_min) {
+        return false;
+    }
+    let det = g00 * g11 - g01 * g01;
+    let (i00, i01, i11) = if rows == 1 { (1.0 / g00, 0.0, 0.0) } else { (g11 / det, -g01 / det, g00 / det) };
+    for k in 0..cols {
+        for j in 0..rows {
+            let (a, b) = if j == 0 { (i00, i01) } else { (i01, i11) };
+            out[(k, j)] = m[(0, k)] * a + if rows == 2 { m[(1, k)] * b } else { 0.0 };
+        }
+    }
+    true
+}
