@@ -39,6 +39,7 @@
 extern crate alloc;
 
 mod error;
+mod gain;
 mod law;
 mod pinv;
 
