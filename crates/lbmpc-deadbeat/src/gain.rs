@@ -2,21 +2,23 @@
 //! buffers, so that re-gaining the law for a new estimate allocates nothing
 //! (the controller does it at every decision).
 //!
-//! The pseudo-inverse follows [`pinv`](crate::pinv) exactly — the same
-//! rank tolerance max(rows, cols)·ε·σ_max, the same closed form for one or
-//! two well-conditioned rows and the same SVD route otherwise — so the gain
-//! is bitwise the one of `pinv(R) · A^κ` (a test checks it). The SVD is
-//! faer's, with its scratch in a [`MemBuffer`] sized once.
+//! The pseudo-inverse here is the crate's only one ([`pinv`](crate::pinv)
+//! is a wrapper that allocates a workspace): rank tolerance
+//! max(rows, cols)·ε·σ_max, a closed form for one or two well-conditioned
+//! rows and faer's SVD otherwise, with its scratch in a [`MemBuffer`] sized
+//! once.
 
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
 use faer::linalg::svd::{ComputeSvdVectors, svd, svd_scratch};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::rank_tolerance;
 
 /// Largest ratio σ_max/σ_min for which the closed form is used: its error
-/// grows like (σ_max/σ_min)²·ε, ≤ 1e4·ε here (as in [`pinv`](crate::pinv)).
+/// grows like (σ_max/σ_min)²·ε, ≤ 1e4·ε here.
 const GRAM_MAX_CONDITION: f64 = 1e2;
 
 /// Buffers of the gain computation for an n × κm matrix R (shape fixed at
@@ -65,14 +67,23 @@ impl GainWorkspace {
     /// must be finite. Allocation-free. NaN entries if faer's SVD does not
     /// converge (callers see them as a non-finite law).
     pub(crate) fn gain(&mut self, r_b: MatRef<'_, f64>, a_pow: MatRef<'_, f64>) -> MatRef<'_, f64> {
-        debug_assert_eq!((r_b.ncols(), r_b.nrows()), self.pinv.shape());
-        if r_b.nrows() == 0 || r_b.ncols() == 0 {
-            self.pinv.fill(0.0);
-        } else if !pinv_two_rows(r_b, self.pinv.as_mut()) {
-            self.pinv_svd(r_b);
-        }
+        self.pinv(r_b);
         matmul(self.gain.as_mut(), Accum::Replace, self.pinv.as_ref(), a_pow, 1.0, Par::Seq);
         self.gain.as_ref()
+    }
+
+    /// M^† for M = `m` of the workspace's shape (entries finite), with the
+    /// rank tolerance of docs/spec.md §3: the closed form for one or two
+    /// well-conditioned rows, else the SVD route. Allocation-free; this is
+    /// the crate's one pseudo-inverse ([`pinv`](crate::pinv) calls it).
+    pub(crate) fn pinv(&mut self, m: MatRef<'_, f64>) -> MatRef<'_, f64> {
+        debug_assert_eq!((m.ncols(), m.nrows()), self.pinv.shape());
+        if m.nrows() == 0 || m.ncols() == 0 {
+            self.pinv.fill(0.0);
+        } else if !pinv_two_rows(m, self.pinv.as_mut()) {
+            self.pinv_svd(m);
+        }
+        self.pinv.as_ref()
     }
 
     /// The SVD route for every shape: R^† = Σ_k v_k u_kᵀ/σ_k over σ_k > tol.
@@ -142,4 +153,47 @@ fn pinv_two_rows(m: MatRef<'_, f64>, mut out: MatMut<'_, f64>) -> bool {
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_row_fast_path_equals_the_svd_route() {
+        // Deterministic pseudo-random matrices of 1 or 2 rows and 1..6 columns,
+        // from well to badly conditioned and rank deficient.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut fast_used = 0;
+        for case in 0..2000 {
+            let rows = 1 + case % 2;
+            let cols = rows + (case / 2) % 5;
+            let squeeze = [1.0, 0.5, 1e-3, 1e-9, 0.0][case % 5];
+            let m =
+                Mat::from_fn(rows, cols, |i, _| if i == 1 { squeeze * next() + (1.0 - squeeze) * 0.7 } else { next() });
+            let mut ws = GainWorkspace::new(rows, cols);
+            ws.pinv_svd(m.as_ref());
+            let reference = ws.pinv.clone();
+            let mut fast = Mat::zeros(cols, rows);
+            if pinv_two_rows(m.as_ref(), fast.as_mut()) {
+                fast_used += 1;
+                let scale = (0..cols)
+                    .flat_map(|k| (0..rows).map(move |j| (k, j)))
+                    .map(|(k, j)| reference[(k, j)].abs())
+                    .fold(0.0, f64::max);
+                for k in 0..cols {
+                    for j in 0..rows {
+                        assert!((fast[(k, j)] - reference[(k, j)]).abs() <= 1e-11 * scale, "case {case}: {m:?}");
+                    }
+                }
+            }
+        }
+        assert!(fast_used > 500, "fast path used only {fast_used} times");
+    }
 }

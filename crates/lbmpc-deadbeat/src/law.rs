@@ -1,5 +1,7 @@
 //! The saturated deadbeat law π_DB (eq. `controllaw_sat`).
 
+use alloc::format;
+
 use faer::MatRef;
 #[cfg(not(feature = "std"))]
 use lbmpc_plant::math::Float as _;
