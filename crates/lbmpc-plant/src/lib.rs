@@ -18,6 +18,10 @@
 //! rank R_κ(A,B) = n and [`assumption2`] reports the paper's Assumption 2
 //! (‖A‖₂ ≤ 1, σ_min(R_κ(A,B)) > 0).
 //!
+//! [`Policy`] is the interface through which a closed-loop runner drives
+//! any controller (Algorithm 1 of `lbmpc-switch`, the baselines of
+//! `lbmpc-baselines`).
+//!
 //! This crate depends on no other lbmpc crate; its [`matrix`] helpers are
 //! shared by the others.
 //!
@@ -40,17 +44,21 @@
 //! plant.step(&[1.0, 2.0, 3.0], &[0.5], &w, &mut x).unwrap();
 //! ```
 
+extern crate alloc;
+
 mod error;
 mod lifting;
 pub mod matrix;
 mod noise;
 mod plant;
+mod policy;
 
 pub use error::{PlantError, Result};
 pub use lifting::{Assumption2Report, Lifted, assumption2, reachability_index};
 pub use matrix::{mat_from_rows, mat_to_rows};
 pub use noise::{Noise, NoiseModel};
 pub use plant::LinearPlant;
+pub use policy::{Policy, PolicyError, PolicyStats};
 
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly

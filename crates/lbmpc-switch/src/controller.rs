@@ -17,6 +17,11 @@ use crate::settings::{ControllerConfig, Mode};
 /// for Clarabel's finite accuracy when π_DB is (nearly) optimal.
 const ABOVE_Y_DB_SLACK: f64 = 1e-6;
 
+/// A nominal input within this relative distance of its bound (u_max − C in
+/// ‖·‖∞ for π_MPC, in |·|₂ for π_DB) counts as saturated: the solver and the
+/// saturation return the bound up to a few roundings.
+const SATURATION_TOL: f64 = 1e-9;
+
 /// The learning-based MPC–deadbeat switching controller (Algorithm 1 of the
 /// paper; see the crate docs for the math and the exact shortcuts).
 ///
@@ -47,6 +52,11 @@ pub struct Controller {
     t: usize,
     last_decision: Option<Decision>,
     stats: ControllerStats,
+    /// Whether the nominal law of the current block is at its bound.
+    nominal_saturated: bool,
+    /// Steps whose nominal input was saturated, and steps in MPC mode.
+    saturated_steps: usize,
+    mpc_steps: usize,
 }
 
 impl Controller {
@@ -74,6 +84,9 @@ impl Controller {
             t: 0,
             last_decision: None,
             stats: ControllerStats::default(),
+            nominal_saturated: false,
+            saturated_steps: 0,
+            mpc_steps: 0,
         })
     }
 
@@ -123,6 +136,8 @@ impl Controller {
         self.u_prev.copy_from_slice(u);
         self.pending = true;
         self.stats.steps += 1;
+        self.saturated_steps += usize::from(self.nominal_saturated);
+        self.mpc_steps += usize::from(self.mode == Mode::Mpc);
         Ok(())
     }
 
@@ -180,6 +195,11 @@ impl Controller {
             Mode::Mpc => self.u_bar.copy_from_slice(self.solver.first_input(&self.problem)),
             Mode::Deadbeat => self.problem.deadbeat().input(x, &mut self.u_bar),
         }
+        let bound = s.nominal_bound() * (1.0 - SATURATION_TOL);
+        self.nominal_saturated = match d.mode {
+            Mode::Mpc => lbmpc_plant::matrix::norm_inf(&self.u_bar) >= bound,
+            Mode::Deadbeat => lbmpc_plant::matrix::norm2(&self.u_bar) >= bound,
+        };
         for u in &mut self.u_bar {
             // π_DB is NaN only if the estimated model overflows (|θ̂| ≳
             // 1e300^{1/κ}); the zero input is then the only sane nominal law.
@@ -272,6 +292,18 @@ impl Controller {
         &self.stats
     }
 
+    /// Steps whose nominal input π_s(x̄_τ) (before the excitation) was at its
+    /// bound u_max − C: the deadbeat saturation cut it, or the MPC box was
+    /// active in û_0.
+    pub fn saturated_steps(&self) -> usize {
+        self.saturated_steps
+    }
+
+    /// Steps whose input was computed in MPC mode.
+    pub fn mpc_steps(&self) -> usize {
+        self.mpc_steps
+    }
+
     /// Back to t = 0, θ̂_0, s = DB, zero counters, no last decision and no
     /// solver warm start, without reallocating: the same rng seed then
     /// reproduces the same trajectory bitwise.
@@ -284,6 +316,9 @@ impl Controller {
         self.t = 0;
         self.last_decision = None;
         self.stats = ControllerStats::default();
+        self.nominal_saturated = false;
+        self.saturated_steps = 0;
+        self.mpc_steps = 0;
     }
 }
 

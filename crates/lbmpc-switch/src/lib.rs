@@ -69,6 +69,9 @@
 //! added. Neither happens for estimates RLS produces from finite data of
 //! sane size, but the input bound holds regardless.
 //!
+//! [`Controller`] implements [`lbmpc_plant::Policy`], the interface through
+//! which `lbmpc compare` drives it next to the baselines.
+//!
 //! ## Timing and randomness
 //!
 //! [`Controller::input`] and [`Controller::observe`] alternate: `input(x_t)`
@@ -113,6 +116,7 @@
 mod controller;
 mod decision;
 mod error;
+mod policy;
 mod settings;
 
 pub use controller::Controller;

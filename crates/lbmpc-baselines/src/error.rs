@@ -1,0 +1,114 @@
+//! Errors of the baseline controllers and of the DARE solver.
+
+use lbmpc_mpc::MpcError;
+use lbmpc_rls::RlsError;
+
+/// Why the DARE solver refused to return a gain.
+///
+/// A refusal is the honest answer for an estimate (Â, B̂) that has no
+/// stabilizing solution — e.g. the paper's initial guess Â₀ = I, B̂₀ = 0 —
+/// instead of a gain that does not stabilize even the estimated model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DareError {
+    /// A matrix has the wrong shape.
+    #[error("{what} has shape {got}, expected {expected}")]
+    Shape {
+        /// The quantity (`"A"`, `"B"`, `"Q"`, `"R"`).
+        what: &'static str,
+        /// The required shape.
+        expected: String,
+        /// The given shape.
+        got: String,
+    },
+    /// A weight is not symmetric (positive semi-)definite, or an entry is
+    /// not finite.
+    #[error("{what}: {reason}")]
+    Invalid {
+        /// The quantity.
+        what: &'static str,
+        /// What it must satisfy.
+        reason: String,
+    },
+    /// (A, B) has no stabilizing DARE solution for these weights: the
+    /// doubling iteration diverged or did not converge, or its limit does not
+    /// make A − BK Schur stable.
+    #[error("no stabilizing DARE solution: {reason}")]
+    NotStabilizable {
+        /// What was observed (divergence, iterations, spectral radius).
+        reason: String,
+    },
+}
+
+/// Everything that can be wrong with a baseline's settings or a call.
+/// Every variant names the offending quantity.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BaselineError {
+    /// A scalar setting is outside its admissible range.
+    #[error("{name} = {value} is invalid: {reason}")]
+    Invalid {
+        /// The setting, e.g. `"c"` or `"lqr_every"`.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        reason: String,
+    },
+    /// A matrix or vector has the wrong shape.
+    #[error("{what} has shape {got}, expected {expected}")]
+    Shape {
+        /// The quantity, e.g. `"lqr_q"` or `"x"`.
+        what: &'static str,
+        /// The required shape.
+        expected: String,
+        /// The given shape.
+        got: String,
+    },
+    /// A vector entry is NaN or infinite.
+    #[error("{what}[{index}] = {value} is not finite")]
+    NonFinite {
+        /// The quantity.
+        what: &'static str,
+        /// The entry.
+        index: usize,
+        /// The bad value.
+        value: f64,
+    },
+    /// `input` and `observe` must alternate, starting with `input`.
+    #[error("{call}() called out of order: {reason}")]
+    Order {
+        /// The refused call.
+        call: &'static str,
+        /// What was expected.
+        reason: &'static str,
+    },
+    /// Bad LQR weights (a DARE refusal during a run is counted, not an error).
+    #[error(transparent)]
+    Dare(#[from] DareError),
+    /// Bad MPC data from `lbmpc-mpc`.
+    #[error(transparent)]
+    Mpc(#[from] MpcError),
+    /// Bad estimator settings or sample from `lbmpc-rls`.
+    #[error(transparent)]
+    Rls(#[from] RlsError),
+}
+
+/// Result with [`BaselineError`].
+pub type Result<T> = std::result::Result<T, BaselineError>;
+
+pub(crate) fn invalid(name: &'static str, value: f64, reason: impl Into<String>) -> BaselineError {
+    BaselineError::Invalid { name, value, reason: reason.into() }
+}
+
+pub(crate) fn check_len(what: &'static str, v: &[f64], len: usize) -> Result<()> {
+    if v.len() != len {
+        return Err(BaselineError::Shape { what, expected: format!("length {len}"), got: format!("length {}", v.len()) });
+    }
+    Ok(())
+}
+
+pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<()> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(BaselineError::NonFinite { what, index, value: v[index] }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,215 @@
+//! Unit tests: the DARE solver against closed forms and its own residual,
+//! its refusals, and the input bound of every controller under garbage
+//! estimates.
+
+use faer::Mat;
+use lbmpc_plant::Policy;
+use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::*;
+
+fn scalar(v: f64) -> Mat<f64> {
+    Mat::from_fn(1, 1, |_, _| v)
+}
+
+fn rel_residual(a: &Mat<f64>, b: &Mat<f64>, q: &Mat<f64>, r: &Mat<f64>, p: &Mat<f64>) -> f64 {
+    // Recomputed here from the definition, independently of the solver's own residual.
+    let s = r + b.transpose() * p * b;
+    let k = s.partial_piv_lu().solve(b.transpose() * p * a);
+    let atpa = a.transpose() * p * a;
+    let res = &atpa - p - a.transpose() * p * b * &k + q;
+    res.norm_l2() / (atpa.norm_l2() + p.norm_l2() + q.norm_l2())
+}
+
+use faer::linalg::solvers::Solve;
+
+#[test]
+fn the_scalar_dare_matches_its_closed_form() {
+    // x⁺ = a x + b u, weights q, r: b²P² − (a²r − r + b²q)P − qr = 0 (divided by r), positive root.
+    for &(a, b, q, r) in &[(1.2, 0.5, 1.0, 1.0), (0.5, 1.0, 2.0, 0.1), (-3.0, 0.2, 1.0, 5.0), (1.0, 1.0, 1.0, 1.0)] {
+        let sol = solve_dare(scalar(a).as_ref(), scalar(b).as_ref(), scalar(q).as_ref(), scalar(r).as_ref()).unwrap();
+        let (bb, s) = (b * b, a * a * r - r + b * b * q);
+        let p = (s + (s * s + 4.0 * bb * q * r).sqrt()) / (2.0 * bb);
+        let k = a * b * p / (r + bb * p);
+        assert!((sol.p[(0, 0)] - p).abs() <= 1e-12 * p, "(a, b, q, r) = {:?}: P = {} vs {p}", (a, b, q, r), sol.p[(0, 0)]);
+        assert!((sol.k[(0, 0)] - k).abs() <= 1e-12 * k.abs().max(1.0), "K = {} vs {k}", sol.k[(0, 0)]);
+        assert!((a - b * k).abs() < 1.0);
+    }
+}
+
+#[test]
+fn the_riccati_residual_is_tiny_on_random_stabilizable_systems() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut worst, mut solved) = (0.0_f64, 0);
+    for case in 0..300 {
+        let n = rng.random_range(1..=5usize);
+        let m = rng.random_range(1..=n);
+        // Entries up to ±1.5/√n: spectral radii up to ~1.5, many open-loop unstable.
+        let scale = 1.5 / (n as f64).sqrt();
+        let a = Mat::from_fn(n, n, |_, _| scale * (2.0 * rng.random::<f64>() - 1.0));
+        // A random pair (A, B) is controllable with probability 1.
+        let b = Mat::from_fn(n, m, |_, _| 2.0 * rng.random::<f64>() - 1.0);
+        let lq = Mat::from_fn(n, n, |_, _| rng.random::<f64>() - 0.5);
+        let q = &lq * lq.transpose() + Mat::<f64>::identity(n, n) * 0.1;
+        let lr = Mat::from_fn(m, m, |_, _| rng.random::<f64>() - 0.5);
+        let r = &lr * lr.transpose() + Mat::<f64>::identity(m, m) * 0.1;
+        match solve_dare(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()) {
+            Ok(sol) => {
+                let res = rel_residual(&a, &b, &q, &r, &sol.p);
+                assert!(res < 1e-10, "case {case} (n = {n}, m = {m}): relative residual {res:e}");
+                assert!(spectral_radius((&a - &b * &sol.k).as_ref()) < 1.0, "case {case}");
+                worst = worst.max(res);
+                solved += 1;
+            }
+            Err(e) => panic!("case {case} (n = {n}, m = {m}): {e}"),
+        }
+    }
+    assert_eq!(solved, 300);
+    eprintln!("DARE: {solved}/300 solved, worst relative residual {worst:e}");
+}
+
+#[test]
+fn an_unstabilizable_estimate_is_refused_not_given_a_wrong_gain() {
+    // The unstable mode λ = 2 is not reachable from B = e₂.
+    let a = Mat::from_fn(2, 2, |i, j| if i == j { [2.0, 0.5][i] } else { 0.0 });
+    let b = Mat::from_fn(2, 1, |i, _| if i == 1 { 1.0 } else { 0.0 });
+    let q = Mat::<f64>::identity(2, 2);
+    let r = scalar(1.0);
+    let err = solve_dare(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()).unwrap_err();
+    assert!(matches!(err, DareError::NotStabilizable { .. }), "{err}");
+    // The paper's initial estimate Â₀ = I, B̂₀ = 0: modes on the unit circle, no input.
+    let err = solve_dare(
+        Mat::<f64>::identity(2, 2).as_ref(),
+        Mat::<f64>::zeros(2, 2).as_ref(),
+        q.as_ref(),
+        (Mat::<f64>::identity(2, 2) * 0.1).as_ref(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("did not converge"), "{err}");
+    // Bad weights are input errors, not refusals.
+    let err = solve_dare(a.as_ref(), b.as_ref(), q.as_ref(), scalar(-1.0).as_ref()).unwrap_err();
+    assert!(matches!(err, DareError::Invalid { what: "R", .. }), "{err}");
+}
+
+#[test]
+fn decaying_exploration_follows_t_to_the_minus_one_third() {
+    let e = Exploration::Decaying { t0: 100 };
+    assert_eq!(e.half_width(3.0, 0).to_bits(), 3.0_f64.to_bits());
+    assert_eq!(e.half_width(3.0, 100).to_bits(), 3.0_f64.to_bits());
+    assert!((e.half_width(3.0, 800) - 1.5).abs() < 1e-12);
+    assert_eq!(Exploration::Constant.half_width(3.0, 10_000).to_bits(), 3.0_f64.to_bits());
+}
+
+fn paper_truth() -> (Mat<f64>, Mat<f64>) {
+    let c = std::f64::consts::FRAC_1_SQRT_2;
+    (Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]), Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]))
+}
+
+/// All six baselines for these settings.
+fn all(settings: &BaselineSettings, a: &Mat<f64>, b: &Mat<f64>, every: usize) -> Vec<Box<dyn Policy>> {
+    let (n, m) = (settings.n(), settings.m());
+    let lqr = LqrSettings { every, ..LqrSettings::identity(n, m) };
+    let decaying = LqrSettings { exploration: Exploration::Decaying { t0: 10 }, ..lqr.clone() };
+    vec![
+        Box::new(BlockController::oracle(settings, a.as_ref(), b.as_ref()).unwrap()),
+        Box::new(BlockController::oracle_mpc(settings, a.as_ref(), b.as_ref()).unwrap()),
+        Box::new(BlockController::ce_mpc(settings).unwrap()),
+        Box::new(BlockController::deadbeat_only(settings).unwrap()),
+        Box::new(CeLqr::new(settings, lqr).unwrap()),
+        Box::new(CeLqr::new(settings, decaying).unwrap()),
+    ]
+}
+
+#[test]
+fn oracles_draw_no_excitation_and_learners_reproduce_from_the_seed() {
+    let (a, b) = paper_truth();
+    let settings = BaselineSettings::default();
+    let run = |p: &mut Box<dyn Policy>, seed: u64| -> Vec<u64> {
+        p.reset();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut x, mut u, mut out) = (vec![20.0, -20.0], vec![0.0; 2], Vec::new());
+        for _ in 0..100 {
+            p.input(&x, &mut rng, &mut u).unwrap();
+            out.extend(u.iter().map(|v| v.to_bits()));
+            x = vec![0.7 * x[0] + 0.7 * x[1] + u[0] + 0.2 * u[1], -0.7 * x[0] + 0.7 * x[1] - 0.3 * u[0] + u[1]];
+            p.observe(&x).unwrap();
+        }
+        out
+    };
+    for mut p in all(&settings, &a, &b, 10) {
+        let first = run(&mut p, 1);
+        assert_eq!(first, run(&mut p, 1), "{}: same seed, same inputs after reset", p.name());
+        let oracle = p.theta_hat().is_none();
+        assert_eq!(oracle, first == run(&mut p, 2), "{}: only the oracles ignore the rng", p.name());
+    }
+}
+
+#[test]
+fn ce_lqr_counts_refusals_and_then_learns_a_stabilizing_gain() {
+    let (a, b) = paper_truth();
+    let settings = BaselineSettings::default();
+    let mut lqr = CeLqr::new(&settings, LqrSettings { every: 1, ..LqrSettings::identity(2, 2) }).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let (mut x, mut u) = (vec![1.0, -1.0], vec![0.0; 2]);
+    for _ in 0..300 {
+        lqr.input(&x, &mut rng, &mut u).unwrap();
+        let mut next = vec![0.0; 2];
+        for i in 0..2 {
+            next[i] = (0..2).map(|j| a[(i, j)] * x[j] + b[(i, j)] * u[j]).sum::<f64>() + 0.1 * (rng.random::<f64>() - 0.5);
+        }
+        lqr.observe(&next).unwrap();
+        x = next;
+    }
+    let stats = lqr.stats();
+    assert_eq!(stats.gain_updates, 300);
+    assert!(stats.gain_failures >= 1, "θ̂₀ = [I 0] has no stabilizing DARE solution");
+    assert!(stats.gain_failures < 300);
+    let closed = &a - &b * lqr.gain();
+    assert!(spectral_radius(closed.as_ref()) < 1.0, "the learned gain stabilizes the true plant");
+}
+
+fn garbage() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1e6..1e6_f64,
+        (-300i32..300).prop_map(|e| 10f64.powi(e)),
+        (-300i32..300).prop_map(|e| -(10f64.powi(e))),
+        Just(0.0),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Whatever the initial estimate and the data the estimators see, every
+    /// baseline returns ‖u‖∞ ≤ u_max (or a typed error for data so extreme
+    /// that the estimator sums would overflow — never an input out of bounds).
+    #[test]
+    fn every_baseline_keeps_the_input_bound_under_garbage_estimates(
+        a0 in proptest::collection::vec(garbage(), 4),
+        b0 in proptest::collection::vec(garbage(), 4),
+        xs in proptest::collection::vec(proptest::collection::vec(garbage(), 2), 12),
+        seed in 0u64..1000,
+    ) {
+        let (a, b) = paper_truth();
+        let settings = BaselineSettings {
+            a0: Mat::from_fn(2, 2, |i, j| a0[2 * i + j]),
+            b0: Mat::from_fn(2, 2, |i, j| b0[2 * i + j]),
+            ..BaselineSettings::default()
+        };
+        for mut p in all(&settings, &a, &b, 1) {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut u = vec![0.0; 2];
+            for w in xs.windows(2) {
+                if p.input(&w[0], &mut rng, &mut u).is_err() {
+                    break;
+                }
+                prop_assert!(u.iter().all(|v| v.abs() <= settings.u_max), "{}: u = {u:?}", p.name());
+                if p.observe(&w[1]).is_err() {
+                    break;
+                }
+            }
+        }
+    }
+}
