@@ -197,8 +197,7 @@ impl BlockController {
             self.problem.deadbeat().input(x, &mut self.u_bar);
         }
         let bound = self.settings.nominal_bound() * (1.0 - SATURATION_TOL);
-        self.nominal_saturated =
-            if mpc { norm_inf(&self.u_bar) >= bound } else { norm2(&self.u_bar) >= bound };
+        self.nominal_saturated = if mpc { norm_inf(&self.u_bar) >= bound } else { norm2(&self.u_bar) >= bound };
         let (c, u_max) = (self.settings.c, self.settings.u_max);
         for u in &mut self.u_bar {
             if !u.is_finite() {

@@ -71,7 +71,10 @@ fn check_shape(what: &'static str, m: MatRef<'_, f64>, rows: usize, cols: usize)
     for j in 0..cols {
         for i in 0..rows {
             if !m[(i, j)].is_finite() {
-                return Err(DareError::Invalid { what, reason: format!("entry ({i},{j}) = {} is not finite", m[(i, j)]) });
+                return Err(DareError::Invalid {
+                    what,
+                    reason: format!("entry ({i},{j}) = {} is not finite", m[(i, j)]),
+                });
             }
         }
     }
@@ -144,12 +147,15 @@ pub fn solve_dare(
     check_shape("R", r, m, m)?;
     check_symmetric("Q", q)?;
     check_symmetric("R", r)?;
-    if q.self_adjoint_eigenvalues(Side::Lower).ok().and_then(|ev| ev.first().copied()).is_none_or(|l| l < -1e-12 * fro(q)) {
+    if q.self_adjoint_eigenvalues(Side::Lower)
+        .ok()
+        .and_then(|ev| ev.first().copied())
+        .is_none_or(|l| l < -1e-12 * fro(q))
+    {
         return Err(DareError::Invalid { what: "Q", reason: "must be positive semi-definite".into() });
     }
-    let r_llt = r
-        .llt(Side::Lower)
-        .map_err(|_| DareError::Invalid { what: "R", reason: "must be positive definite".into() })?;
+    let r_llt =
+        r.llt(Side::Lower).map_err(|_| DareError::Invalid { what: "R", reason: "must be positive definite".into() })?;
 
     let (h, iterations) = doubling(a, b, q, r_llt.solve(b.transpose()))?;
     finish(a, b, q, r, h, iterations)
@@ -216,14 +222,15 @@ fn finish(
     let atpa = a.transpose() * &p * a;
     let res = &atpa - &p - a.transpose() * &pb * &k + q;
     let residual = fro(res.as_ref()) / (fro(atpa.as_ref()) + fro(p.as_ref()) + fro(q)).max(f64::MIN_POSITIVE);
-    if !(residual <= RESIDUAL_TOL) {
+    // (A NaN residual fails too.)
+    if residual.is_nan() || residual > RESIDUAL_TOL {
         return Err(DareError::NotStabilizable {
             reason: format!("the doubling limit has relative residual {residual:.3e} > {RESIDUAL_TOL:e}"),
         });
     }
     let closed = a - b * &k;
     let radius = spectral_radius(closed.as_ref());
-    if !(radius < 1.0 - SCHUR_MARGIN) {
+    if radius.is_nan() || radius >= 1.0 - SCHUR_MARGIN {
         return Err(DareError::NotStabilizable {
             reason: format!("the Riccati solution leaves A − BK with spectral radius {radius:.6} ≥ 1"),
         });

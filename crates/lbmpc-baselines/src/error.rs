@@ -101,7 +101,11 @@ pub(crate) fn invalid(name: &'static str, value: f64, reason: impl Into<String>)
 
 pub(crate) fn check_len(what: &'static str, v: &[f64], len: usize) -> Result<()> {
     if v.len() != len {
-        return Err(BaselineError::Shape { what, expected: format!("length {len}"), got: format!("length {}", v.len()) });
+        return Err(BaselineError::Shape {
+            what,
+            expected: format!("length {len}"),
+            got: format!("length {}", v.len()),
+        });
     }
     Ok(())
 }

@@ -97,7 +97,11 @@ impl BaselineSettings {
         positive("c_db", self.c_db)?;
         positive("c3", self.c3)?;
         if self.c_mpc - self.c3 < self.c_db {
-            return Err(invalid("c_db", self.c_db, format!("must satisfy c_mpc − c3 = {} ≥ c_db", self.c_mpc - self.c3)));
+            return Err(invalid(
+                "c_db",
+                self.c_db,
+                format!("must satisfy c_mpc − c3 = {} ≥ c_db", self.c_mpc - self.c3),
+            ));
         }
         let (n, m) = (self.n(), self.m());
         if n == 0 || self.a0.ncols() != n {

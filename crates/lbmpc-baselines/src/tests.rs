@@ -33,7 +33,12 @@ fn the_scalar_dare_matches_its_closed_form() {
         let (bb, s) = (b * b, a * a * r - r + b * b * q);
         let p = (s + (s * s + 4.0 * bb * q * r).sqrt()) / (2.0 * bb);
         let k = a * b * p / (r + bb * p);
-        assert!((sol.p[(0, 0)] - p).abs() <= 1e-12 * p, "(a, b, q, r) = {:?}: P = {} vs {p}", (a, b, q, r), sol.p[(0, 0)]);
+        assert!(
+            (sol.p[(0, 0)] - p).abs() <= 1e-12 * p,
+            "(a, b, q, r) = {:?}: P = {} vs {p}",
+            (a, b, q, r),
+            sol.p[(0, 0)]
+        );
         assert!((sol.k[(0, 0)] - k).abs() <= 1e-12 * k.abs().max(1.0), "K = {} vs {k}", sol.k[(0, 0)]);
         assert!((a - b * k).abs() < 1.0);
     }
@@ -157,7 +162,8 @@ fn ce_lqr_counts_refusals_and_then_learns_a_stabilizing_gain() {
         lqr.input(&x, &mut rng, &mut u).unwrap();
         let mut next = vec![0.0; 2];
         for i in 0..2 {
-            next[i] = (0..2).map(|j| a[(i, j)] * x[j] + b[(i, j)] * u[j]).sum::<f64>() + 0.1 * (rng.random::<f64>() - 0.5);
+            next[i] =
+                (0..2).map(|j| a[(i, j)] * x[j] + b[(i, j)] * u[j]).sum::<f64>() + 0.1 * (rng.random::<f64>() - 0.5);
         }
         lqr.observe(&next).unwrap();
         x = next;

@@ -44,6 +44,10 @@ pub struct Config {
     /// command. Accepted and kept as written; `run` and `evaluate` ignore it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<BTreeMap<String, Vec<toml::Value>>>,
+    /// `lbmpc compare`: which controllers, the LQR weights, the C sweep
+    /// (docs/baselines.md). Checked on load; `run` ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compare: Option<crate::compare::CompareConfig>,
 }
 
 /// `[system]`: x_{t+1} = A x_t + B u_t + w_t.

@@ -111,7 +111,11 @@ impl Experiment {
                 return Err(v.err_key(format!("sweep.{key}"), "must list at least one value"));
             }
         }
-        Ok(Self { file: file.to_owned(), name, config, plant, noise, controller, run, estimate })
+        let exp = Self { file: file.to_owned(), name, config, plant, noise, controller, run, estimate };
+        if exp.config.compare.is_some() {
+            crate::compare::CompareSettings::new(&exp)?;
+        }
+        Ok(exp)
     }
 
     /// State dimension n.

@@ -18,6 +18,8 @@
 //!   byte-identical across thread counts; `summary.json` differs only in
 //!   `timing`.
 //! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (docs/spec.md §9).
+//! - [`compare`]: `lbmpc compare` — Algorithm 1 against the oracle and
+//!   the baselines of `lbmpc-baselines` on common random numbers, with regret.
 //! - [`sweep`]: `[sweep]` grids of ensembles — sharded, resumable, merged
 //!   into `sweep.csv` with the theorem verdicts of every combination.
 //!
@@ -47,6 +49,7 @@
 //! # Ok::<(), lbmpc_sim::SimError>(())
 //! ```
 
+pub mod compare;
 pub mod config;
 mod ensemble;
 mod episode;

@@ -142,6 +142,37 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Compare Algorithm 1 with the known-model oracle and the baselines
+    /// (oracle_mpc, ce_mpc, deadbeat_only, ce_lqr, ce_lqr_decaying) on common
+    /// random numbers: the same noise w_t for every controller in an episode,
+    /// the same excitation draws for those that excite. Writes compare.json,
+    /// compare.csv, compare.md and regret.svg, states.svg,
+    /// estimation_error.svg (and c_sweep.* with [compare] c_sweep) into DIR
+    /// and prints the summary table. See docs/baselines.md.
+    Compare {
+        /// The experiment config (TOML; an optional [compare] table chooses
+        /// controllers, lqr_q, lqr_every, decay_t0, divergence, points, c_sweep).
+        config: PathBuf,
+        /// Output directory [default: runs/<name>/compare/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Number of episodes (overrides run.episodes; ≥ 1).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        episodes: Option<u64>,
+        /// Steps per episode (overrides run.steps; ≥ 1).
+        #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
+        steps: Option<u64>,
+        /// Base random seed (overrides run.seed).
+        #[arg(long, value_name = "S")]
+        seed: Option<u64>,
+        /// Worker threads [default: the available parallelism]; does not
+        /// change any result.
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        /// No progress bar and no table; only the notes and the output paths.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Merge the output directories of the shards of one sweep into one
     /// complete sweep directory (sweep.csv byte-identical to an unsharded
     /// run, timing.csv, figures, runs/<index>/).
@@ -244,6 +275,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 metric,
             };
             print!("{}", lbmpc_sim::sweep::run_sweep(&grid, &dir, &options)?.text(quiet));
+            Ok(())
+        }
+        Command::Compare { config, out, episodes, steps, seed, threads, quiet } => {
+            let mut exp = Experiment::load(&config)?;
+            exp.apply(&Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed })?;
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("compare"));
+            print!("{}", lbmpc_sim::compare::run_cli(&exp, &dir, to_usize(threads), quiet)?);
             Ok(())
         }
         Command::Merge { dirs, out, metric, quiet } => {
