@@ -113,7 +113,7 @@ pub fn run_cli(
             total / cmp.wall_s.max(f64::MIN_POSITIVE),
             cmp.threads
         );
-        out.push_str(&summary_table(&cmp));
+        out.push_str(&summary_table(&cmp, true));
         if !points.is_empty() {
             out.push_str(&c_sweep_md(exp, &points));
         }

@@ -226,18 +226,22 @@ fn num(v: f64) -> String {
     }
 }
 
-/// The summary table (markdown; also printed in the terminal).
-pub fn summary_table(cmp: &Comparison) -> String {
+/// The summary table (markdown; also printed in the terminal). With
+/// `timing`, a last column of wall-clock µs per step (not in `compare.md`,
+/// which is byte-identical for any thread count).
+pub fn summary_table(cmp: &Comparison, timing: bool) -> String {
     let mut out = String::from(
-        "| controller | mean \\|x\\| (2nd half) | ‖θ̂_T − θ*‖ | slope | regret R_T [5–95 %] | regret in ℓ (slog) | saturated | diverged | solver fails | DARE refusals | µs/step |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| controller | mean \\|x\\| (2nd half) | ‖θ̂_T − θ*‖ | slope | regret R_T [5–95 %] | regret in ℓ (slog) | saturated | diverged | solver fails | DARE refusals |",
     );
+    out.push_str(if timing { " µs/step |\n" } else { "\n" });
+    out.push_str(&"|---".repeat(if timing { 11 } else { 10 }));
+    out.push_str("|\n");
     for r in &cmp.controllers {
         let m = summary_metrics(r);
         let reg = m["regret"];
-        let _ = writeln!(
+        let _ = write!(
             out,
-            "| {} | {} | {} | {} | {} [{}, {}] | {} | {:.1} % | {}/{} | {} | {} | {:.2} |",
+            "| {} | {} | {} | {} | {} [{}, {}] | {} | {:.1} % | {}/{} | {} | {} |",
             r.kind.name(),
             num(m["mean_state_norm_second_half"].mean),
             num(m["final_estimation_error"].mean),
@@ -251,8 +255,11 @@ pub fn summary_table(cmp: &Comparison) -> String {
             cmp.episodes,
             r.stats.solver_failures,
             r.stats.gain_failures,
-            1e6 * time_per_step(r, cmp),
         );
+        if timing {
+            let _ = write!(out, " {:.2} |", 1e6 * time_per_step(r, cmp));
+        }
+        out.push('\n');
     }
     out
 }
@@ -270,7 +277,7 @@ pub fn compare_md(exp: &Experiment, cmp: &Comparison) -> String {
     for note in notes(exp, &cmp.assumption2) {
         let _ = writeln!(out, "> note: {note}\n");
     }
-    out.push_str(&summary_table(cmp));
+    out.push_str(&summary_table(cmp, false));
     out.push_str(
         "\nMeans over episodes. Regret R_T = Σ_{t<T} (c_t − c_t^oracle) with c = x'Q_lqr x + u'Ru, on the same noise; \
          regret in ℓ = Σ_{t<T} (ℓ_t − ℓ_t^oracle) with ℓ = Qσ(x) + u'Ru, reported as slog = sign·ln(1 + |·|). \
