@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+mod compare;
 mod sweeps;
 mod theorem;
 
@@ -26,6 +27,11 @@ Tasks:
                         (`lbmpc sweep CONFIG --out runs/<name>`) and copy its
                         sweep.csv and figures to docs/figures/sweeps/<name>/;
                         without CONFIG, every configs/sweeps/*.toml
+  compare [CONFIG…]     build in release mode, run `lbmpc compare` on each
+                        config into runs/<name>/compare and refresh
+                        docs/figures/compare/<name>/ (figures, compare.md or
+                        c_sweep.*); without CONFIG, configs/paper.toml, the
+                        two Dean et al. presets and configs/compare/*.toml
 ";
 
 fn main() -> ExitCode {
@@ -37,6 +43,7 @@ fn main() -> ExitCode {
         }
         Some("ensemble") => ensemble(&args[1..]),
         Some("sweeps") => sweeps::sweeps(&args[1..], &root(), &cargo, &run),
+        Some("compare") => compare::compare(&args[1..], &root(), &cargo, &run),
         Some("theorem") => configs(&args[1..]).and_then(|c| theorem::theorem(&c, &root(), &cargo)),
         Some(other) => Err(format!("unknown task {other:?}\n\n{HELP}")),
     };
