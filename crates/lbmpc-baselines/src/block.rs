@@ -9,8 +9,9 @@ use lbmpc_plant::{Policy, PolicyError, PolicyStats};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
-use crate::error::{BaselineError, Result, check_finite, check_len};
+use crate::error::{BaselineError, Result};
 use crate::settings::BaselineSettings;
+use crate::step::Alternation;
 
 /// A solve whose value exceeds Y_DB by more than this (in ln Y) is wrong
 /// (the deadbeat sequence is feasible, so Y_MPC ≤ Y_DB) and counts as a
@@ -61,10 +62,7 @@ pub struct BlockController {
     mpc_mode: bool,
     nominal_saturated: bool,
     u_bar: Vec<f64>,
-    x_prev: Vec<f64>,
-    u_prev: Vec<f64>,
-    pending: bool,
-    t: usize,
+    step: Alternation,
     stats: PolicyStats,
 }
 
@@ -105,10 +103,7 @@ impl BlockController {
             mpc_mode: false,
             nominal_saturated: false,
             u_bar: vec![0.0; kappa * m],
-            x_prev: vec![0.0; n],
-            u_prev: vec![0.0; m],
-            pending: false,
-            t: 0,
+            step: Alternation::new(n, m),
             stats: PolicyStats::default(),
         })
     }
@@ -144,21 +139,14 @@ impl BlockController {
     }
 
     fn try_input(&mut self, x: &[f64], rng: &mut dyn Rng, u: &mut [f64]) -> Result<()> {
-        if self.pending {
-            return Err(BaselineError::Order { call: "input", reason: "observe() must report x_{t+1} first" });
-        }
-        check_len("x", x, self.settings.n())?;
-        check_finite("x", x)?;
-        check_len("u", u, self.settings.m())?;
+        self.step.check_input(x, u)?;
         let m = self.settings.m();
-        let i = self.t % self.settings.kappa;
+        let i = self.step.t() % self.settings.kappa;
         if i == 0 {
             self.decide(x, rng)?;
         }
         u.copy_from_slice(&self.u_bar[i * m..(i + 1) * m]);
-        self.x_prev.copy_from_slice(x);
-        self.u_prev.copy_from_slice(u);
-        self.pending = true;
+        self.step.applied(x, u);
         self.stats.steps += 1;
         self.stats.saturated_steps += usize::from(self.nominal_saturated);
         self.stats.mpc_steps += usize::from(self.mpc_mode);
@@ -232,20 +220,6 @@ impl BlockController {
         }
         usable
     }
-
-    fn try_observe(&mut self, x_next: &[f64]) -> Result<()> {
-        if !self.pending {
-            return Err(BaselineError::Order { call: "observe", reason: "input() must come first" });
-        }
-        check_len("x_next", x_next, self.settings.n())?;
-        check_finite("x_next", x_next)?;
-        if let Some(rls) = &mut self.rls {
-            rls.update(&self.x_prev, &self.u_prev, x_next)?;
-        }
-        self.pending = false;
-        self.t += 1;
-        Ok(())
-    }
 }
 
 impl Policy for BlockController {
@@ -258,7 +232,7 @@ impl Policy for BlockController {
     }
 
     fn observe(&mut self, x_next: &[f64]) -> std::result::Result<(), PolicyError> {
-        self.try_observe(x_next).map_err(|e| PolicyError::new(self.name, e))
+        self.step.observe(x_next, self.rls.as_mut()).map_err(|e| PolicyError::new(self.name, e))
     }
 
     fn theta_hat(&self) -> Option<MatRef<'_, f64>> {
@@ -279,8 +253,7 @@ impl Policy for BlockController {
         self.mpc_mode = false;
         self.nominal_saturated = false;
         self.u_bar.fill(0.0);
-        self.pending = false;
-        self.t = 0;
+        self.step.reset();
         self.stats = PolicyStats::default();
     }
 }

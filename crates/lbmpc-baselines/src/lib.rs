@@ -54,6 +54,7 @@ mod dare;
 mod error;
 mod lqr;
 mod settings;
+mod step;
 
 pub use block::{BlockController, BlockLaw};
 pub use dare::{DareSolution, MAX_DOUBLINGS, RESIDUAL_TOL, SCHUR_MARGIN, solve_dare, spectral_radius};

@@ -7,8 +7,9 @@ use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
 use crate::dare::solve_dare;
-use crate::error::{BaselineError, Result, check_finite, check_len};
+use crate::error::{BaselineError, Result};
 use crate::settings::{BaselineSettings, Exploration, LqrSettings};
+use crate::step::Alternation;
 
 /// Certainty-equivalent LQR on the RLS estimate:
 ///
@@ -35,10 +36,7 @@ pub struct CeLqr {
     rls: Rls,
     /// K (m×n): u = −Kx.
     gain: Mat<f64>,
-    x_prev: Vec<f64>,
-    u_prev: Vec<f64>,
-    pending: bool,
-    t: usize,
+    step: Alternation,
     stats: PolicyStats,
 }
 
@@ -68,10 +66,7 @@ impl CeLqr {
             rls: Rls::from_ab(settings.a0.as_ref(), settings.b0.as_ref(), settings.rls)?,
             lqr,
             gain: Mat::zeros(m, n),
-            x_prev: vec![0.0; n],
-            u_prev: vec![0.0; m],
-            pending: false,
-            t: 0,
+            step: Alternation::new(n, m),
             stats: PolicyStats::default(),
         })
     }
@@ -90,19 +85,14 @@ impl CeLqr {
     }
 
     fn try_input(&mut self, x: &[f64], rng: &mut dyn Rng, u: &mut [f64]) -> Result<()> {
-        if self.pending {
-            return Err(BaselineError::Order { call: "input", reason: "observe() must report x_{t+1} first" });
-        }
-        let (n, m) = (self.settings.n(), self.settings.m());
-        check_len("x", x, n)?;
-        check_finite("x", x)?;
-        check_len("u", u, m)?;
-        if self.t % self.lqr.every == 0 {
+        self.step.check_input(x, u)?;
+        let (n, t) = (self.settings.n(), self.step.t());
+        if t % self.lqr.every == 0 {
             self.update_gain();
         }
         let bound = self.settings.nominal_bound();
         let u_max = self.settings.u_max;
-        let half_width = self.lqr.exploration.half_width(self.settings.c, self.t);
+        let half_width = self.lqr.exploration.half_width(self.settings.c, t);
         let mut saturated = false;
         for (i, ui) in u.iter_mut().enumerate() {
             let mut nominal = -(0..n).map(|j| self.gain[(i, j)] * x[j]).sum::<f64>();
@@ -112,23 +102,9 @@ impl CeLqr {
             saturated |= nominal.abs() > bound;
             *ui = (nominal.clamp(-bound, bound) + half_width * (2.0 * rng.random::<f64>() - 1.0)).clamp(-u_max, u_max);
         }
-        self.x_prev.copy_from_slice(x);
-        self.u_prev.copy_from_slice(u);
-        self.pending = true;
+        self.step.applied(x, u);
         self.stats.steps += 1;
         self.stats.saturated_steps += usize::from(saturated);
-        Ok(())
-    }
-
-    fn try_observe(&mut self, x_next: &[f64]) -> Result<()> {
-        if !self.pending {
-            return Err(BaselineError::Order { call: "observe", reason: "input() must come first" });
-        }
-        check_len("x_next", x_next, self.settings.n())?;
-        check_finite("x_next", x_next)?;
-        self.rls.update(&self.x_prev, &self.u_prev, x_next)?;
-        self.pending = false;
-        self.t += 1;
         Ok(())
     }
 }
@@ -143,7 +119,7 @@ impl Policy for CeLqr {
     }
 
     fn observe(&mut self, x_next: &[f64]) -> std::result::Result<(), PolicyError> {
-        self.try_observe(x_next).map_err(|e| PolicyError::new(self.name, e))
+        self.step.observe(x_next, Some(&mut self.rls)).map_err(|e| PolicyError::new(self.name, e))
     }
 
     fn theta_hat(&self) -> Option<MatRef<'_, f64>> {
@@ -157,8 +133,7 @@ impl Policy for CeLqr {
     fn reset(&mut self) {
         self.rls.reset();
         self.gain.fill(0.0);
-        self.pending = false;
-        self.t = 0;
+        self.step.reset();
         self.stats = PolicyStats::default();
     }
 }
