@@ -18,6 +18,10 @@
 //! rank R_κ(A,B) = n and [`assumption2`] reports the paper's Assumption 2
 //! (‖A‖₂ ≤ 1, σ_min(R_κ(A,B)) > 0).
 //!
+//! [`Policy`] is the interface through which a closed-loop runner drives
+//! any controller (Algorithm 1 of `lbmpc-switch`, the baselines of
+//! `lbmpc-baselines`).
+//!
 //! This crate depends on no other lbmpc crate; its [`matrix`] helpers are
 //! shared by the others.
 //!
@@ -55,6 +59,8 @@ pub mod matrix;
 #[cfg(feature = "std")]
 mod noise;
 mod plant;
+#[cfg(feature = "std")]
+mod policy;
 
 pub use error::{PlantError, Result};
 pub use lifting::{Assumption2Report, Lifted, assumption2, reachability_index};
@@ -62,6 +68,8 @@ pub use matrix::{RowMajor, mat_from_rows, mat_to_rows};
 #[cfg(feature = "std")]
 pub use noise::{Noise, NoiseModel};
 pub use plant::LinearPlant;
+#[cfg(feature = "std")]
+pub use policy::{Policy, PolicyError, PolicyStats};
 
 #[cfg(all(test, feature = "std"))]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly

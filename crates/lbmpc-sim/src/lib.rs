@@ -20,6 +20,8 @@
 //! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (docs/spec.md §9).
 //! - [`tube`]: the (1 − 3δ)-quantile of |x_t| across episodes over t with a
 //!   confidence band (`lbmpc tube`), the measurable shape of the theorem's tube.
+//! - [`compare`]: `lbmpc compare` — Algorithm 1 against the oracle and
+//!   the baselines of `lbmpc-baselines` on common random numbers, with regret.
 //! - [`sweep`]: `[sweep]` grids of ensembles — sharded, resumable, merged
 //!   into `sweep.csv` with the theorem verdicts of every combination.
 //!
@@ -49,6 +51,7 @@
 //! # Ok::<(), lbmpc_sim::SimError>(())
 //! ```
 
+pub mod compare;
 pub mod config;
 mod ensemble;
 mod episode;
