@@ -175,11 +175,14 @@ pub struct RunConfig {
     /// Initial state x₀ (length n, default 0).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub x0: Option<Vec<f64>>,
+    /// An episode whose |x_t| exceeds this (or whose state or estimate is
+    /// not finite) ends as "diverged at step t" (default 10¹²; > |x₀|).
+    pub divergence_threshold: f64,
 }
 
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { steps: 8000, episodes: 20, seed: 1, x0: None }
+        Self { steps: 8000, episodes: 20, seed: 1, x0: None, divergence_threshold: 1e12 }
     }
 }
 

@@ -1,5 +1,7 @@
-//! The ensemble: episodes in parallel (rayon), reduced in episode order so
-//! the result does not depend on the number of threads.
+//! The ensemble: episodes in parallel (rayon), in batches of one episode
+//! per worker, each batch folded into the streaming statistics of
+//! [`crate::aggregate`] in episode order, so the result does not depend on
+//! the number of threads and memory does not grow with the episode count.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -8,6 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lbmpc_switch::ControllerStats;
 use rayon::prelude::*;
 
+use crate::aggregate::{Aggregator, ChunkSink};
 use crate::episode::{EpisodeSummary, EpisodeTrace, run_episode};
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
@@ -35,7 +38,10 @@ pub struct Band {
     pub q95: Vec<f64>,
 }
 
-/// The ensemble time series, t = 0, …, T.
+/// The ensemble time series, t = 0, …, T, over the episodes still running
+/// at t (all of them unless some diverged). Means are exact at every step;
+/// the quantiles are exact at the steps [`Series::quantile_times`] and NaN
+/// at the others (see [`crate::aggregate::quantile_times`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
     /// |x_t|.
@@ -44,8 +50,12 @@ pub struct Series {
     pub x: Vec<Band>,
     /// ‖θ̂_t − θ*‖₂.
     pub est_err: Band,
-    /// The fraction of episodes in MPC mode at t.
+    /// The fraction of running episodes in MPC mode at t.
     pub mpc_fraction: Vec<f64>,
+    /// The episodes running (not diverged) at t.
+    pub running: Vec<u64>,
+    /// The steps at which the quantile bands are given.
+    pub quantile_times: Vec<usize>,
 }
 
 /// A finished ensemble.
@@ -80,70 +90,10 @@ pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
     }
 }
 
-impl Band {
-    fn with_capacity(len: usize) -> Self {
-        let v = || Vec::with_capacity(len);
-        Self { mean: v(), q05: v(), q50: v(), q95: v() }
-    }
-
-    /// Appends the statistics of `values` (one per episode, in episode order;
-    /// reordered in place).
-    fn push(&mut self, values: &mut [f64]) {
-        self.mean.push(values.iter().sum::<f64>() / values.len() as f64);
-        values.sort_by(f64::total_cmp);
-        self.q05.push(quantile_sorted(values, 0.05));
-        self.q50.push(quantile_sorted(values, 0.50));
-        self.q95.push(quantile_sorted(values, 0.95));
-    }
-}
-
-fn reduce(traces: &[EpisodeTrace], steps: usize) -> Series {
-    let n = traces.first().map_or(0, |t| t.n);
-    let len = steps + 1;
-    let mut series = Series {
-        x_norm: Band::with_capacity(len),
-        x: (0..n).map(|_| Band::with_capacity(len)).collect(),
-        est_err: Band::with_capacity(len),
-        mpc_fraction: Vec::with_capacity(len),
-    };
-    let mut column = vec![0.0; traces.len()];
-    let mut fill = |f: &dyn Fn(&EpisodeTrace) -> f64, band: &mut Band| {
-        for (c, trace) in column.iter_mut().zip(traces) {
-            *c = f(trace);
-        }
-        band.push(&mut column);
-    };
-    for t in 0..len {
-        fill(&|tr| tr.x_norm[t], &mut series.x_norm);
-        for (i, band) in series.x.iter_mut().enumerate() {
-            fill(&|tr| tr.x[t * n + i], band);
-        }
-        fill(&|tr| tr.est_err[t], &mut series.est_err);
-        let in_mpc = traces.iter().filter(|tr| tr.mpc[t]).count();
-        series.mpc_fraction.push(in_mpc as f64 / traces.len() as f64);
-    }
-    series
-}
-
-fn sum_stats(traces: &[EpisodeTrace]) -> ControllerStats {
-    traces.iter().fold(ControllerStats::default(), |mut acc, t| {
-        let s = &t.stats;
-        acc.steps += s.steps;
-        acc.decisions += s.decisions;
-        acc.mpc_decisions += s.mpc_decisions;
-        acc.switches += s.switches;
-        acc.solves += s.solves;
-        acc.solver_iterations += s.solver_iterations;
-        acc.solver_failures += s.solver_failures;
-        acc.shortcut_skips += s.shortcut_skips;
-        acc
-    })
-}
-
 /// The progress bar: hidden until the run has taken a second (short runs
 /// print nothing), then drawn on stderr, which indicatif hides when stderr
 /// is not a terminal.
-struct Progress {
+pub(crate) struct Progress {
     bar: ProgressBar,
     start: Instant,
     shown: AtomicBool,
@@ -151,7 +101,7 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(total: u64, enabled: bool) -> Self {
+    pub(crate) fn new(total: u64, enabled: bool) -> Self {
         let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
         if let Ok(style) = ProgressStyle::with_template("{bar:40} {percent:>3}% {pos}/{len} steps, ETA {eta}") {
             bar.set_style(style);
@@ -159,7 +109,7 @@ impl Progress {
         Self { bar, start: Instant::now(), shown: AtomicBool::new(false), enabled }
     }
 
-    fn inc(&self, steps: usize) {
+    pub(crate) fn inc(&self, steps: usize) {
         if !self.enabled {
             return;
         }
@@ -172,7 +122,7 @@ impl Progress {
         }
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         self.bar.finish_and_clear();
     }
 }
@@ -206,20 +156,76 @@ pub(crate) fn ensemble_in_current_pool(
     threads: usize,
     report: &(dyn Fn(usize) + Sync),
 ) -> Result<Ensemble> {
-    let (episodes, steps) = (exp.run.episodes, exp.run.steps);
-    let start = Instant::now();
-    let traces: Result<Vec<EpisodeTrace>> =
-        (0..episodes).into_par_iter().map(|e| run_episode(exp, e, report)).collect();
-    let wall_s = start.elapsed().as_secs_f64();
-    let traces = traces?;
+    let block = run_block(exp, 0, exp.run.episodes, threads, report, &mut ChunkSink::Fold, &mut |_| Ok(()))?;
     Ok(Ensemble {
-        episodes: traces.iter().map(|t| t.summary).collect(),
-        stats: sum_stats(&traces),
-        series: reduce(&traces, steps),
-        steps,
-        wall_s,
+        series: block.agg.series(),
+        episodes: block.episodes,
+        stats: block.stats,
+        steps: exp.run.steps,
+        wall_s: block.wall_s,
         threads,
     })
+}
+
+/// The episodes `first .. first + count` of `exp`, folded in order.
+pub(crate) struct Block {
+    /// Their statistics.
+    pub(crate) agg: Aggregator,
+    /// Their per-episode numbers, in episode order.
+    pub(crate) episodes: Vec<EpisodeSummary>,
+    /// Their controller counters, summed.
+    pub(crate) stats: ControllerStats,
+    /// Wall-clock seconds.
+    pub(crate) wall_s: f64,
+}
+
+/// Runs episodes `first .. first + count` in batches of `threads` on the
+/// current pool and folds each batch in episode order; completed chunk sums
+/// go to `sink`, and every trace is shown to `on_trace` (in order) before
+/// it is dropped. At most `threads` traces are in memory at once.
+pub(crate) fn run_block(
+    exp: &Experiment,
+    first: usize,
+    count: usize,
+    threads: usize,
+    report: &(dyn Fn(usize) + Sync),
+    sink: &mut ChunkSink<'_>,
+    on_trace: &mut dyn FnMut(&EpisodeTrace) -> Result<()>,
+) -> Result<Block> {
+    let start = Instant::now();
+    let mut agg = Aggregator::new(exp.n(), exp.run.steps, exp.run.episodes, first, count);
+    let mut episodes = Vec::with_capacity(count);
+    let mut stats = ControllerStats::default();
+    let batch = threads.max(1);
+    let mut next = first;
+    while next < first + count {
+        let end = (next + batch).min(first + count);
+        let traces: Result<Vec<EpisodeTrace>> =
+            (next..end).into_par_iter().map(|e| run_episode(exp, e, report)).collect();
+        for trace in traces? {
+            agg.fold(&trace, sink).map_err(|e| SimError::Usage {
+                option: "--shard".into(),
+                reason: format!("cannot write the shard's partial sums: {e}"),
+            })?;
+            on_trace(&trace)?;
+            add_stats(&mut stats, &trace.stats);
+            episodes.push(trace.summary);
+        }
+        next = end;
+    }
+    Ok(Block { agg, episodes, stats, wall_s: start.elapsed().as_secs_f64() })
+}
+
+/// acc += s, counter by counter.
+pub(crate) fn add_stats(acc: &mut ControllerStats, s: &ControllerStats) {
+    acc.steps += s.steps;
+    acc.decisions += s.decisions;
+    acc.mpc_decisions += s.mpc_decisions;
+    acc.switches += s.switches;
+    acc.solves += s.solves;
+    acc.solver_iterations += s.solver_iterations;
+    acc.solver_failures += s.solver_failures;
+    acc.shortcut_skips += s.shortcut_skips;
 }
 
 #[cfg(test)]
@@ -235,12 +241,5 @@ mod tests {
         assert!((quantile_sorted(&v, 0.95) - 4.8).abs() < 1e-15);
         assert_eq!(quantile_sorted(&[7.0], 0.95), 7.0);
         assert!(quantile_sorted(&[], 0.5).is_nan());
-    }
-
-    #[test]
-    fn a_band_keeps_the_mean_in_episode_order() {
-        let mut band = Band::default();
-        band.push(&mut [3.0, 1.0, 2.0]);
-        assert_eq!((band.mean[0], band.q50[0]), (2.0, 2.0));
     }
 }

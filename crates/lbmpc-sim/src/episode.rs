@@ -7,7 +7,7 @@ use lbmpc_plant::matrix::{norm_inf, norm2};
 use lbmpc_switch::{Controller, ControllerStats, Mode};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
@@ -35,7 +35,7 @@ pub fn episode_rng(seed: u64, episode: usize, purpose: Stream) -> ChaCha8Rng {
 }
 
 /// The per-episode numbers of `summary.json`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeSummary {
     /// |x_T|.
     pub final_state_norm: f64,
@@ -49,9 +49,16 @@ pub struct EpisodeSummary {
     pub switches: usize,
     /// max_t ‖u_t‖∞ (≤ u_max by construction).
     pub max_abs_input: f64,
+    /// The step t at which the episode diverged (|x_t| above
+    /// `run.divergence_threshold`, or a non-finite state or estimate), or
+    /// `None`. A diverged episode ends there: its numbers above are over the
+    /// steps 0, …, t−1 it recorded, and it leaves the per-step statistics
+    /// from t on (see `ensemble.csv`'s `episodes_running`).
+    pub diverged_at: Option<usize>,
 }
 
-/// One episode, recorded at t = 0, …, T.
+/// One episode, recorded at t = 0, …, T (or up to the step before it
+/// diverged).
 #[derive(Debug, Clone)]
 pub struct EpisodeTrace {
     /// n.
@@ -95,6 +102,7 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
             mpc_fraction: 0.0,
             switches: 0,
             max_abs_input: 0.0,
+            diverged_at: None,
         },
         stats: ControllerStats::default(),
     };
@@ -102,47 +110,85 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
     let (mut x_next, mut u, mut w) = (vec![0.0; n], vec![0.0; m], vec![0.0; n]);
     let mut max_abs_input = 0.0_f64;
     let mut mpc_steps = 0usize;
-    for t in 0..steps {
-        trace.x.extend_from_slice(&x);
-        trace.x_norm.push(norm2(&x));
-        trace.est_err.push(err_norm.of(controller.theta_hat(), theta.as_ref()));
-        controller.input(&x, &mut excitation_rng, &mut u).map_err(fail)?;
+    let threshold = exp.run.divergence_threshold;
+    let mut diverged_at = None;
+    let mut reported = 0;
+    for t in 0..=steps {
+        let x_norm = norm2(&x);
+        let est_err = err_norm.of(controller.theta_hat(), theta.as_ref());
+        if !(x_norm <= threshold) || !est_err.is_finite() {
+            diverged_at = Some(t);
+            break;
+        }
+        if t == steps {
+            trace.x.extend_from_slice(&x);
+            trace.x_norm.push(x_norm);
+            trace.est_err.push(est_err);
+            trace.mpc.push(controller.mode() == Mode::Mpc);
+            break;
+        }
+        match controller.input(&x, &mut excitation_rng, &mut u) {
+            Ok(()) => {}
+            Err(e) if is_numerical(&e) => {
+                diverged_at = Some(t);
+                break;
+            }
+            Err(e) => return Err(fail(e)),
+        }
         let mpc = controller.mode() == Mode::Mpc;
+        trace.x.extend_from_slice(&x);
+        trace.x_norm.push(x_norm);
+        trace.est_err.push(est_err);
         trace.mpc.push(mpc);
         mpc_steps += usize::from(mpc);
         max_abs_input = max_abs_input.max(norm_inf(&u));
         exp.noise.sample(&mut noise_rng, &mut w);
         exp.plant.step_unchecked(&x, &u, &w, &mut x_next);
-        if let Some(i) = x_next.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::Run {
-                file: exp.file.clone(),
-                episode,
-                message: format!("the state x_{}[{i}] is not finite (the closed loop diverged)", t + 1),
-            });
+        if x_next.iter().any(|v| !v.is_finite()) {
+            diverged_at = Some(t + 1);
+            break;
         }
-        controller.observe(&x_next).map_err(fail)?;
+        match controller.observe(&x_next) {
+            Ok(()) => {}
+            Err(e) if is_numerical(&e) => {
+                diverged_at = Some(t + 1);
+                break;
+            }
+            Err(e) => return Err(fail(e)),
+        }
         std::mem::swap(&mut x, &mut x_next);
         if (t + 1) % PROGRESS_CHUNK == 0 {
             progress(PROGRESS_CHUNK);
+            reported += PROGRESS_CHUNK;
         }
     }
-    progress(steps % PROGRESS_CHUNK);
-    trace.x.extend_from_slice(&x);
-    trace.x_norm.push(norm2(&x));
-    trace.est_err.push(err_norm.of(controller.theta_hat(), theta.as_ref()));
-    trace.mpc.push(controller.mode() == Mode::Mpc);
+    // The rest of the episode's steps (all of them count, diverged or not),
+    // so the progress bar ends at 100 %.
+    progress(steps - reported);
 
-    let second_half = &trace.x_norm[steps / 2..];
+    let recorded = trace.x_norm.len();
+    let decisions = recorded.min(steps).max(1);
+    let second_half = &trace.x_norm[recorded.saturating_sub(1) / 2..];
+    let last = |v: &[f64]| v.last().copied().unwrap_or(f64::NAN);
     trace.stats = *controller.stats();
     trace.summary = EpisodeSummary {
-        final_state_norm: trace.x_norm[steps],
-        mean_state_norm_second_half: second_half.iter().sum::<f64>() / second_half.len() as f64,
-        final_estimation_error: trace.est_err[steps],
-        mpc_fraction: mpc_steps as f64 / steps as f64,
+        final_state_norm: last(&trace.x_norm),
+        mean_state_norm_second_half: second_half.iter().sum::<f64>() / second_half.len().max(1) as f64,
+        final_estimation_error: last(&trace.est_err),
+        mpc_fraction: mpc_steps as f64 / decisions as f64,
         switches: trace.stats.switches,
         max_abs_input,
+        diverged_at,
     };
     Ok(trace)
+}
+
+/// Whether a controller error is a numerical breakdown of the closed loop
+/// (a non-finite or overflowing estimate, an MPC problem that cannot be
+/// formed), i.e. divergence, rather than a misuse of the controller.
+fn is_numerical(e: &lbmpc_switch::SwitchError) -> bool {
+    use lbmpc_switch::SwitchError as E;
+    matches!(e, E::NonFinite { .. } | E::Rls(_) | E::Mpc(_) | E::Invalid { .. })
 }
 
 /// ‖θ̂ − θ*‖₂ every step, cheaply: the square root of the largest

@@ -51,7 +51,23 @@ pub struct RunSettings {
     pub seed: u64,
     /// Initial state x₀.
     pub x0: Vec<f64>,
+    /// |x_t| above this ends an episode as diverged.
+    pub divergence_threshold: f64,
 }
+
+/// The largest accepted `controller.horizon` (the MPC problem has N·κm
+/// variables; beyond this its workspace and solve time are unreasonable).
+pub const MAX_HORIZON: i64 = 1000;
+/// The largest accepted fixed κ.
+pub const MAX_KAPPA: i64 = 64;
+/// The largest accepted `run.steps` / `--steps`.
+pub const MAX_STEPS: i64 = 1_000_000_000;
+/// The largest accepted `run.episodes` / `--episodes`.
+pub const MAX_EPISODES: i64 = 100_000_000;
+/// The largest accepted `bounds.samples` / `bounds.ew_samples` / `--samples`.
+pub const MAX_SAMPLES: u64 = 100_000_000;
+/// The largest accepted state dimension n and input dimension m.
+pub const MAX_DIM: usize = 64;
 
 impl Experiment {
     /// Reads and validates a config file.
@@ -91,6 +107,9 @@ impl Experiment {
             ));
         }
         let m = b.ncols();
+        if n > MAX_DIM || m > MAX_DIM {
+            return Err(v.err_key_dims(n, m));
+        }
         let plant = LinearPlant::new(a.clone(), b.clone()).map_err(|e| v.err_key("system", e.to_string()))?;
         let noise = v.noise(&config.noise, n)?;
         let controller = v.controller(&config, a.as_ref(), b.as_ref())?;
@@ -138,6 +157,10 @@ impl Validator<'_> {
         SimError::config_key(self.file, key, reason)
     }
 
+    fn err_key_dims(&self, n: usize, m: usize) -> SimError {
+        self.err_key("system", format!("n = {n}, m = {m}: each must be in 1..={MAX_DIM}"))
+    }
+
     fn finite(&self, key: &str, value: f64) -> Result<f64> {
         if value.is_finite() { Ok(value) } else { Err(self.err(key, value, "must be finite")) }
     }
@@ -145,6 +168,13 @@ impl Validator<'_> {
     fn positive(&self, key: &str, value: f64) -> Result<f64> {
         self.finite(key, value)?;
         if value > 0.0 { Ok(value) } else { Err(self.err(key, value, "must be > 0")) }
+    }
+
+    fn in_range(&self, key: &str, value: i64, min: i64, max: i64) -> Result<usize> {
+        if !(min..=max).contains(&value) {
+            return Err(self.err(key, value, format!("must be in {min}..={max}")));
+        }
+        usize::try_from(value).map_err(|_| self.err(key, value, "is too large"))
     }
 
     fn at_least(&self, key: &str, value: i64, min: i64, what: &str) -> Result<usize> {
@@ -234,7 +264,7 @@ impl Validator<'_> {
             return Err(self.err("controller.c", c.c, format!("must satisfy 0 < C < u_max = {u_max}")));
         }
         let q = self.positive("controller.q", c.q)?;
-        let horizon = self.at_least("controller.horizon", c.horizon, 2, "the horizon N")?;
+        let horizon = self.in_range("controller.horizon", c.horizon, 2, MAX_HORIZON)?;
         let c_mpc = self.positive("controller.c_mpc", c.c_mpc)?;
         let c_db = self.positive("controller.c_db", c.c_db)?;
         let c3 = self.positive("controller.c3", c.c3)?;
@@ -248,19 +278,30 @@ impl Validator<'_> {
                 ),
             ));
         }
-        let kappa = match c.kappa {
-            Kappa::Fixed(k) => self.at_least("controller.kappa", k, 1, "κ")?,
-            Kappa::Auto => match reachability_index(a, b) {
-                Ok(Some(k)) => k,
-                Ok(None) => {
-                    return Err(self.err(
-                        "controller.kappa",
-                        "\"auto\"",
-                        "(A, B) is not controllable: no κ ≤ n gives rank R_κ(A,B) = n; set κ explicitly",
-                    ));
-                }
-                Err(e) => return Err(self.err_key("controller.kappa", e.to_string())),
-            },
+        let fixed = match c.kappa {
+            Kappa::Fixed(k) => Some(self.in_range("controller.kappa", k, 1, MAX_KAPPA)?),
+            Kappa::Auto => None,
+        };
+        let shown = fixed.map_or_else(|| "\"auto\"".to_owned(), |k| k.to_string());
+        // The deadbeat law needs rank R_κ(A,B) = n, for a fixed κ as for "auto".
+        let kappa = match (reachability_index(a, b), fixed) {
+            (Ok(Some(k)), None) => k,
+            (Ok(Some(k)), Some(f)) if f >= k => f,
+            (Ok(Some(k)), Some(_)) => {
+                return Err(self.err(
+                    "controller.kappa",
+                    shown,
+                    format!("rank R_κ(A,B) < n for this κ: (A, B) needs κ ≥ {k} (its reachability index)"),
+                ));
+            }
+            (Ok(None), _) => {
+                return Err(self.err(
+                    "controller.kappa",
+                    shown,
+                    "(A, B) is not controllable: no κ gives rank R_κ(A,B) = n",
+                ));
+            }
+            (Err(e), _) => return Err(self.err_key("controller.kappa", e.to_string())),
         };
         let p = kappa * m;
         let r = match &c.r {
@@ -315,13 +356,22 @@ impl Validator<'_> {
 
     fn run(&self, config: &Config, n: usize) -> Result<RunSettings> {
         let r = &config.run;
-        let steps = self.at_least("run.steps", r.steps, 1, "")?;
-        let episodes = self.at_least("run.episodes", r.episodes, 1, "")?;
+        let steps = self.in_range("run.steps", r.steps, 1, MAX_STEPS)?;
+        let episodes = self.in_range("run.episodes", r.episodes, 1, MAX_EPISODES)?;
         let x0 = match &r.x0 {
             Some(x0) => self.vector("run.x0", x0, n)?,
             None => vec![0.0; n],
         };
-        Ok(RunSettings { steps, episodes, seed: r.seed, x0 })
+        let threshold = r.divergence_threshold;
+        let x0_norm = lbmpc_plant::matrix::norm2(&x0);
+        if threshold.is_nan() || threshold <= x0_norm {
+            return Err(self.err(
+                "run.divergence_threshold",
+                threshold,
+                format!("must be > |x₀| = {x0_norm} (it may be inf: then only non-finite numbers count)"),
+            ));
+        }
+        Ok(RunSettings { steps, episodes, seed: r.seed, x0, divergence_threshold: threshold })
     }
 
     fn bounds(&self, b: &crate::config::BoundsConfig) -> Result<()> {
@@ -344,8 +394,8 @@ impl Validator<'_> {
             }
         }
         for (key, value) in [("bounds.ew_samples", b.ew_samples), ("bounds.samples", b.samples)] {
-            if value == Some(0) {
-                return Err(self.err(key, 0, "must be ≥ 1"));
+            if let Some(v) = value.filter(|&v| v == 0 || v > MAX_SAMPLES) {
+                return Err(self.err(key, v, format!("must be in 1..={MAX_SAMPLES}")));
             }
         }
         Ok(())

@@ -47,6 +47,7 @@
 //! # Ok::<(), lbmpc_sim::SimError>(())
 //! ```
 
+pub mod aggregate;
 pub mod config;
 mod ensemble;
 mod episode;
@@ -54,8 +55,11 @@ mod error;
 mod evaluate;
 mod experiment;
 pub mod load;
+pub mod outdir;
 mod output;
 pub mod plot;
+pub mod resources;
+pub mod shard;
 pub mod sweep;
 pub mod theorem;
 mod values;
@@ -64,10 +68,12 @@ pub use ensemble::{Band, Ensemble, RunOptions, Series, quantile_sorted, run_ense
 pub use episode::{EpisodeSummary, EpisodeTrace, Stream, episode_rng, run_episode};
 pub use error::{Result, SimError};
 pub use evaluate::{DeadbeatEval, Evaluation, MpcEval, evaluate};
-pub use experiment::{Experiment, RunSettings, mpc_cost};
+pub use experiment::{
+    Experiment, MAX_DIM, MAX_EPISODES, MAX_HORIZON, MAX_KAPPA, MAX_SAMPLES, MAX_STEPS, RunSettings, mpc_cost,
+};
 pub use output::{
-    EnsembleMeans, ExperimentInfo, Outputs, SolverInfo, Summary, Timing, ensemble_csv, fmt_number, write_atomic,
-    write_outputs,
+    Divergence, EnsembleMeans, ExperimentInfo, Outputs, SolverInfo, Summary, Timing, ensemble_csv, fmt_number,
+    write_atomic, write_ensemble_csv, write_outputs, write_outputs_into,
 };
 pub use values::{Kappa, PerComponent, Rows, Weight};
 
@@ -86,9 +92,9 @@ impl Experiment {
     /// Applies command-line overrides to the run settings and to the config
     /// echoed in `summary.json`.
     pub fn apply(&mut self, o: &Overrides) -> Result<()> {
-        for (option, value) in [("--episodes", o.episodes), ("--steps", o.steps)] {
-            if value == Some(0) {
-                return Err(SimError::Usage { option: option.into(), reason: "must be ≥ 1".into() });
+        for (option, value, max) in [("--episodes", o.episodes, MAX_EPISODES), ("--steps", o.steps, MAX_STEPS)] {
+            if let Some(v) = value.filter(|&v| v == 0 || v as u64 > max as u64) {
+                return Err(SimError::Usage { option: option.into(), reason: format!("{v}: must be in 1..={max}") });
             }
         }
         if let Some(e) = o.episodes {

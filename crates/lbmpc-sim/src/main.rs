@@ -11,7 +11,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use lbmpc_mpc::SolverKind;
-use lbmpc_sim::{Experiment, Overrides, RunOptions, evaluate, run_ensemble, write_outputs};
+use lbmpc_sim::outdir::Staging;
+use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, evaluate, run_ensemble, write_outputs_into};
+
+/// The largest accepted `--threads`.
+const MAX_THREADS: u64 = 1024;
 
 /// Learning-based MPC with input constraints and unbounded stochastic noise:
 /// closed-loop ensembles and control-law evaluation.
@@ -46,10 +50,16 @@ enum Command {
         /// excitation streams depend only on (seed, e).
         #[arg(long, value_name = "S")]
         seed: Option<u64>,
-        /// Worker threads [default: the available parallelism]; does not
-        /// change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        /// Worker threads, 1..=1024 [default: the available parallelism];
+        /// does not change any result.
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
         threads: Option<u64>,
+        /// Run only block i of K of the episodes (contiguous, K ≤
+        /// min(episodes, 1024)) and write its partial aggregates into DIR
+        /// [default: runs/<name>.shard-i-of-K/]; `lbmpc merge` turns the K
+        /// shard folders into the outputs of the unsharded run, byte for byte.
+        #[arg(long, value_name = "i/K")]
+        shard: Option<lbmpc_sim::sweep::Shard>,
         /// No progress bar (it is shown on a terminal for runs longer than a
         /// second) and no summary lines on stdout except the output paths.
         #[arg(long)]
@@ -144,12 +154,15 @@ enum Command {
     },
     /// Merge the output directories of the shards of one sweep into one
     /// complete sweep directory (sweep.csv byte-identical to an unsharded
-    /// run, timing.csv, figures, runs/<index>/).
+    /// run, timing.csv, figures, runs/<index>/), or the shard folders of
+    /// one `run --shard i/K` into the run's outputs (byte-identical to an
+    /// unsharded run; summary.json up to "timing").
     Merge {
         /// The shards' output directories.
         #[arg(required = true, value_name = "DIR")]
         dirs: Vec<PathBuf>,
-        /// The merged directory [default: the first DIR].
+        /// The merged directory [default: the first DIR for a sweep,
+        /// runs/<name>/ for a run].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// The metric of the two-parameter heat map (as for `sweep`).
@@ -177,39 +190,80 @@ fn main() -> ExitCode {
     }
 }
 
+/// ", k of E episodes diverged" (or nothing).
+fn diverged_note(diverged: usize, episodes: usize) -> String {
+    if diverged == 0 { String::new() } else { format!("; {diverged} of {episodes} episodes diverged") }
+}
+
+/// The two summary lines of a run.
+fn print_run(exp: &Experiment, ens: &Ensemble) {
+    let means = lbmpc_sim::EnsembleMeans::of(&ens.episodes);
+    let total = (ens.episodes.len() * ens.steps) as f64;
+    let diverged = lbmpc_sim::Divergence::of(&ens.episodes, exp.run.divergence_threshold);
+    println!(
+        "{}: {} episodes × {} steps in {:.3} s ({:.0} steps/s, {} threads){}",
+        exp.name,
+        ens.episodes.len(),
+        ens.steps,
+        ens.wall_s,
+        total / ens.wall_s.max(f64::MIN_POSITIVE),
+        ens.threads,
+        diverged_note(diverged.episodes, ens.episodes.len())
+    );
+    if let Some((e, t)) = diverged.diverged.first() {
+        println!("episode {e} diverged at step {t} (|x| > {:e} or a non-finite state/estimate)", diverged.threshold);
+    }
+    println!(
+        "mean |x_T| = {:.3}, mean |x| (2nd half) = {:.3}, mean ‖θ̂_T − θ*‖₂ = {:.3e}, MPC fraction = {:.3}",
+        means.final_state_norm, means.mean_state_norm_second_half, means.final_estimation_error, means.mpc_fraction
+    );
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run { config, out, episodes, steps, seed, threads, quiet } => {
+        Command::Run { config, out, episodes, steps, seed, threads, shard, quiet } => {
             let mut exp = Experiment::load(&config)?;
             exp.apply(&Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed })?;
-            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name));
-            let options =
-                RunOptions { threads: to_usize(threads), progress: !quiet && std::io::stderr().is_terminal() };
-            let ens = run_ensemble(&exp, &options)?;
-            let outputs = write_outputs(&exp, &ens, &dir)?;
-            if !quiet {
-                let means = lbmpc_sim::EnsembleMeans::of(&ens.episodes);
-                let total = (ens.episodes.len() * ens.steps) as f64;
-                println!(
-                    "{}: {} episodes × {} steps in {:.3} s ({:.0} steps/s, {} threads)",
-                    exp.name,
-                    ens.episodes.len(),
-                    ens.steps,
-                    ens.wall_s,
-                    total / ens.wall_s.max(f64::MIN_POSITIVE),
-                    ens.threads
-                );
-                println!(
-                    "mean |x_T| = {:.3}, mean |x| (2nd half) = {:.3}, mean ‖θ̂_T − θ*‖₂ = {:.3e}, MPC fraction = {:.3}",
-                    means.final_state_norm,
-                    means.mean_state_norm_second_half,
-                    means.final_estimation_error,
-                    means.mpc_fraction
-                );
+            let dir = out.unwrap_or_else(|| match shard {
+                Some(s) => PathBuf::from("runs").join(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
+                None => PathBuf::from("runs").join(&exp.name),
+            });
+            let threads = to_usize(threads);
+            let workers = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let block = match shard {
+                Some(s) => lbmpc_sim::shard::shard_episodes(exp.run.episodes, s)?.len(),
+                None => exp.run.episodes,
+            };
+            let estimate = lbmpc_sim::resources::estimate(&exp, block, workers, shard.is_some(), false);
+            lbmpc_sim::resources::check(&estimate, &dir, workers)?;
+            // Before the first step: an unusable --out is refused now.
+            let staging = Staging::begin(&dir)?;
+            let options = RunOptions { threads, progress: !quiet && std::io::stderr().is_terminal() };
+            if let Some(s) = shard {
+                let done = lbmpc_sim::shard::run_shard_with(&exp, s, &options, staging)?;
+                if !quiet {
+                    println!(
+                        "{}: shard {s}, episodes {}..{} × {} steps in {:.3} s{}",
+                        exp.name,
+                        done.episodes.start,
+                        done.episodes.end,
+                        exp.run.steps,
+                        done.wall_s,
+                        diverged_note(done.diverged, done.episodes.len())
+                    );
+                }
+                println!("shard outputs in {}/", done.dir.display());
+                return Ok(());
             }
-            println!("outputs in {}/", outputs.dir.display());
-            for f in &outputs.files {
-                println!("  {}", f.display());
+            let ens = run_ensemble(&exp, &options)?;
+            let names = write_outputs_into(&exp, &ens, staging.path(), &dir)?;
+            let dir = staging.commit()?;
+            if !quiet {
+                print_run(&exp, &ens);
+            }
+            println!("outputs in {}/", dir.display());
+            for f in &names {
+                println!("  {}", dir.join(f).display());
             }
             Ok(())
         }
@@ -247,6 +301,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Merge { dirs, out, metric, quiet } => {
+            if dirs.first().is_some_and(|d| lbmpc_sim::shard::is_shard_dir(d)) {
+                let out = match out {
+                    Some(out) => out,
+                    None => lbmpc_sim::shard::default_merge_dir(&dirs)?,
+                };
+                let (exp, ens, outputs) = lbmpc_sim::shard::merge(&dirs, &out)?;
+                if !quiet {
+                    println!("merged {} shards", dirs.len());
+                    print_run(&exp, &ens);
+                }
+                println!("outputs in {}/", outputs.dir.display());
+                for f in &outputs.files {
+                    println!("  {}", f.display());
+                }
+                return Ok(());
+            }
             let out = out.or_else(|| dirs.first().cloned()).unwrap_or_default();
             print!("{}", lbmpc_sim::sweep::merge(&dirs, &out, metric)?.text(quiet));
             Ok(())

@@ -1,5 +1,6 @@
-//! The files of a run: `summary.json`, `ensemble.csv` and the figures, each
-//! written atomically (to `FILE.tmp`, then renamed).
+//! The files of a run: `summary.json`, `ensemble.csv` and the figures,
+//! written into a staging folder that replaces `--out` as a whole
+//! ([`crate::outdir`]); `ensemble.csv` is streamed to disk row by row.
 //!
 //! `ensemble.csv` and the SVGs depend only on the config and the seed, so
 //! they are byte-identical for any number of threads; `summary.json` differs
@@ -14,12 +15,17 @@ use crate::ensemble::Ensemble;
 use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
+use crate::outdir::Staging;
 
 /// Writes `bytes` to `path` atomically: an interrupted run leaves either the
 /// old file or the new one, never a truncated one.
+/// The temporary name is unique to the process and the call, so concurrent
+/// writers of one file never share it (the last rename wins, whole).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    static SERIAL: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let serial = SERIAL.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
+    tmp.push(format!(".tmp-{}-{serial}", std::process::id()));
     let tmp = PathBuf::from(tmp);
     std::fs::write(&tmp, bytes).map_err(|e| SimError::io(&tmp, "cannot write", e))?;
     std::fs::rename(&tmp, path).map_err(|e| SimError::io(path, "cannot replace", e))
@@ -43,9 +49,12 @@ pub struct EnsembleMeans {
 }
 
 impl EnsembleMeans {
-    /// The means of `episodes` (summed in episode order).
+    /// The means over the episodes of `episodes` that did not diverge
+    /// (summed in episode order); NaN (`null` in JSON) if all diverged.
     pub fn of(episodes: &[EpisodeSummary]) -> Self {
-        let mean = |f: fn(&EpisodeSummary) -> f64| episodes.iter().map(f).sum::<f64>() / episodes.len() as f64;
+        let kept = || episodes.iter().filter(|e| e.diverged_at.is_none());
+        let count = kept().count();
+        let mean = |f: fn(&EpisodeSummary) -> f64| kept().map(f).sum::<f64>() / count as f64;
         Self {
             final_state_norm: mean(|e| e.final_state_norm),
             mean_state_norm_second_half: mean(|e| e.mean_state_norm_second_half),
@@ -66,8 +75,10 @@ pub struct Summary<'a> {
     pub experiment: ExperimentInfo,
     /// Per-episode numbers, in episode order.
     pub episodes: &'a [EpisodeSummary],
-    /// Their means.
+    /// Their means (over the episodes that did not diverge).
     pub ensemble: EnsembleMeans,
+    /// The episodes that diverged.
+    pub divergence: Divergence,
     /// MPC solver counters over all episodes.
     pub solver: SolverInfo,
     /// All controller counters over all episodes.
@@ -76,6 +87,26 @@ pub struct Summary<'a> {
     pub timing: Timing,
     /// The config with command-line overrides applied.
     pub config: &'a crate::config::Config,
+}
+
+/// Divergence over the ensemble (`summary.json` key `divergence`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Divergence {
+    /// `run.divergence_threshold` on |x_t|.
+    pub threshold: f64,
+    /// How many episodes diverged.
+    pub episodes: usize,
+    /// (episode, step) of each, in episode order.
+    pub diverged: Vec<(usize, usize)>,
+}
+
+impl Divergence {
+    /// The divergence facts of `episodes` under `threshold`.
+    pub fn of(episodes: &[EpisodeSummary], threshold: f64) -> Self {
+        let diverged: Vec<(usize, usize)> =
+            episodes.iter().enumerate().filter_map(|(i, e)| e.diverged_at.map(|t| (i, t))).collect();
+        Self { threshold, episodes: diverged.len(), diverged }
+    }
 }
 
 /// Resolved experiment facts.
@@ -137,6 +168,7 @@ impl<'a> Summary<'a> {
             },
             episodes: &ens.episodes,
             ensemble: EnsembleMeans::of(&ens.episodes),
+            divergence: Divergence::of(&ens.episodes, exp.run.divergence_threshold),
             solver: SolverInfo {
                 solves: stats.solves,
                 mean_iterations: if stats.solves == 0 {
@@ -164,29 +196,55 @@ pub fn fmt_number(v: f64) -> String {
     if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) { format!("{v}") } else { format!("{v:e}") }
 }
 
-/// `ensemble.csv`: one row per t = 0, …, T.
-pub fn ensemble_csv(ens: &Ensemble) -> String {
+/// A CSV cell: empty for NaN (a quantile off the grid, or no episode
+/// running), else [`fmt_number`].
+fn cell(out: &mut String, v: f64) {
+    out.push(',');
+    if !v.is_nan() {
+        out.push_str(&fmt_number(v));
+    }
+}
+
+/// Writes `ensemble.csv`: one row per t = 0, …, T; the quantile cells are
+/// empty off [`Series::quantile_times`](crate::Series::quantile_times), and
+/// every cell of a step at which no episode runs any more (all diverged) is
+/// empty but `t` and `episodes_running`.
+pub fn write_ensemble_csv(ens: &Ensemble, w: &mut dyn std::io::Write) -> std::io::Result<()> {
     let s = &ens.series;
     let n = s.x.len();
     let mut out = String::from("t,x_norm_mean,x_norm_q05,x_norm_q50,x_norm_q95");
     for i in 1..=n {
         let _ = write!(out, ",x{i}_mean");
     }
-    out.push_str(",est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction\n");
+    out.push_str(",est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction,episodes_running\n");
     for t in 0..=ens.steps {
         let _ = write!(out, "{t}");
         let xn = &s.x_norm;
-        let mut cols = vec![xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]];
-        cols.extend(s.x.iter().map(|b| b.mean[t]));
-        let e = &s.est_err;
-        cols.extend([e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t]]);
-        for c in cols {
-            out.push(',');
-            out.push_str(&fmt_number(c));
+        for v in [xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]] {
+            cell(&mut out, v);
         }
-        out.push('\n');
+        for b in &s.x {
+            cell(&mut out, b.mean[t]);
+        }
+        let e = &s.est_err;
+        for v in [e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t]] {
+            cell(&mut out, v);
+        }
+        let _ = writeln!(out, ",{}", s.running[t]);
+        if out.len() > 1 << 16 {
+            w.write_all(out.as_bytes())?;
+            out.clear();
+        }
     }
-    out
+    w.write_all(out.as_bytes())
+}
+
+/// `ensemble.csv` as a string (see [`write_ensemble_csv`]).
+pub fn ensemble_csv(ens: &Ensemble) -> String {
+    let mut bytes = Vec::new();
+    // Writing into a Vec cannot fail.
+    let _ = write_ensemble_csv(ens, &mut bytes);
+    String::from_utf8(bytes).unwrap_or_default()
 }
 
 /// The files written by [`write_outputs`].
@@ -198,25 +256,36 @@ pub struct Outputs {
     pub files: Vec<PathBuf>,
 }
 
-/// Writes `summary.json`, `ensemble.csv` and the figures into `dir`
-/// (created if needed).
+/// Writes `summary.json`, `ensemble.csv` and the figures into a staging
+/// folder and puts it in place of `dir` as a whole ([`crate::outdir`]).
 pub fn write_outputs(exp: &Experiment, ens: &Ensemble, dir: &Path) -> Result<Outputs> {
-    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
+    let staging = Staging::begin(dir)?;
+    let names = write_outputs_into(exp, ens, staging.path(), dir)?;
+    let dir = staging.commit()?;
+    Ok(Outputs { files: names.iter().map(|n| dir.join(n)).collect(), dir })
+}
+
+/// Writes the files of a run into `tmp` (a staging folder of `dir`, whose
+/// name is used in messages and figures); returns the file names.
+pub fn write_outputs_into(exp: &Experiment, ens: &Ensemble, tmp: &Path, dir: &Path) -> Result<Vec<String>> {
     let mut files = Vec::new();
-    let csv = dir.join("ensemble.csv");
-    write_atomic(&csv, ensemble_csv(ens).as_bytes())?;
-    files.push(csv);
+    let csv = tmp.join("ensemble.csv");
+    let file = std::fs::File::create(&csv).map_err(|e| SimError::io(&csv, "cannot write", e))?;
+    let mut w = std::io::BufWriter::new(file);
+    write_ensemble_csv(ens, &mut w)
+        .and_then(|()| std::io::Write::flush(&mut w))
+        .map_err(|e| SimError::io(&csv, "cannot write", e))?;
+    files.push("ensemble.csv".to_owned());
     for (name, svg) in crate::plot::figures(exp, ens, dir)? {
-        let path = dir.join(name);
-        write_atomic(&path, svg.as_bytes())?;
-        files.push(path);
+        let path = tmp.join(name);
+        std::fs::write(&path, svg.as_bytes()).map_err(|e| SimError::io(&path, "cannot write", e))?;
+        files.push(name.to_owned());
     }
-    // Last, so a complete summary.json means a complete run.
-    let summary = dir.join("summary.json");
+    let summary = tmp.join("summary.json");
     let mut json = serde_json::to_string_pretty(&Summary::new(exp, ens))
         .map_err(|e| SimError::Render { path: summary.clone(), message: e.to_string() })?;
     json.push('\n');
-    write_atomic(&summary, json.as_bytes())?;
-    files.push(summary);
-    Ok(Outputs { dir: dir.to_owned(), files })
+    std::fs::write(&summary, json.as_bytes()).map_err(|e| SimError::io(&summary, "cannot write", e))?;
+    files.push("summary.json".to_owned());
+    Ok(files)
 }

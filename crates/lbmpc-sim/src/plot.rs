@@ -5,6 +5,8 @@
 //!
 //! Lines are drawn through at most [`MAX_POINTS`] time steps (every k-th t,
 //! plus the last), which keeps the files small; the CSV has every step.
+//! Bands are drawn through those of these steps where the quantiles are
+//! kept ([`crate::aggregate::quantile_times`]).
 
 use std::path::Path;
 
@@ -79,13 +81,15 @@ fn range_of<'a>(values: impl Iterator<Item = &'a f64>) -> (f64, f64) {
 }
 
 impl Ctx<'_> {
+    /// The points (t, v_t) at the sampled times, skipping NaN (quantiles
+    /// off their grid, steps after every episode diverged).
     fn line(&self, v: &[f64]) -> Vec<(f64, f64)> {
-        self.ts.iter().map(|&t| (t as f64, v[t])).collect()
+        self.ts.iter().filter(|&&t| !v[t].is_nan()).map(|&t| (t as f64, v[t])).collect()
     }
 
     fn band_polygon(&self, band: &Band) -> Vec<(f64, f64)> {
         let mut pts = self.line(&band.q95);
-        pts.extend(self.ts.iter().rev().map(|&t| (t as f64, band.q05[t])));
+        pts.extend(self.ts.iter().rev().filter(|&&t| !band.q05[t].is_nan()).map(|&t| (t as f64, band.q05[t])));
         pts
     }
 

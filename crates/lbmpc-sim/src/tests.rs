@@ -173,10 +173,26 @@ fn the_errors_of_the_issue_name_the_file_the_key_and_the_reason() {
         (with("[controller]\nc = 6"), vec!["controller.c = 6", "0 < C < u_max"]),
         (with("[controller]\nc = 0"), vec!["controller.c = 0"]),
         (with("[controller]\nc_db = 160"), vec!["controller.c_db = 160", "c_MPC − c₃ ≥ c_DB", "150"]),
-        (with("[controller]\nhorizon = 1"), vec!["controller.horizon = 1", "N must be ≥ 2"]),
-        (with("[run]\nepisodes = 0"), vec!["run.episodes = 0", "must be ≥ 1"]),
-        (with("[run]\nsteps = -5"), vec!["run.steps = -5", "must be ≥ 1"]),
-        (with("[controller]\nkappa = 0"), vec!["controller.kappa = 0", "≥ 1"]),
+        (with("[controller]\nhorizon = 1"), vec!["controller.horizon = 1", "must be in 2..=1000"]),
+        (with("[controller]\nhorizon = 100000000"), vec!["controller.horizon = 100000000", "must be in 2..=1000"]),
+        (with("[run]\nepisodes = 0"), vec!["run.episodes = 0", "must be in 1..=100000000"]),
+        (with("[run]\nepisodes = 1000000000"), vec!["run.episodes = 1000000000", "must be in 1..=100000000"]),
+        (with("[run]\nsteps = -5"), vec!["run.steps = -5", "must be in 1..=1000000000"]),
+        (with("[controller]\nkappa = 0"), vec!["controller.kappa = 0", "must be in 1..=64"]),
+        (with("[controller]\nkappa = 1000000"), vec!["controller.kappa = 1000000", "must be in 1..=64"]),
+        (
+            "[system]\na = [[1.0, 0.0], [0.0, 1.0]]\nb = [[1.0], [0.0]]\n[controller]\nkappa = 2".to_owned(),
+            vec!["controller.kappa = 2", "not controllable"],
+        ),
+        (
+            "[system]\na = [[1.0, 0.1], [0.0, 1.0]]\nb = [[0.0], [1.0]]\n[controller]\nkappa = 1".to_owned(),
+            vec!["controller.kappa = 1", "needs κ ≥ 2"],
+        ),
+        (
+            with("[run]\ndivergence_threshold = 0.5\nx0 = [1.0, 0.0]"),
+            vec!["run.divergence_threshold = 0.5", "> |x₀| = 1"],
+        ),
+        (with("[bounds]\nsamples = 1000000000"), vec!["bounds.samples = 1000000000", "must be in 1..=100000000"]),
         (with("[controller]\nkappa = \"fast\""), vec!["controller.kappa", "\"auto\""]),
         (
             "[system]\na = [[1.0, 0.0], [0.0, 1.0]]\nb = [[1.0], [0.0]]".to_owned(),
@@ -219,5 +235,5 @@ fn overrides_replace_run_settings_and_reject_zero() {
     assert_eq!((exp.run.episodes, exp.run.steps, exp.run.seed), (3, 10, 9));
     assert_eq!((exp.config.run.episodes, exp.config.run.steps, exp.config.run.seed), (3, 10, 9));
     let err = exp.apply(&crate::Overrides { episodes: Some(0), ..Default::default() }).unwrap_err();
-    assert_eq!(err.to_string(), "--episodes: must be ≥ 1");
+    assert_eq!(err.to_string(), "--episodes: 0: must be in 1..=100000000");
 }

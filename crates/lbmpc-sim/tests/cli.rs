@@ -47,11 +47,11 @@ fn bad_input_exits_nonzero_with_one_line_naming_file_and_key() {
         ),
         (
             edited_paper(&dir, "horizon.toml", |t| t.replace("horizon = 5", "horizon = 1")),
-            vec!["controller.horizon = 1", "≥ 2"],
+            vec!["controller.horizon = 1", "must be in 2..=1000"],
         ),
         (
             edited_paper(&dir, "episodes.toml", |t| t.replace("episodes = 20", "episodes = 0")),
-            vec!["run.episodes = 0", "≥ 1"],
+            vec!["run.episodes = 0", "must be in 1..="],
         ),
         (dir.join("missing.toml").display().to_string(), vec!["missing.toml", "cannot read the config"]),
     ];
@@ -120,7 +120,7 @@ fn run_writes_the_required_outputs_within_the_input_bound() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "t,x_norm_mean,x_norm_q05,x_norm_q50,x_norm_q95,x1_mean,x2_mean,est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction"
+        "t,x_norm_mean,x_norm_q05,x_norm_q50,x_norm_q95,x1_mean,x2_mean,est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction,episodes_running"
     );
     assert!(lines.next().unwrap().starts_with("0,28.284271247461902,"));
     assert_eq!(csv.lines().count(), 1 + 201);

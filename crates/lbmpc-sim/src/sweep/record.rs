@@ -334,6 +334,7 @@ mod tests {
             mpc_fraction: 0.5,
             switches: x as usize,
             max_abs_input: 6.0,
+            diverged_at: None,
         };
         let m = Metrics::of(&[e(1.0), e(3.0), e(2.0)]);
         let s = m.get(Metric::FinalStateNorm);

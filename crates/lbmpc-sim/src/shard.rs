@@ -1,0 +1,392 @@
+//! Sharded ensembles: `lbmpc run CONFIG --shard i/K` runs a contiguous
+//! block of the episodes and writes its partial aggregates; `lbmpc merge`
+//! turns the K shard folders into the outputs of the unsharded run, byte
+//! for byte (`summary.json` up to `timing`).
+//!
+//! Shard i/K runs chunks ⌊i·C/K⌋ … ⌊(i+1)·C/K⌋ − 1 of the C =
+//! [`chunk_count`] chunks of [`chunk_size`] episodes, so a merge repeats the
+//! additions of an unsharded run exactly ([`crate::aggregate`]); K ≤ C =
+//! min(E, 1024). A shard folder holds:
+//!
+//! - `shard.json`: the manifest — format, code version (package version
+//!   and a digest of the executable), the effective config, `i/K`, the
+//!   episode range, the per-episode numbers and the controller counters;
+//! - `sums.f64`: the chunk sums, chunk after chunk, each (T+1)·(n+2)
+//!   little-endian f64 (per step: |x|, x_1…x_n, ‖θ̂ − θ*‖₂);
+//! - `counts.u64`: episodes running at t, then episodes in MPC mode at t;
+//! - `quantiles.f64`: the values on the quantile grid, [grid point][quantity][episode].
+//!
+//! `merge` refuses shards of different configs (seed, sizes included) or
+//! code versions, repeated shards, and names the missing ones.
+
+use std::io::{BufReader, BufWriter, Read, Write};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use lbmpc_switch::ControllerStats;
+use serde::{Deserialize, Serialize};
+
+use crate::aggregate::{Aggregator, ChunkSink, add_chunk, chunk_count, chunk_size, write_f64s};
+use crate::ensemble::{Ensemble, add_stats, run_block};
+use crate::episode::EpisodeSummary;
+use crate::error::{Result, SimError};
+use crate::experiment::Experiment;
+use crate::outdir::Staging;
+use crate::output::{Outputs, write_outputs};
+use crate::sweep::Shard;
+
+/// The version of the shard folder layout.
+pub const FORMAT: u32 = 1;
+/// The manifest's file name; its presence makes a folder a shard folder.
+pub const MANIFEST: &str = "shard.json";
+
+/// The package version and an FNV-1a digest of the running executable:
+/// shards of two different builds are refused by `merge`.
+pub fn code_version() -> &'static str {
+    static VERSION: OnceLock<String> = OnceLock::new();
+    VERSION.get_or_init(|| {
+        let digest = std::env::current_exe().ok().and_then(|p| std::fs::read(p).ok()).map(|bytes| {
+            bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+        });
+        match digest {
+            Some(d) => format!("{}+exe.{d:016x}", env!("CARGO_PKG_VERSION")),
+            None => env!("CARGO_PKG_VERSION").to_owned(),
+        }
+    })
+}
+
+/// The episodes of shard `shard` of a run of `episodes` episodes.
+pub fn shard_episodes(episodes: usize, shard: Shard) -> Result<Range<usize>> {
+    let chunks = chunk_count(episodes);
+    if shard.count > chunks {
+        return Err(SimError::Usage {
+            option: "--shard".into(),
+            reason: format!(
+                "{shard}: K = {} is more than the {chunks} blocks of {episodes} episodes (K ≤ min(episodes, 1024))",
+                shard.count
+            ),
+        });
+    }
+    let size = chunk_size(episodes);
+    let (c0, c1) = (shard.index * chunks / shard.count, (shard.index + 1) * chunks / shard.count);
+    Ok(c0 * size..(c1 * size).min(episodes))
+}
+
+/// The controller counters as stored in `shard.json`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+struct Counters {
+    steps: usize,
+    decisions: usize,
+    mpc_decisions: usize,
+    switches: usize,
+    solves: usize,
+    solver_iterations: usize,
+    solver_failures: usize,
+    shortcut_skips: usize,
+}
+
+impl From<ControllerStats> for Counters {
+    fn from(s: ControllerStats) -> Self {
+        Self {
+            steps: s.steps,
+            decisions: s.decisions,
+            mpc_decisions: s.mpc_decisions,
+            switches: s.switches,
+            solves: s.solves,
+            solver_iterations: s.solver_iterations,
+            solver_failures: s.solver_failures,
+            shortcut_skips: s.shortcut_skips,
+        }
+    }
+}
+
+impl From<Counters> for ControllerStats {
+    fn from(c: Counters) -> Self {
+        Self {
+            steps: c.steps,
+            decisions: c.decisions,
+            mpc_decisions: c.mpc_decisions,
+            switches: c.switches,
+            solves: c.solves,
+            solver_iterations: c.solver_iterations,
+            solver_failures: c.solver_failures,
+            shortcut_skips: c.shortcut_skips,
+        }
+    }
+}
+
+/// `shard.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Manifest {
+    format: u32,
+    code_version: String,
+    /// The config file the shard was run from (for messages).
+    file: PathBuf,
+    name: String,
+    shard: String,
+    index: usize,
+    count: usize,
+    first_episode: usize,
+    episodes: usize,
+    total_episodes: usize,
+    steps: usize,
+    n: usize,
+    threads: usize,
+    wall_s: f64,
+    controller: Counters,
+    per_episode: Vec<EpisodeSummary>,
+    config: serde_json::Value,
+}
+
+fn io<'a>(path: &'a Path, action: &'static str) -> impl Fn(std::io::Error) -> SimError + 'a {
+    move |e| SimError::io(path, action, e)
+}
+
+fn create(path: &Path) -> Result<BufWriter<std::fs::File>> {
+    Ok(BufWriter::new(std::fs::File::create(path).map_err(io(path, "cannot write"))?))
+}
+
+/// What [`run_shard`] did.
+#[derive(Debug, Clone)]
+pub struct ShardRun {
+    /// The shard folder.
+    pub dir: PathBuf,
+    /// Its episodes.
+    pub episodes: Range<usize>,
+    /// Wall-clock seconds of the episodes.
+    pub wall_s: f64,
+    /// How many of its episodes diverged.
+    pub diverged: usize,
+}
+
+/// Runs shard `shard` of `exp` on the current rayon pool into `staging`
+/// (committed on success).
+pub fn run_shard(
+    exp: &Experiment,
+    shard: Shard,
+    threads: usize,
+    staging: Staging,
+    report: &(dyn Fn(usize) + Sync),
+) -> Result<ShardRun> {
+    let range = shard_episodes(exp.run.episodes, shard)?;
+    let sums_path = staging.path().join("sums.f64");
+    let mut sums = create(&sums_path)?;
+    let block = {
+        let mut sink = ChunkSink::Write(&mut sums);
+        run_block(exp, range.start, range.len(), threads, report, &mut sink, &mut |_| Ok(()))?
+    };
+    sums.flush().map_err(io(&sums_path, "cannot write"))?;
+    let counts_path = staging.path().join("counts.u64");
+    let mut counts = create(&counts_path)?;
+    for v in block.agg.running.iter().chain(&block.agg.in_mpc) {
+        counts.write_all(&v.to_le_bytes()).map_err(io(&counts_path, "cannot write"))?;
+    }
+    counts.flush().map_err(io(&counts_path, "cannot write"))?;
+    let q_path = staging.path().join("quantiles.f64");
+    let mut q = create(&q_path)?;
+    write_f64s(&mut q, &block.agg.qvals).and_then(|()| q.flush()).map_err(io(&q_path, "cannot write"))?;
+    let manifest = Manifest {
+        format: FORMAT,
+        code_version: code_version().to_owned(),
+        file: exp.file.clone(),
+        name: exp.name.clone(),
+        shard: shard.to_string(),
+        index: shard.index,
+        count: shard.count,
+        first_episode: range.start,
+        episodes: range.len(),
+        total_episodes: exp.run.episodes,
+        steps: exp.run.steps,
+        n: exp.n(),
+        threads,
+        wall_s: block.wall_s,
+        controller: block.stats.into(),
+        per_episode: block.episodes.clone(),
+        config: serde_json::to_value(&exp.config)
+            .map_err(|e| SimError::Render { path: exp.file.clone(), message: e.to_string() })?,
+    };
+    let path = staging.path().join(MANIFEST);
+    let mut json = serde_json::to_string_pretty(&manifest)
+        .map_err(|e| SimError::Render { path: path.clone(), message: e.to_string() })?;
+    json.push('\n');
+    std::fs::write(&path, json).map_err(io(&path, "cannot write"))?;
+    let dir = staging.commit()?;
+    let diverged = block.episodes.iter().filter(|e| e.diverged_at.is_some()).count();
+    Ok(ShardRun { dir, episodes: range, wall_s: block.wall_s, diverged })
+}
+
+/// [`run_shard`] on a pool of `options.threads` workers, with a progress
+/// bar when `options.progress`.
+pub fn run_shard_with(
+    exp: &Experiment,
+    shard: Shard,
+    options: &crate::RunOptions,
+    staging: Staging,
+) -> Result<ShardRun> {
+    let (pool, threads) = crate::ensemble::thread_pool(options.threads)?;
+    let range = shard_episodes(exp.run.episodes, shard)?;
+    let progress = crate::ensemble::Progress::new((range.len() * exp.run.steps) as u64, options.progress);
+    let report = |k: usize| progress.inc(k);
+    let done = pool.install(|| run_shard(exp, shard, threads, staging, &report));
+    progress.finish();
+    done
+}
+
+/// `runs/<name>/` of the run whose first shard folder is `dirs[0]`.
+pub fn default_merge_dir(dirs: &[PathBuf]) -> Result<PathBuf> {
+    let first =
+        dirs.first().ok_or_else(|| SimError::Usage { option: "merge".into(), reason: "no folders given".into() })?;
+    Ok(PathBuf::from("runs").join(read_manifest(first)?.name))
+}
+
+/// Whether `dir` is a shard folder of an ensemble (it has a `shard.json`).
+pub fn is_shard_dir(dir: &Path) -> bool {
+    dir.join(MANIFEST).is_file()
+}
+
+fn bad(dir: &Path, reason: impl Into<String>) -> SimError {
+    SimError::SweepDir { dir: dir.to_owned(), reason: reason.into() }
+}
+
+fn read_manifest(dir: &Path) -> Result<Manifest> {
+    let path = dir.join(MANIFEST);
+    let text = std::fs::read_to_string(&path).map_err(io(&path, "cannot read"))?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| bad(&path, format!("not a shard manifest: {e}")))?;
+    if m.format != FORMAT {
+        return Err(bad(&path, format!("shard format {} (this lbmpc reads format {FORMAT})", m.format)));
+    }
+    Ok(m)
+}
+
+/// Checks that `dirs` are the K shards of one run, and returns their
+/// manifests in shard order.
+fn collect(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Manifest)>> {
+    let mut shards: Vec<(PathBuf, Manifest)> = Vec::new();
+    for dir in dirs {
+        let m = read_manifest(dir)?;
+        if let Some((first_dir, first)) = shards.first() {
+            let differs = |what: &str| {
+                bad(
+                    dir,
+                    format!("is a shard of a different {what} than {} — shards of one run only", first_dir.display()),
+                )
+            };
+            if m.code_version != first.code_version {
+                return Err(differs(&format!("code version ({} vs {})", m.code_version, first.code_version)));
+            }
+            if m.config != first.config || m.name != first.name {
+                return Err(differs("config (or seed, episodes, steps)"));
+            }
+            if m.count != first.count {
+                return Err(differs(&format!("shard count ({} vs {})", m.shard, first.shard)));
+            }
+        }
+        if let Some((other, _)) = shards.iter().find(|(_, o)| o.index == m.index) {
+            return Err(bad(dir, format!("is shard {} again (also in {})", m.shard, other.display())));
+        }
+        shards.push((dir.clone(), m));
+    }
+    let Some((first_dir, first)) = shards.first() else {
+        return Err(SimError::Usage { option: "merge".into(), reason: "no shard folders given".into() });
+    };
+    let count = first.count;
+    let missing: Vec<String> =
+        (0..count).filter(|i| !shards.iter().any(|(_, m)| m.index == *i)).map(|i| format!("{i}/{count}")).collect();
+    if !missing.is_empty() {
+        return Err(bad(
+            first_dir,
+            format!("missing shard{} {}", if missing.len() == 1 { "" } else { "s" }, missing.join(", ")),
+        ));
+    }
+    shards.sort_by_key(|(_, m)| m.index);
+    Ok(shards)
+}
+
+fn read_exact_f64s(r: &mut impl Read, out: &mut [f64], path: &Path) -> Result<()> {
+    let mut buf = vec![0u8; 8 * 4096];
+    for block in out.chunks_mut(4096) {
+        let bytes = &mut buf[..8 * block.len()];
+        r.read_exact(bytes).map_err(|e| bad(path, format!("is truncated or unreadable: {e}")))?;
+        for (v, b) in block.iter_mut().zip(bytes.chunks_exact(8)) {
+            *v = f64::from_le_bytes(b.try_into().unwrap_or([0; 8]));
+        }
+    }
+    Ok(())
+}
+
+/// Merges the shard folders `dirs` into the outputs of the whole run in
+/// `out` (written like `lbmpc run`'s: staged, then put in place whole).
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Experiment, Ensemble, Outputs)> {
+    let shards = collect(dirs)?;
+    let (first_dir, first) = &shards[0];
+    let config: crate::config::Config = serde_json::from_value(first.config.clone())
+        .map_err(|e| bad(first_dir, format!("the manifest's config does not load: {e}")))?;
+    let exp = Experiment::from_config(config, &first.file)?;
+    let (n, steps, total) = (exp.n(), exp.run.steps, exp.run.episodes);
+    let mut agg = Aggregator::new(n, steps, total, 0, total);
+    let q = n + 2;
+    let len = (steps + 1) * q;
+    let mut chunk = vec![0.0; len];
+    let mut episodes = Vec::with_capacity(total);
+    let mut stats = ControllerStats::default();
+    let (mut wall_s, mut threads) = (0.0, 0);
+    for (dir, m) in &shards {
+        let range = shard_episodes(total, Shard { index: m.index, count: m.count })?;
+        if m.first_episode != range.start || m.episodes != range.len() || m.per_episode.len() != range.len() {
+            return Err(bad(dir, "its episode range does not match its shard number"));
+        }
+        let path = dir.join("sums.f64");
+        let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
+        let chunks = range.len().div_ceil(agg.chunk_size);
+        for _ in 0..chunks {
+            read_exact_f64s(&mut r, &mut chunk, &path)?;
+            add_chunk(&mut agg.total, &chunk);
+        }
+        let path = dir.join("counts.u64");
+        let bytes = std::fs::read(&path).map_err(io(&path, "cannot read"))?;
+        if bytes.len() != 16 * (steps + 1) {
+            return Err(bad(&path, format!("has {} bytes, expected {}", bytes.len(), 16 * (steps + 1))));
+        }
+        let mut words = bytes.chunks_exact(8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
+        for slot in agg.running.iter_mut().chain(agg.in_mpc.iter_mut()) {
+            *slot += words.next().unwrap_or(0);
+        }
+        let path = dir.join("quantiles.f64");
+        let mut local = vec![0.0; agg.times.len() * q * range.len()];
+        let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
+        read_exact_f64s(&mut r, &mut local, &path)?;
+        for (row, values) in local.chunks_exact(range.len().max(1)).enumerate() {
+            let at = row * total + range.start;
+            agg.qvals[at..at + values.len()].copy_from_slice(values);
+        }
+        episodes.extend_from_slice(&m.per_episode);
+        add_stats(&mut stats, &m.controller.into());
+        wall_s += m.wall_s;
+        threads = threads.max(m.threads);
+    }
+    agg.folded = total;
+    let ens = Ensemble { series: agg.series(), episodes, stats, steps, wall_s, threads };
+    let outputs = write_outputs(&exp, &ens, out)?;
+    Ok((exp, ens, outputs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_cover_the_episodes_in_whole_chunks() {
+        for (episodes, k) in [(20, 3), (20, 20), (10_000, 100), (1025, 7), (5000, 1000)] {
+            let mut next = 0;
+            for i in 0..k {
+                let r = shard_episodes(episodes, Shard { index: i, count: k }).unwrap();
+                assert_eq!(r.start, next);
+                assert!(r.start % chunk_size(episodes) == 0);
+                next = r.end;
+            }
+            assert_eq!(next, episodes);
+        }
+        assert!(shard_episodes(20, Shard { index: 0, count: 21 }).unwrap_err().to_string().contains("K ≤"));
+    }
+}
