@@ -1,0 +1,166 @@
+//! `lbmpc run --shard i/K` + `lbmpc merge` against unsharded runs (byte for
+//! byte), merge refusals, divergence as a result, and `--out` refused
+//! before the first step.
+
+mod common;
+
+use common::{lbmpc, paper_config, stderr, stdout};
+use std::path::{Path, PathBuf};
+
+fn scratch_in(name: &str) -> PathBuf {
+    common::scratch("lbmpc-sim-shard", name)
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = lbmpc(args);
+    assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+    stdout(&out)
+}
+
+fn fails(args: &[&str]) -> String {
+    let out = lbmpc(args);
+    assert_eq!(out.status.code(), Some(2), "{args:?} did not exit 2: {}", stdout(&out));
+    let err = stderr(&out);
+    assert!(err.starts_with("error: ") && err.lines().count() == 1, "{args:?}: {err}");
+    err
+}
+
+/// `summary.json` without its `timing` object (the only part that may differ).
+fn without_timing(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap();
+    let start = text.find("  \"timing\": {").expect("a timing object");
+    let end = start + text[start..].find("  },\n").expect("its end") + 5;
+    format!("{}{}", &text[..start], &text[end..])
+}
+
+/// Asserts that two run folders hold the same outputs, byte for byte.
+fn assert_same_outputs(a: &Path, b: &Path) {
+    for f in ["ensemble.csv", "figure.svg", "states.svg", "estimation_error.svg"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
+    }
+    assert_eq!(without_timing(&a.join("summary.json")), without_timing(&b.join("summary.json")));
+}
+
+fn run_and_merge(dir: &Path, extra: &[&str], shards: usize) {
+    let config = paper_config();
+    let whole = dir.join("whole");
+    let mut args = vec!["run", &config, "--quiet", "--threads", "2", "--out", whole.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    ok(&args);
+    let mut shard_dirs = Vec::new();
+    for i in (0..shards).rev() {
+        let d = dir.join(format!("s{i}"));
+        let spec = format!("{i}/{shards}");
+        let mut args =
+            vec!["run", &config, "--quiet", "--threads", "1", "--shard", &spec, "--out", d.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        ok(&args);
+        assert!(d.join("shard.json").is_file() && !d.join("ensemble.csv").exists());
+        shard_dirs.push(d.display().to_string());
+    }
+    let merged = dir.join("merged");
+    let mut args = vec!["merge", "--quiet", "--out", merged.to_str().unwrap()];
+    args.extend(shard_dirs.iter().map(String::as_str));
+    ok(&args);
+    assert_same_outputs(&whole, &merged);
+}
+
+#[test]
+fn merged_shards_equal_the_unsharded_run_byte_for_byte() {
+    let dir = scratch_in("merge");
+    run_and_merge(&dir, &["--episodes", "7", "--steps", "60"], 3);
+}
+
+#[test]
+fn merged_shards_equal_the_unsharded_run_with_multi_episode_chunks() {
+    // 1100 > 1024 episodes: chunks of 2 episodes, summed chunk by chunk.
+    let dir = scratch_in("chunks");
+    run_and_merge(&dir, &["--episodes", "1100", "--steps", "4"], 4);
+}
+
+#[test]
+fn merge_refuses_missing_mixed_and_repeated_shards() {
+    let dir = scratch_in("refuse");
+    let config = paper_config();
+    let shard = |i: usize, seed: &str| {
+        let d = dir.join(format!("s{i}-{seed}"));
+        let spec = format!("{i}/3");
+        ok(&[
+            "run",
+            &config,
+            "--quiet",
+            "--episodes",
+            "6",
+            "--steps",
+            "20",
+            "--seed",
+            seed,
+            "--shard",
+            &spec,
+            "--out",
+            d.to_str().unwrap(),
+        ]);
+        d.display().to_string()
+    };
+    let (a, b, c) = (shard(0, "1"), shard(2, "1"), shard(1, "2"));
+    let out = dir.join("m").display().to_string();
+    let err = fails(&["merge", "--out", &out, &a, &b]);
+    assert!(err.contains("missing shard 1/3"), "{err}");
+    let err = fails(&["merge", "--out", &out, &a, &b, &c]);
+    assert!(err.contains("different config"), "{err}");
+    let err = fails(&["merge", "--out", &out, &a, &a]);
+    assert!(err.contains("is shard 0/3 again"), "{err}");
+    assert!(!Path::new(&out).exists());
+    let err = fails(&["run", &config, "--episodes", "6", "--shard", "0/7"]);
+    assert!(err.contains("--shard") && err.contains("K ≤ min(episodes, 1024)"), "{err}");
+}
+
+#[test]
+fn a_diverging_closed_loop_is_counted_and_the_other_episodes_complete() {
+    let dir = scratch_in("diverge");
+    // An open-loop unstable plant with heavy noise and a low threshold:
+    // some episodes leave |x| ≤ 50 before the controller has learned.
+    let config = dir.join("unstable.toml");
+    std::fs::write(
+        &config,
+        "[system]\na = [[1.3]]\nb = [[0.05]]\n[controller]\nu_max = 1.0\nc = 0.5\n\
+         [noise]\nkind = \"gaussian\"\nstd = 2.0\n[run]\nsteps = 300\nepisodes = 12\ndivergence_threshold = 50.0\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let text = ok(&["run", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(text.contains("episodes diverged") && text.contains("diverged at step"), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let count = summary["divergence"]["episodes"].as_u64().unwrap();
+    assert!(count > 0, "{summary}");
+    let steps: Vec<u64> =
+        summary["episodes"].as_array().unwrap().iter().filter_map(|e| e["diverged_at"].as_u64()).collect();
+    assert_eq!(steps.len() as u64, count);
+    assert!(steps.iter().all(|&t| (1..=300).contains(&t)));
+    let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
+    assert!(!csv.contains("NaN") && !csv.contains("inf"));
+    let running: Vec<u64> = csv.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(running[0], 12);
+    assert_eq!(*running.last().unwrap(), 12 - count);
+    assert!(running.windows(2).all(|w| w[0] >= w[1]));
+}
+
+#[test]
+fn an_unusable_out_or_oversized_flag_is_refused_before_the_first_step() {
+    let dir = scratch_in("out");
+    let config = paper_config();
+    let file = dir.join("file");
+    std::fs::write(&file, "").unwrap();
+    let err = fails(&["run", &config, "--out", file.to_str().unwrap()]);
+    assert!(err.contains("--out") && err.contains("not a folder"), "{err}");
+    let long = dir.join("n".repeat(240));
+    let err = fails(&["run", &config, "--out", long.to_str().unwrap()]);
+    assert!(err.contains("at most 200"), "{err}");
+    let out = lbmpc(&["run", &config, "--threads", "1000000"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--threads"), "{}", stderr(&out));
+    let err = fails(&["run", &config, "--steps", "2000000000"]);
+    assert!(err.contains("--steps") && err.contains("1..=1000000000"), "{err}");
+}
