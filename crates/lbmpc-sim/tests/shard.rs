@@ -119,13 +119,12 @@ fn merge_refuses_missing_mixed_and_repeated_shards() {
 #[test]
 fn a_diverging_closed_loop_is_counted_and_the_other_episodes_complete() {
     let dir = scratch_in("diverge");
-    // An open-loop unstable plant with heavy noise and a low threshold:
-    // some episodes leave |x| ≤ 50 before the controller has learned.
-    let config = dir.join("unstable.toml");
+    // An integrator under unit noise with a threshold inside its normal
+    // range: some episodes cross |x| = 5.2 within 300 steps, others do not.
+    let config = dir.join("integrator.toml");
     std::fs::write(
         &config,
-        "[system]\na = [[1.3]]\nb = [[0.05]]\n[controller]\nu_max = 1.0\nc = 0.5\n\
-         [noise]\nkind = \"gaussian\"\nstd = 2.0\n[run]\nsteps = 300\nepisodes = 12\ndivergence_threshold = 50.0\n",
+        "[system]\na = [[1.0]]\nb = [[1.0]]\n[run]\nsteps = 300\nepisodes = 12\ndivergence_threshold = 5.2\n",
     )
     .unwrap();
     let out = dir.join("out");
@@ -134,7 +133,8 @@ fn a_diverging_closed_loop_is_counted_and_the_other_episodes_complete() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let count = summary["divergence"]["episodes"].as_u64().unwrap();
-    assert!(count > 0, "{summary}");
+    assert!(count > 0 && count < 12, "{summary}");
+    assert!(summary["ensemble"]["final_state_norm"].as_f64().unwrap() <= 5.2);
     let steps: Vec<u64> =
         summary["episodes"].as_array().unwrap().iter().filter_map(|e| e["diverged_at"].as_u64()).collect();
     assert_eq!(steps.len() as u64, count);
@@ -163,4 +163,28 @@ fn an_unusable_out_or_oversized_flag_is_refused_before_the_first_step() {
     assert!(stderr(&out).contains("--threads"), "{}", stderr(&out));
     let err = fails(&["run", &config, "--steps", "2000000000"]);
     assert!(err.contains("--steps") && err.contains("1..=1000000000"), "{err}");
+}
+
+#[test]
+fn a_sweep_counts_diverged_episodes_in_its_table_and_completes_every_combination() {
+    let dir = scratch_in("sweep-diverge");
+    let config = dir.join("sweep.toml");
+    std::fs::write(
+        &config,
+        "[system]\na = [[1.0]]\nb = [[1.0]]\n[run]\nsteps = 200\nepisodes = 6\n\
+         [sweep]\n\"run.divergence_threshold\" = [1e12, 5.2, 0.5]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    ok(&["sweep", config.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().ends_with(",corollary,diverged"));
+    let diverged: Vec<u64> = lines.map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    // None, some, and (threshold 0.5 under unit noise) all episodes diverge;
+    // every combination completes, and one without episodes left has empty
+    // metric fields, never NaN.
+    assert_eq!(diverged.len(), 3);
+    assert!(diverged[0] == 0 && diverged[1] > 0 && diverged[1] < 6 && diverged[2] == 6, "{csv}");
+    assert!(!csv.contains("NaN"), "{csv}");
 }

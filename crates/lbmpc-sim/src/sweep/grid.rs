@@ -14,8 +14,10 @@ use crate::load::{config_from_table, parse_table};
 use crate::{Overrides, config::Config};
 
 /// The largest grid accepted (every combination is validated before the
-/// first run, so a typo like `[1, 2, …, 100]` × 6 keys should fail fast).
-pub const MAX_COMBINATIONS: usize = 1_000_000;
+/// first run, so a typo like `[1, 2, …, 100]` × 6 keys should fail fast;
+/// 10⁴ combinations validate in seconds, and a larger study is several
+/// sweeps).
+pub const MAX_COMBINATIONS: usize = 10_000;
 
 /// One swept parameter: a key path of the config and the values it takes.
 #[derive(Debug, Clone, PartialEq)]
@@ -260,7 +262,7 @@ mod tests {
         assert!(err("sweep = 3").contains("sweep = 3: must be a table"));
         assert!(err("[sweep]\n\"controller..c\" = [1]").contains("is not a key path"));
         assert!(err("[sweep]\n\"sweep.x\" = [1]").contains("cannot sweep the [sweep] table"));
-        let big: String = (0..7).map(|k| format!("\"p.k{k}\" = [1,2,3,4,5,6,7,8,9,10]\n")).collect();
-        assert!(err(&format!("[sweep]\n{big}")).contains("more than 1000000 combinations"));
+        let big: String = (0..5).map(|k| format!("\"p.k{k}\" = [1,2,3,4,5,6,7,8,9,10]\n")).collect();
+        assert!(err(&format!("[sweep]\n{big}")).contains("more than 10000 combinations"));
     }
 }

@@ -121,16 +121,27 @@ impl FromStr for Metric {
     }
 }
 
-/// Mean and 5 / 50 / 95 % quantiles of one metric across the episodes.
+/// JSON `null` (how serde_json writes NaN: no episode left after
+/// divergence) reads back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Mean and 5 / 50 / 95 % quantiles of one metric across the episodes
+/// (NaN when every episode diverged).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
     /// The ensemble mean (as in `summary.json` → `ensemble`).
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean: f64,
     /// 5 % quantile.
+    #[serde(deserialize_with = "nan_if_null")]
     pub q05: f64,
     /// Median.
+    #[serde(deserialize_with = "nan_if_null")]
     pub q50: f64,
     /// 95 % quantile.
+    #[serde(deserialize_with = "nan_if_null")]
     pub q95: f64,
 }
 
@@ -139,9 +150,11 @@ pub struct Stats {
 pub struct Metrics(pub BTreeMap<Metric, Stats>);
 
 impl Metrics {
-    /// The statistics of `episodes` (means exactly as in `summary.json`).
+    /// The statistics of the episodes of `episodes` that did not diverge
+    /// (means exactly as in `summary.json`).
     pub fn of(episodes: &[EpisodeSummary]) -> Self {
         let means = EnsembleMeans::of(episodes);
+        let episodes: Vec<&EpisodeSummary> = episodes.iter().filter(|e| e.diverged_at.is_none()).collect();
         Self(
             Metric::ALL
                 .into_iter()

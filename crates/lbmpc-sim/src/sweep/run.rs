@@ -277,7 +277,13 @@ fn run_combination(grid: &SweepGrid, p: &Prepared, dir: &Path, threads: usize, p
     let result = CombinationResult {
         index: p.index,
         parameters,
-        row: table::row(p.index, &values, &metrics, &p.verdicts),
+        row: table::row(
+            p.index,
+            &values,
+            &metrics,
+            &p.verdicts,
+            ens.episodes.iter().filter(|e| e.diverged_at.is_some()).count(),
+        ),
         episodes: p.exp.run.episodes,
         steps: p.exp.run.steps,
         metrics,

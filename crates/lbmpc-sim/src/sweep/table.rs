@@ -12,7 +12,9 @@
 //! - the [`Verdicts`] (`ew_bar`, `condition_iss_lhs`, `condition_iss`,
 //!   `condition_iss_with_ew`, `horizon_n_min`, `horizon_lemma`,
 //!   `corollary_xi`, `corollary_u_max_min`, `corollary_lambda_max_r_max`,
-//!   `corollary_horizon_min`, `corollary_c_mpc_is_2c3`, `corollary`).
+//!   `corollary_horizon_min`, `corollary_c_mpc_is_2c3`, `corollary`);
+//! - `diverged`: the combination's episodes that diverged (their metrics
+//!   are left out of the means and quantiles; see `run.divergence_threshold`).
 //!
 //! Numbers are the shortest text that reads back to the same f64
 //! ([`fmt_number`]); `true`/`false` for verdicts; an empty field for a
@@ -66,18 +68,21 @@ pub fn header(paths: &[&str]) -> String {
         cols.extend([m.name().to_owned(), format!("{}_q05", m.name()), format!("{}_q95", m.name())]);
     }
     cols.extend(VERDICT_COLUMNS.iter().map(|c| (*c).to_owned()));
+    cols.push("diverged".to_owned());
     cols.join(",")
 }
 
 /// The `sweep.csv` row of one combination (without the newline).
-pub fn row(index: usize, values: &[&toml::Value], metrics: &Metrics, v: &Verdicts) -> String {
+pub fn row(index: usize, values: &[&toml::Value], metrics: &Metrics, v: &Verdicts, diverged: usize) -> String {
     let opt = |x: Option<f64>| x.map(fmt_number).unwrap_or_default();
     let opt_int = |x: Option<u64>| x.map(|x| x.to_string()).unwrap_or_default();
     let mut cols: Vec<String> = vec![index.to_string()];
     cols.extend(values.iter().map(|v| csv_field(&value_text(v))));
     for m in Metric::ALL {
         let s = metrics.get(m);
-        cols.extend([fmt_number(s.mean), fmt_number(s.q05), fmt_number(s.q95)]);
+        // Empty when every episode diverged.
+        let num = |x: f64| if x.is_nan() { String::new() } else { fmt_number(x) };
+        cols.extend([num(s.mean), num(s.q05), num(s.q95)]);
     }
     cols.extend([
         opt(v.ew_bar),
@@ -92,8 +97,9 @@ pub fn row(index: usize, values: &[&toml::Value], metrics: &Metrics, v: &Verdict
         opt_int(v.corollary_horizon_min),
         v.corollary_c_mpc_is_2c3.to_string(),
         v.corollary.to_string(),
+        diverged.to_string(),
     ]);
-    debug_assert_eq!(cols.len(), 1 + values.len() + 3 * Metric::ALL.len() + VERDICT_COLUMNS.len());
+    debug_assert_eq!(cols.len(), 1 + values.len() + 3 * Metric::ALL.len() + VERDICT_COLUMNS.len() + 1);
     cols.join(",")
 }
 
@@ -135,7 +141,7 @@ mod tests {
         assert_eq!(csv_field("a,\"b"), "\"a,\"\"b\"");
         let h = header(&["controller.c", "controller.horizon"]);
         assert!(h.starts_with("index,controller.c,controller.horizon,final_state_norm,final_state_norm_q05,"), "{h}");
-        assert!(h.ends_with(",corollary_c_mpc_is_2c3,corollary"), "{h}");
-        assert_eq!(h.split(',').count(), 1 + 2 + 18 + 12);
+        assert!(h.ends_with(",corollary_c_mpc_is_2c3,corollary,diverged"), "{h}");
+        assert_eq!(h.split(',').count(), 1 + 2 + 18 + 12 + 1);
     }
 }
