@@ -54,6 +54,7 @@ mod episode;
 mod error;
 mod evaluate;
 mod experiment;
+pub mod fuzzing;
 pub mod load;
 pub mod outdir;
 mod output;
