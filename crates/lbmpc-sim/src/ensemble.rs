@@ -147,6 +147,33 @@ pub fn run_ensemble(exp: &Experiment, options: &RunOptions) -> Result<Ensemble> 
     ens
 }
 
+/// [`run_ensemble`], streaming every episode's full trace to `.npy` files in
+/// `traces_dir` ([`crate::traces`]) as it is folded in.
+pub fn run_ensemble_with_traces(
+    exp: &Experiment,
+    options: &RunOptions,
+    traces_dir: &std::path::Path,
+) -> Result<Ensemble> {
+    let (pool, threads) = thread_pool(options.threads)?;
+    let mut writer = crate::traces::TraceWriter::create(traces_dir, exp.run.episodes, exp.run.steps, exp.n())?;
+    let progress = Progress::new((exp.run.episodes * exp.run.steps) as u64, options.progress);
+    let report = |k: usize| progress.inc(k);
+    let block = pool.install(|| {
+        run_block(exp, 0, exp.run.episodes, threads, &report, &mut ChunkSink::Fold, &mut |t| writer.append(t))
+    });
+    progress.finish();
+    let block = block?;
+    writer.finish()?;
+    Ok(Ensemble {
+        series: block.agg.series(),
+        episodes: block.episodes,
+        stats: block.stats,
+        steps: exp.run.steps,
+        wall_s: block.wall_s,
+        threads,
+    })
+}
+
 /// The ensemble of `exp` on the current rayon pool (of `threads` workers,
 /// recorded in [`Ensemble::threads`]); `report` receives the steps done.
 /// Sweeps call this from inside their own pool, so the episodes of several

@@ -63,9 +63,10 @@ pub mod resources;
 pub mod shard;
 pub mod sweep;
 pub mod theorem;
+pub mod traces;
 mod values;
 
-pub use ensemble::{Band, Ensemble, RunOptions, Series, quantile_sorted, run_ensemble};
+pub use ensemble::{Band, Ensemble, RunOptions, Series, quantile_sorted, run_ensemble, run_ensemble_with_traces};
 pub use episode::{EpisodeSummary, EpisodeTrace, Stream, episode_rng, run_episode};
 pub use error::{Result, SimError};
 pub use evaluate::{DeadbeatEval, Evaluation, MpcEval, evaluate};

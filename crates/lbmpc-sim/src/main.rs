@@ -60,6 +60,11 @@ enum Command {
         /// shard folders into the outputs of the unsharded run, byte for byte.
         #[arg(long, value_name = "i/K")]
         shard: Option<lbmpc_sim::sweep::Shard>,
+        /// Also write every episode's full trace to DIR/traces/ as .npy files
+        /// (x: E × (T+1) × n, x_norm, est_err, mpc: E × (T+1)), streamed to
+        /// disk as the episodes finish.
+        #[arg(long, conflicts_with = "shard")]
+        traces: bool,
         /// No progress bar (it is shown on a terminal for runs longer than a
         /// second) and no summary lines on stdout except the output paths.
         #[arg(long)]
@@ -221,7 +226,7 @@ fn print_run(exp: &Experiment, ens: &Ensemble) {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run { config, out, episodes, steps, seed, threads, shard, quiet } => {
+        Command::Run { config, out, episodes, steps, seed, threads, shard, traces, quiet } => {
             let mut exp = Experiment::load(&config)?;
             exp.apply(&Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed })?;
             let dir = out.unwrap_or_else(|| match shard {
@@ -234,7 +239,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 Some(s) => lbmpc_sim::shard::shard_episodes(exp.run.episodes, s)?.len(),
                 None => exp.run.episodes,
             };
-            let estimate = lbmpc_sim::resources::estimate(&exp, block, workers, shard.is_some(), false);
+            let estimate = lbmpc_sim::resources::estimate(&exp, block, workers, shard.is_some(), traces);
             lbmpc_sim::resources::check(&estimate, &dir, workers)?;
             // Before the first step: an unusable --out is refused now.
             let staging = Staging::begin(&dir)?;
@@ -255,8 +260,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!("shard outputs in {}/", done.dir.display());
                 return Ok(());
             }
-            let ens = run_ensemble(&exp, &options)?;
-            let names = write_outputs_into(&exp, &ens, staging.path(), &dir)?;
+            let ens = if traces {
+                lbmpc_sim::run_ensemble_with_traces(&exp, &options, &staging.path().join("traces"))?
+            } else {
+                run_ensemble(&exp, &options)?
+            };
+            let mut names = write_outputs_into(&exp, &ens, staging.path(), &dir)?;
+            if traces {
+                names.extend(["x.npy", "x_norm.npy", "est_err.npy", "mpc.npy"].map(|f| format!("traces/{f}")));
+            }
             let dir = staging.commit()?;
             if !quiet {
                 print_run(&exp, &ens);

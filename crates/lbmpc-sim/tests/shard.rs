@@ -188,3 +188,34 @@ fn a_sweep_counts_diverged_episodes_in_its_table_and_completes_every_combination
     assert!(diverged[0] == 0 && diverged[1] > 0 && diverged[1] < 6 && diverged[2] == 6, "{csv}");
     assert!(!csv.contains("NaN"), "{csv}");
 }
+
+#[test]
+fn traces_stream_every_episode_to_npy_files_that_agree_with_the_csv() {
+    let dir = scratch_in("traces");
+    let out = dir.join("out");
+    let config = paper_config();
+    ok(&["run", &config, "--quiet", "--episodes", "3", "--steps", "40", "--traces", "--out", out.to_str().unwrap()]);
+    let read = |name: &str| {
+        let bytes = std::fs::read(out.join("traces").join(name)).unwrap();
+        assert!(bytes.starts_with(b"\x93NUMPY\x01\x00"));
+        let header_len = usize::from(u16::from_le_bytes([bytes[8], bytes[9]]));
+        let header = String::from_utf8(bytes[10..10 + header_len].to_vec()).unwrap();
+        (header, bytes[10 + header_len..].to_vec())
+    };
+    let (h, x_norm) = read("x_norm.npy");
+    assert!(h.contains("'shape': (3, 41)") && h.contains("'<f8'"), "{h}");
+    let (h, x) = read("x.npy");
+    assert!(h.contains("'shape': (3, 41, 2)"), "{h}");
+    assert_eq!((x_norm.len(), x.len()), (3 * 41 * 8, 3 * 41 * 2 * 8));
+    let (h, mpc) = read("mpc.npy");
+    assert!(h.contains("'|b1'") && mpc.len() == 3 * 41 && mpc.iter().all(|&b| b <= 1), "{h}");
+    let f = |b: &[u8], i: usize| f64::from_le_bytes(b[8 * i..8 * i + 8].try_into().unwrap());
+    let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
+    for (t, line) in csv.lines().skip(1).enumerate() {
+        let mean = (0..3).map(|e| f(&x_norm, e * 41 + t)).sum::<f64>() / 3.0;
+        let col: f64 = line.split(',').nth(1).unwrap().parse().unwrap();
+        assert!(mean.to_bits() == col.to_bits(), "t = {t}: {mean} vs {col}");
+        let e0 = (f(&x, 2 * t), f(&x, 2 * t + 1));
+        assert!((e0.0.hypot(e0.1) - f(&x_norm, t)).abs() <= 1e-12 * f(&x_norm, t).max(1.0));
+    }
+}
