@@ -116,7 +116,7 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
     for t in 0..=steps {
         let x_norm = norm2(&x);
         let est_err = err_norm.of(controller.theta_hat(), theta.as_ref());
-        if !(x_norm <= threshold) || !est_err.is_finite() {
+        if x_norm.is_nan() || x_norm > threshold || !est_err.is_finite() {
             diverged_at = Some(t);
             break;
         }
