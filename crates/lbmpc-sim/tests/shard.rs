@@ -219,3 +219,41 @@ fn traces_stream_every_episode_to_npy_files_that_agree_with_the_csv() {
         assert!((e0.0.hypot(e0.1) - f(&x_norm, t)).abs() <= 1e-12 * f(&x_norm, t).max(1.0));
     }
 }
+
+#[test]
+fn two_concurrent_runs_into_one_out_leave_one_complete_consistent_folder() {
+    let dir = scratch_in("concurrent");
+    let out = dir.join("out");
+    let config = paper_config();
+    let spawn = |seed: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_lbmpc"))
+            .args(["run", &config, "--quiet", "--episodes", "4", "--steps", "300", "--seed", seed])
+            .args(["--out", out.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let (mut a, mut b) = (spawn("1"), spawn("2"));
+    assert!(a.wait().unwrap().success() && b.wait().unwrap().success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let seed = summary["experiment"]["seed"].as_u64().unwrap().to_string();
+    let reference = dir.join("reference");
+    ok(&[
+        "run",
+        &config,
+        "--quiet",
+        "--episodes",
+        "4",
+        "--steps",
+        "300",
+        "--seed",
+        &seed,
+        "--out",
+        reference.to_str().unwrap(),
+    ]);
+    assert_same_outputs(&out, &reference);
+    let left: Vec<String> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(left.iter().all(|n| !n.starts_with('.')), "staging folders left: {left:?}");
+}
