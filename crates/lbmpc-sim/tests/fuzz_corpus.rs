@@ -41,3 +41,46 @@ fn evaluate_corpus() {
 fn fast_solver_corpus() {
     replay("fast_solver", lbmpc_sim::fuzzing::fast_solver_bytes);
 }
+
+/// Opt-in random inputs through every target (not coverage-guided; for a
+/// machine without cargo-fuzz): `LBMPC_FUZZ_CASES=20000 cargo test --release
+/// -p lbmpc-sim --test fuzz_corpus -- --ignored`. A failing input is
+/// written to `fuzz/regressions/<target>/random-<seed>-<case>`.
+#[test]
+#[ignore = "opt-in: random inputs, minutes"]
+fn random_inputs_through_every_target() {
+    use rand::{Rng, SeedableRng};
+    let cases: usize = std::env::var("LBMPC_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000);
+    let seed: u64 = std::env::var("LBMPC_FUZZ_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(13);
+    let targets: [(&str, fn(&[u8])); 4] = [
+        ("config_bytes", lbmpc_sim::fuzzing::config_bytes),
+        ("config_structured", lbmpc_sim::fuzzing::config_structured),
+        ("evaluate", lbmpc_sim::fuzzing::evaluate_bytes),
+        ("fast_solver", lbmpc_sim::fuzzing::fast_solver_bytes),
+    ];
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/regressions");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut failures = Vec::new();
+    for case in 0..cases {
+        for (name, body) in targets {
+            let len = rng.random_range(0..256);
+            let mut data: Vec<u8> = (0..len).map(|_| rng.random()).collect();
+            if name == "config_bytes" && rng.random_bool(0.5) {
+                // Mutate a real config instead of pure noise.
+                let mut text = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml")).unwrap();
+                for b in data.iter().take(8) {
+                    let at = usize::from(*b) * text.len() / 256;
+                    text[at] = data[usize::from(*b) % data.len()];
+                }
+                data = text;
+            }
+            if std::panic::catch_unwind(|| body(&data)).is_err() {
+                let dir = root.join(name);
+                std::fs::create_dir_all(&dir).unwrap();
+                std::fs::write(dir.join(format!("random-{seed}-{case}")), &data).unwrap();
+                failures.push(format!("{name} case {case}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{} failures: {failures:?}", failures.len());
+}
