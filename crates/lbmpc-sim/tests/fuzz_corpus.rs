@@ -49,7 +49,7 @@ fn fast_solver_corpus() {
 #[test]
 #[ignore = "opt-in: random inputs, minutes"]
 fn random_inputs_through_every_target() {
-    use rand::{Rng, SeedableRng};
+    use rand::{RngExt, SeedableRng};
     let cases: usize = std::env::var("LBMPC_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000);
     let seed: u64 = std::env::var("LBMPC_FUZZ_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(13);
     let targets: [(&str, fn(&[u8])); 4] = [
@@ -67,7 +67,8 @@ fn random_inputs_through_every_target() {
             let mut data: Vec<u8> = (0..len).map(|_| rng.random()).collect();
             if name == "config_bytes" && rng.random_bool(0.5) {
                 // Mutate a real config instead of pure noise.
-                let mut text = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml")).unwrap();
+                let mut text =
+                    std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml")).unwrap();
                 for b in data.iter().take(8) {
                     let at = usize::from(*b) * text.len() / 256;
                     text[at] = data[usize::from(*b) % data.len()];
