@@ -312,12 +312,10 @@ pub fn fast_solver_bytes(data: &[u8]) {
     }
     if let Ok(exact) = problem.cost_of(&x0, u) {
         let tol = 1e-9 * exact.log_value.abs().max(1.0);
-        assert!(
-            (exact.log_value - info.log_value).abs() <= tol,
-            "reported {} vs exact {}",
-            info.log_value,
-            exact.log_value
-        );
+        // Equal infinities (Y = 0 at x₀ = 0) agree; their difference is NaN.
+        let agree =
+            exact.log_value.total_cmp(&info.log_value).is_eq() || (exact.log_value - info.log_value).abs() <= tol;
+        assert!(agree, "reported {} vs exact {}", info.log_value, exact.log_value);
     }
     let mut reference = Solver::new(SolverKind::Clarabel);
     if let Ok(r) = reference.solve(&problem, &x0) {

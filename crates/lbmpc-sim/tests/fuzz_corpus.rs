@@ -22,6 +22,32 @@ fn replay(target: &str, body: fn(&[u8])) {
     assert!(count > 0, "{target}: no corpus under {}", root.display());
 }
 
+/// The open findings (`fuzz/findings/<target>/`, see docs/fuzzing.md): inputs
+/// that still break an invariant in a crate this harness does not own.
+/// Prints each one that still fails; passes only once all are fixed (then
+/// move them to `fuzz/regressions/`).
+#[test]
+#[ignore = "open findings: fail until fixed"]
+fn open_findings_still_fail() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/findings");
+    let targets: [(&str, fn(&[u8])); 2] =
+        [("evaluate", lbmpc_sim::fuzzing::evaluate_bytes), ("fast_solver", lbmpc_sim::fuzzing::fast_solver_bytes)];
+    let mut failing = Vec::new();
+    for (name, body) in targets {
+        let Ok(entries) = std::fs::read_dir(root.join(name)) else { continue };
+        for file in entries.map(|e| e.unwrap().path()) {
+            let data = std::fs::read(&file).unwrap();
+            if std::panic::catch_unwind(|| body(&data)).is_err() {
+                println!("STILL FAILS {}", file.display());
+                failing.push(file);
+            } else {
+                println!("PASSES {}", file.display());
+            }
+        }
+    }
+    assert!(failing.is_empty(), "{} open findings", failing.len());
+}
+
 #[test]
 fn config_bytes_corpus() {
     replay("config_bytes", lbmpc_sim::fuzzing::config_bytes);
@@ -45,7 +71,7 @@ fn fast_solver_corpus() {
 /// Opt-in random inputs through every target (not coverage-guided; for a
 /// machine without cargo-fuzz): `LBMPC_FUZZ_CASES=20000 cargo test --release
 /// -p lbmpc-sim --test fuzz_corpus -- --ignored`. A failing input is
-/// written to `fuzz/regressions/<target>/random-<seed>-<case>`.
+/// written to `fuzz/findings/<target>/random-<seed>-<case>`.
 #[test]
 #[ignore = "opt-in: random inputs, minutes"]
 fn random_inputs_through_every_target() {
@@ -58,7 +84,7 @@ fn random_inputs_through_every_target() {
         ("evaluate", lbmpc_sim::fuzzing::evaluate_bytes),
         ("fast_solver", lbmpc_sim::fuzzing::fast_solver_bytes),
     ];
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/regressions");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/findings");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut failures = Vec::new();
     for case in 0..cases {
