@@ -5,6 +5,9 @@
 
 use std::path::Path;
 
+/// A fuzz target: its name and its body.
+type Target = (&'static str, fn(&[u8]));
+
 fn replay(target: &str, body: fn(&[u8])) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz");
     let mut count = 0;
@@ -30,7 +33,7 @@ fn replay(target: &str, body: fn(&[u8])) {
 #[ignore = "open findings: fail until fixed"]
 fn open_findings_still_fail() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/findings");
-    let targets: [(&str, fn(&[u8])); 2] =
+    let targets: [Target; 2] =
         [("evaluate", lbmpc_sim::fuzzing::evaluate_bytes), ("fast_solver", lbmpc_sim::fuzzing::fast_solver_bytes)];
     let mut failing = Vec::new();
     for (name, body) in targets {
@@ -78,7 +81,7 @@ fn random_inputs_through_every_target() {
     use rand::{RngExt, SeedableRng};
     let cases: usize = std::env::var("LBMPC_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000);
     let seed: u64 = std::env::var("LBMPC_FUZZ_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(13);
-    let targets: [(&str, fn(&[u8])); 4] = [
+    let targets: [Target; 4] = [
         ("config_bytes", lbmpc_sim::fuzzing::config_bytes),
         ("config_structured", lbmpc_sim::fuzzing::config_structured),
         ("evaluate", lbmpc_sim::fuzzing::evaluate_bytes),
