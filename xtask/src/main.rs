@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
 mod sweeps;
+mod test;
 mod theorem;
 
 const HELP: &str = "\
@@ -26,6 +27,11 @@ Tasks:
                         (`lbmpc sweep CONFIG --out runs/<name>`) and copy its
                         sweep.csv and figures to docs/figures/sweeps/<name>/;
                         without CONFIG, every configs/sweeps/*.toml
+  test [PYTEST_ARGS…]   every Rust test (`cargo test --workspace`), then the
+                        Python package: a venv in target/python-venv, `pip
+                        install crates/lbmpc-py[test]` (maturin builds the
+                        extension), pytest; ends with `tests: N passed, N
+                        failed`
 ";
 
 fn main() -> ExitCode {
@@ -37,6 +43,7 @@ fn main() -> ExitCode {
         }
         Some("ensemble") => ensemble(&args[1..]),
         Some("sweeps") => sweeps::sweeps(&args[1..], &root(), &cargo, &run),
+        Some("test") => test::test(&args[1..], &root(), &cargo),
         Some("theorem") => configs(&args[1..]).and_then(|c| theorem::theorem(&c, &root(), &cargo)),
         Some(other) => Err(format!("unknown task {other:?}\n\n{HELP}")),
     };

@@ -1,0 +1,240 @@
+//! Algorithm 1 step by step: `u = ctrl.input(x)`, then
+//! `ctrl.observe(x_next)` (crate `lbmpc-switch`).
+
+use faer::Mat;
+use lbmpc_mpc::CostValue;
+use lbmpc_rls::RlsSettings;
+use lbmpc_sim::{Stream, episode_rng};
+use lbmpc_switch::{ControllerConfig, SwitchSettings};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rand_chacha::ChaCha8Rng;
+
+use crate::convert::{mat_out, read_mat, read_vec_into, vec_out};
+use crate::errors::{crate_error, value_error};
+use crate::runs::{ConfigSource, load};
+
+/// The learning-based MPC/deadbeat switching controller (Algorithm 1),
+/// with its own excitation stream.
+#[pyclass(module = "lbmpc._lbmpc")]
+#[derive(Debug)]
+pub struct Controller {
+    inner: lbmpc_switch::Controller,
+    rng: ChaCha8Rng,
+    seed: u64,
+    episode: usize,
+    x: Vec<f64>,
+    u: Vec<f64>,
+}
+
+impl Controller {
+    fn build(config: ControllerConfig, seed: u64, episode: usize) -> PyResult<Self> {
+        let m = config.m();
+        let inner = lbmpc_switch::Controller::new(config).map_err(crate_error)?;
+        let n = inner.n();
+        Ok(Self {
+            inner,
+            rng: episode_rng(seed, episode, Stream::Excitation),
+            seed,
+            episode,
+            x: Vec::with_capacity(n),
+            u: vec![0.0; m],
+        })
+    }
+}
+
+#[pymethods]
+impl Controller {
+    /// Keyword construction; see the Python class `lbmpc.Controller`.
+    #[new]
+    #[pyo3(signature = (
+        a0, b0, *, kappa = 1, u_max = 6.0, c = 3.0, q = 1.0, r = None, horizon = 5,
+        c_mpc = 200.0, c_db = 100.0, c3 = 50.0, psi = 0.1, refactor_every = 256,
+        solver = "fast", seed = 0, episode = 0
+    ))]
+    fn new(
+        a0: &Bound<'_, PyAny>,
+        b0: &Bound<'_, PyAny>,
+        kappa: usize,
+        u_max: f64,
+        c: f64,
+        q: f64,
+        r: Option<&Bound<'_, PyAny>>,
+        horizon: usize,
+        c_mpc: f64,
+        c_db: f64,
+        c3: f64,
+        psi: f64,
+        refactor_every: usize,
+        solver: &str,
+        seed: u64,
+        episode: usize,
+    ) -> PyResult<Self> {
+        let a0 = read_mat(a0, "a0", None, None)?;
+        let n = a0.nrows();
+        if a0.ncols() != n {
+            return Err(value_error(format!("a0: expected a square array, got shape ({n}, {})", a0.ncols())));
+        }
+        let b0 = read_mat(b0, "b0", Some(n), None)?;
+        if kappa == 0 {
+            return Err(value_error("kappa = 0: the decision period κ must be ≥ 1"));
+        }
+        let p = kappa * b0.ncols();
+        let r = match r {
+            Some(r) => crate::blocks::weight(r, p)?,
+            None => Mat::from_fn(p, p, |i, j| if i == j { 0.1 } else { 0.0 }),
+        };
+        let config = ControllerConfig {
+            kappa,
+            switch: SwitchSettings { u_max, c, c_mpc, c_db, c3 },
+            q,
+            r,
+            horizon,
+            solver: solver.parse().map_err(|e: String| value_error(format!("solver: {e}")))?,
+            rls: RlsSettings { psi, refactor_every },
+            a0,
+            b0,
+        };
+        Self::build(config, seed, episode)
+    }
+
+    /// The controller of a config (TOML path or dict), with the excitation
+    /// stream of episode `episode` of the config's `run.seed` (or `seed`):
+    /// the stream lbmpc-sim's runner uses for that episode.
+    #[staticmethod]
+    #[pyo3(signature = (config, episode = 0, seed = None))]
+    fn from_config(config: &Bound<'_, PyAny>, episode: usize, seed: Option<u64>) -> PyResult<Self> {
+        let exp = load(&ConfigSource::of(config)?)?;
+        Self::build(exp.controller.clone(), seed.unwrap_or(exp.run.seed), episode)
+    }
+
+    /// u_t (length m) at the measured x_t; ‖u_t‖∞ ≤ u_max always.
+    fn input<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.inner.n();
+        read_vec_into(x, "x", &mut self.x, Some(n))?;
+        self.inner.input(&self.x, &mut self.rng, &mut self.u).map_err(crate_error)?;
+        Ok(vec_out(py, &self.u))
+    }
+
+    /// Reports x_{t+1} after `input` (the RLS update).
+    fn observe(&mut self, x_next: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.inner.n();
+        read_vec_into(x_next, "x_next", &mut self.x, Some(n))?;
+        self.inner.observe(&self.x).map_err(crate_error)
+    }
+
+    /// Back to t = 0, θ̂_0, s = DB, zero counters, and the start of the
+    /// excitation stream (of a new `seed` / `episode` if given).
+    #[pyo3(signature = (seed = None, episode = None))]
+    fn reset(&mut self, seed: Option<u64>, episode: Option<usize>) {
+        self.seed = seed.unwrap_or(self.seed);
+        self.episode = episode.unwrap_or(self.episode);
+        self.rng = episode_rng(self.seed, self.episode, Stream::Excitation);
+        self.inner.reset();
+    }
+
+    /// `"deadbeat"` or `"mpc"`.
+    #[getter]
+    fn mode(&self) -> &'static str {
+        self.inner.mode().as_str()
+    }
+
+    /// θ̂_t = [Â B̂] (n×(n+m)).
+    #[getter]
+    fn theta<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        mat_out(py, self.inner.theta_hat())
+    }
+
+    /// Â_t.
+    #[getter]
+    fn a_hat<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        mat_out(py, self.inner.rls().a_hat())
+    }
+
+    /// B̂_t.
+    #[getter]
+    fn b_hat<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        mat_out(py, self.inner.rls().b_hat())
+    }
+
+    /// The lifted input ū_τ of the last decision (κm).
+    #[getter]
+    fn lifted_input<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.lifted_input())
+    }
+
+    /// The time t of the next input.
+    #[getter]
+    fn time(&self) -> usize {
+        self.inner.time()
+    }
+
+    /// n.
+    #[getter]
+    fn n(&self) -> usize {
+        self.inner.n()
+    }
+
+    /// m.
+    #[getter]
+    fn m(&self) -> usize {
+        self.inner.m()
+    }
+
+    /// κ.
+    #[getter]
+    fn kappa(&self) -> usize {
+        self.inner.kappa()
+    }
+
+    /// The last decision as a dict, or None before the first.
+    #[getter]
+    fn last_decision<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(d) = self.inner.last_decision() else { return Ok(None) };
+        let dict = PyDict::new(py);
+        dict.set_item("tau", d.tau)?;
+        dict.set_item("mode", d.mode.as_str())?;
+        dict.set_item("y_db", d.y_db.value())?;
+        dict.set_item("log_y_db", d.y_db.log_value)?;
+        dict.set_item("y_mpc", d.y_mpc.map(CostValue::value))?;
+        dict.set_item("log_y_mpc", d.y_mpc.map(|c| c.log_value))?;
+        dict.set_item("status", d.solve.map(|s| s.status.as_str()))?;
+        dict.set_item("iterations", d.solve.map(|s| s.iterations))?;
+        dict.set_item("fallback", d.fallback)?;
+        dict.set_item("shortcut", d.shortcut)?;
+        Ok(Some(dict))
+    }
+
+    /// The counters (steps, decisions, mpc_decisions, switches, solves,
+    /// solver_iterations, solver_failures, shortcut_skips).
+    #[getter]
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.stats();
+        let dict = PyDict::new(py);
+        for (k, v) in [
+            ("steps", s.steps),
+            ("decisions", s.decisions),
+            ("mpc_decisions", s.mpc_decisions),
+            ("switches", s.switches),
+            ("solves", s.solves),
+            ("solver_iterations", s.solver_iterations),
+            ("solver_failures", s.solver_failures),
+            ("shortcut_skips", s.shortcut_skips),
+        ] {
+            dict.set_item(k, v)?;
+        }
+        Ok(dict)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Controller(n={}, m={}, kappa={}, t={}, mode={:?})",
+            self.inner.n(),
+            self.inner.m(),
+            self.inner.kappa(),
+            self.inner.time(),
+            self.inner.mode().as_str()
+        )
+    }
+}

@@ -1,0 +1,58 @@
+//! Python exceptions for the crates' errors. Every message is the crate's
+//! own one-line message, which names the quantity (or the TOML key path)
+//! and the expected shape or range.
+
+use lbmpc_sim::SimError;
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    lbmpc,
+    ConfigError,
+    PyValueError,
+    "A configuration value is missing, malformed or out of range. `.key` is the \
+     key path (`controller.c`, `run.x0`, …), `.file` the config file or `<dict>`."
+);
+
+/// A `ValueError` naming an argument.
+pub fn value_error(message: impl Into<String>) -> PyErr {
+    PyValueError::new_err(message.into())
+}
+
+/// A [`ConfigError`] with `.key` and `.file` set.
+pub fn config_error(py: Python<'_>, message: String, key: Option<&str>, file: &str) -> PyErr {
+    let err = ConfigError::new_err(message);
+    let value = err.value(py);
+    // Setting attributes on a fresh exception instance cannot fail in practice;
+    // if it did, the exception would still carry the message.
+    let _ = value.setattr("key", key);
+    let _ = value.setattr("file", file);
+    err
+}
+
+/// Maps a simulator error: configuration errors become [`ConfigError`],
+/// I/O errors `OSError` (`FileNotFoundError` for a missing file), bad
+/// options `ValueError` naming the Python argument, run failures
+/// `RuntimeError`.
+pub fn sim_error(e: SimError) -> PyErr {
+    Python::attach(|py| match &e {
+        SimError::Config { file, key, .. } => config_error(py, e.to_string(), Some(key), &file.display().to_string()),
+        SimError::SweepCombination { file, .. } => {
+            config_error(py, e.to_string(), Some("sweep"), &file.display().to_string())
+        }
+        SimError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        SimError::Io { .. } | SimError::Render { .. } | SimError::SweepDir { .. } => PyOSError::new_err(e.to_string()),
+        SimError::Usage { option, reason } => {
+            value_error(format!("{}: {reason}", option.trim_start_matches('-').replace('-', "_")))
+        }
+        SimError::Run { .. } => PyRuntimeError::new_err(e.to_string()),
+    })
+}
+
+/// Maps an error of an algorithm crate (bad input: shapes, non-finite
+/// numbers, out-of-range settings) to `ValueError` with the crate's message.
+pub fn crate_error(e: impl std::fmt::Display) -> PyErr {
+    value_error(e.to_string())
+}

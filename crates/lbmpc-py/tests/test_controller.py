@@ -1,0 +1,140 @@
+"""Algorithm 1 step by step from Python, against the Rust runner."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import lbmpc
+
+
+def short_paper(steps: int = 400, episodes: int = 1) -> dict:
+    config = lbmpc.paper_config()
+    config["run"].update(steps=steps, episodes=episodes, seed=7)
+    return config
+
+
+def hand_loop(config: dict, episode: int) -> dict:
+    """One episode written by hand with input/observe around lbmpc.Plant."""
+    plant = lbmpc.Plant.from_config(config, episode=episode)
+    ctrl = lbmpc.Controller.from_config(config, episode=episode)
+    theta_star = plant.theta
+    steps = config["run"]["steps"]
+    xs, est, mpc, max_abs_u = [], [], [], 0.0
+    x = plant.state
+    for _ in range(steps):
+        xs.append(x)
+        est.append(np.linalg.norm(ctrl.theta - theta_star, 2))
+        u = ctrl.input(x)
+        mpc.append(ctrl.mode == "mpc")
+        max_abs_u = max(max_abs_u, float(np.abs(u).max()))
+        x = plant.step(u)
+        ctrl.observe(x)
+    xs.append(x)
+    est.append(np.linalg.norm(ctrl.theta - theta_star, 2))
+    mpc.append(ctrl.mode == "mpc")
+    return {"x": np.array(xs), "est": np.array(est), "mpc": np.array(mpc, dtype=float),
+            "max_abs_u": max_abs_u, "ctrl": ctrl}
+
+
+def test_a_hand_written_loop_reproduces_the_rust_episode_step_by_step() -> None:
+    config = short_paper(steps=400)
+    result = lbmpc.run(config, threads=1)
+    loop = hand_loop(config, episode=0)
+    s = result.series
+    # One episode: the ensemble mean of x_t is x_t itself, bit for bit.
+    np.testing.assert_array_equal(s["x1_mean"], loop["x"][:, 0])
+    np.testing.assert_array_equal(s["x2_mean"], loop["x"][:, 1])
+    np.testing.assert_array_equal(s["mpc_fraction"], loop["mpc"])
+    # ‖θ̂ − θ*‖₂ by numpy's SVD vs the runner's closed form: round-off only.
+    np.testing.assert_allclose(s["est_err_mean"], loop["est"], rtol=1e-12, atol=1e-15)
+    ep = result.episodes[0]
+    assert ep["max_abs_input"] == loop["max_abs_u"]
+    assert ep["switches"] == loop["ctrl"].stats["switches"]
+    assert ep["mpc_fraction"] == loop["mpc"][:-1].mean()
+    assert result.summary["controller"] == loop["ctrl"].stats
+
+
+def test_any_episode_of_an_ensemble_is_reproduced() -> None:
+    config = short_paper(steps=300, episodes=3)
+    result = lbmpc.run(config, threads=2)
+    loop = hand_loop(config, episode=2)
+    ep = result.episodes[2]
+    assert ep["final_state_norm"] == pytest.approx(np.linalg.norm(loop["x"][-1]), rel=1e-15)
+    assert ep["max_abs_input"] == loop["max_abs_u"]
+    assert ep["mpc_fraction"] == loop["mpc"][:-1].mean()
+    assert ep["final_estimation_error"] == pytest.approx(loop["est"][-1], rel=1e-12)
+
+
+def test_keyword_construction_equals_the_config_controller() -> None:
+    config = short_paper(steps=200)
+    by_config = lbmpc.Controller.from_config(config, episode=0)
+    by_keywords = lbmpc.Controller(np.eye(2), np.zeros((2, 2)), kappa=1, u_max=6.0, c=3.0, q=1.0, r=0.1,
+                                   horizon=5, c_mpc=200.0, c_db=100.0, c3=50.0, psi=0.1, seed=7)
+    plant = lbmpc.Plant.from_config(config)
+    x = plant.state
+    for _ in range(200):
+        u1, u2 = by_config.input(x), by_keywords.input(x)
+        np.testing.assert_array_equal(u1, u2)
+        x = plant.step(u1)
+        by_config.observe(x)
+        by_keywords.observe(x)
+    np.testing.assert_array_equal(by_config.theta, by_keywords.theta)
+
+
+def test_read_only_state_of_the_controller() -> None:
+    ctrl = lbmpc.Controller(np.eye(2), np.zeros((2, 2)), seed=1)
+    assert ctrl.mode == "deadbeat" and ctrl.last_decision is None and ctrl.time == 0
+    assert (ctrl.n, ctrl.m, ctrl.kappa) == (2, 2, 1)
+    u = ctrl.input(np.array([0.1, 0.1]))
+    assert np.abs(u).max() <= 6.0
+    d = ctrl.last_decision
+    assert d is not None and d["tau"] == 0 and d["mode"] in ("deadbeat", "mpc")
+    assert set(d) >= {"y_db", "log_y_db", "y_mpc", "status", "iterations", "fallback", "shortcut"}
+    with pytest.raises(AttributeError):
+        ctrl.mode = "mpc"  # type: ignore[misc]
+    ctrl.observe(np.array([0.2, 0.0]))
+    assert ctrl.time == 1 and ctrl.stats["steps"] == 1
+    np.testing.assert_array_equal(ctrl.lifted_input, u)
+    ctrl.reset()
+    assert ctrl.time == 0 and ctrl.stats["steps"] == 0
+    np.testing.assert_array_equal(ctrl.input(np.array([0.1, 0.1])), u)
+
+
+def test_the_input_bound_holds_in_every_step_under_heavy_tails() -> None:
+    config = short_paper(steps=2000)
+    config["noise"] = {"kind": "student_t", "dof": 1.5, "scale": 3.0}
+    plant = lbmpc.Plant.from_config(config)
+    ctrl = lbmpc.Controller.from_config(config)
+    x = plant.state
+    worst = 0.0
+    for _ in range(2000):
+        u = ctrl.input(x)
+        worst = max(worst, float(np.abs(u).max()))
+        x = plant.step(u)
+        ctrl.observe(x)
+    assert worst <= 6.0
+
+
+def test_controllers_work_from_several_python_threads() -> None:
+    config = short_paper(steps=100)
+    results = {}
+
+    def work(e: int) -> None:
+        plant = lbmpc.Plant.from_config(config, episode=e)
+        ctrl = lbmpc.Controller.from_config(config, episode=e)
+        x = plant.state
+        for _ in range(100):
+            x = plant.step(ctrl.input(x))
+            ctrl.observe(x)
+        results[e] = x
+
+    threads = [threading.Thread(target=work, args=(e,)) for e in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for e in range(3):
+        np.testing.assert_array_equal(results[e], hand_loop(config, e)["x"][-1])

@@ -1,0 +1,79 @@
+"""python-control systems and the Gymnasium environment."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lbmpc
+
+control = pytest.importorskip("control", reason="python-control is installed by `cargo xtask test`")
+gymnasium = pytest.importorskip("gymnasium", reason="gymnasium is installed by `cargo xtask test`")
+
+from lbmpc.gym import LbmpcEnv  # noqa: E402
+
+C = np.sqrt(0.5)
+A = np.array([[C, C], [-C, C]])
+B = np.array([[1.0, 0.2], [-0.3, 1.0]])
+
+
+def test_a_discrete_state_space_is_a_plant() -> None:
+    sys = control.ss(A, B, np.eye(2), np.zeros((2, 2)), dt=True)
+    plant = lbmpc.Plant(sys, noise=lbmpc.Noise.gaussian([1.0, 1.0]), seed=3)
+    np.testing.assert_array_equal(plant.A, A)
+    np.testing.assert_array_equal(plant.B, B)
+    sampled = control.ss(A, B, np.eye(2), np.zeros((2, 2)), dt=0.1)
+    np.testing.assert_array_equal(lbmpc.Plant(sampled).B, B)
+    np.testing.assert_array_equal(lbmpc.system_matrices(sys)[0], A)
+
+
+def test_a_continuous_system_is_refused_with_advice() -> None:
+    sys = control.ss(-np.eye(2), B, np.eye(2), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="discretize"):
+        lbmpc.Plant(sys)
+    with pytest.raises(TypeError, match="attributes A and B"):
+        lbmpc.Plant(object())
+
+
+def test_a_discretized_system_runs_in_closed_loop() -> None:
+    cont = control.ss([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], np.eye(2), np.zeros((2, 1)))
+    sys = control.c2d(cont, 0.5)
+    plant = lbmpc.Plant(sys, noise=lbmpc.Noise.gaussian([0.1, 0.1]), x0=[5.0, 0.0])
+    ctrl = lbmpc.Controller(np.eye(2), np.zeros((2, 1)), kappa=2, r=0.1, seed=1)
+    x = plant.state
+    for _ in range(600):
+        u = ctrl.input(x)
+        assert abs(u[0]) <= 6.0
+        x = plant.step(u)
+        ctrl.observe(x)
+    np.testing.assert_allclose(ctrl.a_hat, sys.A, atol=0.1)
+    assert np.linalg.norm(x) < 5.0
+
+
+def test_the_gym_environment_draws_the_runner_noise() -> None:
+    config = lbmpc.paper_config()
+    config["run"].update(steps=150, episodes=2, seed=5)
+    env = LbmpcEnv.from_config(config)
+    assert env.action_space.shape == (2,) and env.observation_space.shape == (2,)
+    # Algorithm 1 inside the environment reproduces episode 1 of lbmpc.run.
+    ctrl = lbmpc.Controller.from_config(config, episode=1)
+    x, info = env.reset(seed=5, options={"episode": 1})
+    assert info["episode"] == 1
+    truncated, rewards = False, []
+    while not truncated:
+        u = ctrl.input(x)
+        x, reward, terminated, truncated, _ = env.step(u)
+        ctrl.observe(x)
+        assert not terminated
+        rewards.append(reward)
+    assert len(rewards) == 150 and rewards[-1] == -float(x @ x)
+    result = lbmpc.run(config)
+    assert result.episodes[1]["final_state_norm"] == pytest.approx(np.linalg.norm(x), rel=1e-15)
+    # Actions outside the box are clipped to the paper's hard bound.
+    env.reset(seed=5)
+    x0 = env.plant.state
+    x1, *_ = env.step(np.array([100.0, -100.0]))
+    plain = lbmpc.Plant.from_config(config)
+    np.testing.assert_array_equal(x1, plain.step([6.0, -6.0]))
+    assert np.array_equal(x0, [20.0, -20.0])
+    gymnasium.utils.env_checker.check_env(LbmpcEnv.from_config(config), skip_render_check=True)

@@ -1,0 +1,111 @@
+//! `cargo xtask test`: every Rust test of the workspace, then the Python
+//! package's pytest suite in a virtual environment under `target/`.
+//!
+//! The Python part creates `target/python-venv` (with `$PYTHON`, default
+//! `python3`, ≥ 3.9) once, pip-installs `crates/lbmpc-py` with its `[test]`
+//! extra (numpy, pytest, gymnasium, python-control) from the package
+//! registry — pip fetches maturin as the build requirement and the wheel is
+//! built in the `wheel` profile of the workspace — builds the `lbmpc` CLI
+//! the tests compare against, and runs pytest. The last line sums both:
+//! `tests: N passed, N failed`.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+const VENV: &str = "target/python-venv";
+const PACKAGE: &str = "crates/lbmpc-py";
+
+/// Passed and failed test counts.
+#[derive(Debug, Default, Clone, Copy)]
+struct Counts {
+    passed: u64,
+    failed: u64,
+}
+
+/// Runs `cmd`, echoing its stdout line by line and feeding each line to
+/// `tally`; errors if it fails.
+fn run_counting(cmd: &mut Command, tally: &mut dyn FnMut(&str)) -> Result<(), String> {
+    let mut child = cmd.stdout(Stdio::piped()).spawn().map_err(|e| format!("cannot start {cmd:?}: {e}"))?;
+    if let Some(out) = child.stdout.take() {
+        for line in BufReader::new(out).lines().map_while(Result::ok) {
+            println!("{line}");
+            tally(&line);
+        }
+    }
+    let status = child.wait().map_err(|e| format!("{cmd:?}: {e}"))?;
+    if status.success() { Ok(()) } else { Err(format!("{cmd:?} failed ({status})")) }
+}
+
+/// The number before `word` in a test runner's summary line, e.g. 12 in
+/// `12 passed` or `12 passed;`.
+fn count_before(line: &str, word: &str) -> u64 {
+    let words: Vec<&str> =
+        line.split(|c: char| c.is_whitespace() || c == ',' || c == ';').filter(|w| !w.is_empty()).collect();
+    words.windows(2).filter(|w| w[1] == word).filter_map(|w| w[0].parse::<u64>().ok()).sum()
+}
+
+fn cargo_counts(line: &str, counts: &mut Counts) {
+    if line.starts_with("test result:") {
+        counts.passed += count_before(line, "passed");
+        counts.failed += count_before(line, "failed");
+    }
+}
+
+fn pytest_counts(line: &str, counts: &mut Counts) {
+    // The closing line of `pytest -q`: "12 passed, 1 failed in 3.4s" (also
+    // "=== 12 passed in 3.4s ===").
+    if line.contains(" in ") && (line.contains("passed") || line.contains("failed")) {
+        counts.passed = count_before(line, "passed");
+        counts.failed = count_before(line, "failed") + count_before(line, "error") + count_before(line, "errors");
+    }
+}
+
+fn venv_python(root: &Path) -> std::path::PathBuf {
+    if cfg!(windows) { root.join(VENV).join("Scripts/python.exe") } else { root.join(VENV).join("bin/python") }
+}
+
+/// `cargo xtask test [-- PYTEST_ARGS…]`.
+pub fn test(args: &[String], root: &Path, cargo: &dyn Fn() -> Command) -> Result<(), String> {
+    let mut rust = Counts::default();
+    eprintln!("xtask test: cargo test --workspace");
+    run_counting(cargo().args(["test", "--workspace"]), &mut |l| cargo_counts(l, &mut rust))?;
+
+    eprintln!("xtask test: building the lbmpc CLI the Python tests compare against");
+    crate::run(cargo().args(["build", "--profile", "wheel", "-p", "lbmpc-sim", "--bin", "lbmpc"]))?;
+    let cli = root.join("target/wheel/lbmpc");
+
+    let python = venv_python(root);
+    if !python.is_file() {
+        let base = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        eprintln!("xtask test: creating {VENV} with {base}");
+        crate::run(Command::new(&base).current_dir(root).args(["-m", "venv", VENV]))?;
+    }
+    let pip = |extra: &[&str]| {
+        let mut cmd = Command::new(&python);
+        cmd.current_dir(root).args(["-m", "pip", "install", "--disable-pip-version-check", "--quiet"]).args(extra);
+        cmd
+    };
+    eprintln!("xtask test: pip install {PACKAGE}[test] (builds the extension with maturin)");
+    crate::run(&mut pip(&[&format!("./{PACKAGE}[test]")]))?;
+    // A directory requirement of an unchanged version may be skipped by pip:
+    // reinstall the package itself (not its dependencies) so the tests see
+    // the current source.
+    crate::run(&mut pip(&["--force-reinstall", "--no-deps", &format!("./{PACKAGE}")]))?;
+
+    let mut py = Counts::default();
+    eprintln!("xtask test: pytest {PACKAGE}/tests");
+    let mut cmd = Command::new(&python);
+    cmd.current_dir(root)
+        .env("LBMPC_CLI", &cli)
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+        .arg(format!("{PACKAGE}/tests"))
+        .args(args);
+    let result = run_counting(&mut cmd, &mut |l| pytest_counts(l, &mut py));
+    println!(
+        "rust: {} passed, {} failed; python: {} passed, {} failed",
+        rust.passed, rust.failed, py.passed, py.failed
+    );
+    println!("tests: {} passed, {} failed", rust.passed + py.passed, rust.failed + py.failed);
+    result
+}
