@@ -9,6 +9,7 @@ import lbmpc
 
 control = pytest.importorskip("control", reason="python-control is installed by `cargo xtask test`")
 gymnasium = pytest.importorskip("gymnasium", reason="gymnasium is installed by `cargo xtask test`")
+from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from lbmpc.gym import LbmpcEnv  # noqa: E402
 
@@ -36,20 +37,27 @@ def test_a_continuous_system_is_refused_with_advice() -> None:
 
 
 def test_a_discretized_system_runs_in_closed_loop() -> None:
-    cont = control.ss([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], np.eye(2), np.zeros((2, 1)))
+    # A damped oscillator, sampled at 0.5 s; one input, so κ = 2.
+    cont = control.ss([[0.0, 1.0], [-1.0, -0.2]], [[0.0], [1.0]], np.eye(2), np.zeros((2, 1)))
     sys = control.c2d(cont, 0.5)
     plant = lbmpc.Plant(sys, noise=lbmpc.Noise.gaussian([0.1, 0.1]), x0=[5.0, 0.0])
     ctrl = lbmpc.Controller(np.eye(2), np.zeros((2, 1)), kappa=2, r=0.1, seed=1)
     x = plant.state
+    norms = []
     for _ in range(600):
         u = ctrl.input(x)
         assert abs(u[0]) <= 6.0
         x = plant.step(u)
         ctrl.observe(x)
-    np.testing.assert_allclose(ctrl.a_hat, sys.A, atol=0.1)
-    assert np.linalg.norm(x) < 5.0
+        norms.append(np.linalg.norm(x))
+    np.testing.assert_allclose(ctrl.a_hat, sys.A, atol=0.02)
+    np.testing.assert_allclose(ctrl.b_hat, sys.B, atol=0.02)
+    assert np.mean(norms[300:]) < 2.0 and ctrl.stats["mpc_decisions"] > 0
 
 
+# The checker's advice (normalized action box, finite observation bounds)
+# does not fit a physical plant with a hard input bound.
+@pytest.mark.filterwarnings("ignore:.*Box (action|observation) space:UserWarning")
 def test_the_gym_environment_draws_the_runner_noise() -> None:
     config = lbmpc.paper_config()
     config["run"].update(steps=150, episodes=2, seed=5)
@@ -76,4 +84,4 @@ def test_the_gym_environment_draws_the_runner_noise() -> None:
     plain = lbmpc.Plant.from_config(config)
     np.testing.assert_array_equal(x1, plain.step([6.0, -6.0]))
     assert np.array_equal(x0, [20.0, -20.0])
-    gymnasium.utils.env_checker.check_env(LbmpcEnv.from_config(config), skip_render_check=True)
+    check_env(LbmpcEnv.from_config(config), skip_render_check=True)
