@@ -71,10 +71,6 @@ pub fn test(args: &[String], root: &Path, cargo: &dyn Fn() -> Command) -> Result
     eprintln!("xtask test: cargo test --workspace");
     run_counting(cargo().args(["test", "--workspace"]), &mut |l| cargo_counts(l, &mut rust))?;
 
-    eprintln!("xtask test: building the lbmpc CLI the Python tests compare against");
-    crate::run(cargo().args(["build", "--profile", "wheel", "-p", "lbmpc-sim", "--bin", "lbmpc"]))?;
-    let cli = root.join("target/wheel/lbmpc");
-
     let python = venv_python(root);
     if !python.is_file() {
         let base = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
@@ -87,11 +83,17 @@ pub fn test(args: &[String], root: &Path, cargo: &dyn Fn() -> Command) -> Result
         cmd
     };
     eprintln!("xtask test: pip install {PACKAGE}[test] (builds the extension with maturin)");
+    // pip rebuilds and reinstalls a directory requirement every time (cargo
+    // makes that an incremental build); the dependencies it installs once.
     crate::run(&mut pip(&[&format!("./{PACKAGE}[test]")]))?;
-    // A directory requirement of an unchanged version may be skipped by pip:
-    // reinstall the package itself (not its dependencies) so the tests see
-    // the current source.
-    crate::run(&mut pip(&["--force-reinstall", "--no-deps", &format!("./{PACKAGE}")]))?;
+
+    // After the wheel: selecting lbmpc-py too resolves the extension's
+    // features (numpy turns on num-complex's `std`, which faer uses), so the
+    // CLI reuses the wheel's compiled dependencies instead of building faer
+    // and every lbmpc crate a second time.
+    eprintln!("xtask test: building the lbmpc CLI the Python tests compare against");
+    crate::run(cargo().args(["build", "--profile", "wheel", "-p", "lbmpc-sim", "-p", "lbmpc-py", "--bin", "lbmpc"]))?;
+    let cli = root.join("target/wheel/lbmpc");
 
     let mut py = Counts::default();
     eprintln!("xtask test: pytest {PACKAGE}/tests");

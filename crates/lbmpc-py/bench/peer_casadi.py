@@ -81,27 +81,29 @@ def main() -> None:
         nlp = casadi_solver(ca)
         mpc = lbmpc.Mpc(A, B, kappa=1, q=Q, r=R, horizon=N, bound=BOUND)
         lb, ub = -BOUND * np.ones(2 * N), BOUND * np.ones(2 * N)
-        ours, theirs, worst = [], [], 0.0
+        ours, theirs, ours_cpu, theirs_cpu, worst = [], [], [], [], 0.0
         for _ in range(args.rounds):
             guess = np.zeros(2 * N)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             values_ca = []
             for x in xs:
                 sol = nlp(x0=guess, p=x, lbx=lb, ubx=ub)
                 guess = np.array(sol["x"]).ravel()
                 values_ca.append(float(sol["f"]))
             theirs.append((time.perf_counter() - start) / len(xs))
-            start = time.perf_counter()
+            theirs_cpu.append((time.process_time() - cpu) / len(xs))
+            start, cpu = time.perf_counter(), time.process_time()
             values = [mpc.solve(x).value for x in xs]
             ours.append((time.perf_counter() - start) / len(xs))
+            ours_cpu.append((time.process_time() - cpu) / len(xs))
             worst = max(worst, max(abs(a - b) / max(abs(b), 1e-300) for a, b in zip(values, values_ca)))
         print(f"casadi {ca.__version__} + IPOPT, lbmpc {lbmpc.__version__}; {len(xs)} states × {args.rounds} rounds")
         print(f"Y_MPC at x = [0.5, -0.3]: lbmpc {values[0]:.13f}, IPOPT {values_ca[0]:.13f}")
         print(f"largest relative value difference over all states: {worst:.2e}")
         med = statistics.median
-        print(f"lbmpc.Mpc.solve from Python: median {med(ours) * 1e6:.2f} µs per solve")
-        print(f"CasADi nlpsol (IPOPT):       median {med(theirs) * 1e6:.2f} µs per solve")
-        print(f"ratio: {med(theirs) / med(ours):.0f}×")
+        for label, a, b in (("wall", ours, theirs), ("CPU ", ours_cpu, theirs_cpu)):
+            print(f"{label}: lbmpc.Mpc.solve from Python {med(a) * 1e6:.2f} µs per solve, "
+                  f"CasADi nlpsol (IPOPT) {med(b) * 1e6:.2f} µs per solve, ratio {med(b) / med(a):.0f}×")
 
 
 if __name__ == "__main__":

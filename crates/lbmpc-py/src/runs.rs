@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use lbmpc_sim::sweep::{Metric, Shard, SweepGrid, SweepOptions};
-use lbmpc_sim::{Experiment, Overrides, RunOptions, SimError, Summary, ensemble_csv, run_ensemble};
+use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, SimError, Summary, run_ensemble};
 use numpy::PyArray2;
 use pyo3::prelude::*;
 
@@ -93,24 +93,28 @@ pub fn validate(config: &Bound<'_, PyAny>) -> PyResult<(String, String)> {
     Ok((json_text(&exp.config)?, exp.name))
 }
 
-/// Parses CSV text with a header row of names and numeric rows into the
-/// names and a row-major matrix.
-fn parse_csv(text: &str) -> PyResult<(Vec<String>, Vec<f64>, usize)> {
-    let mut lines = text.lines();
-    let names: Vec<String> = lines.next().unwrap_or_default().split(',').map(str::to_owned).collect();
-    let mut data = Vec::new();
-    for (row, line) in lines.enumerate() {
-        for cell in line.split(',') {
-            let v = cell.parse::<f64>().map_err(|e| value_error(format!("CSV row {row}: {cell:?}: {e}")))?;
-            data.push(v);
-        }
+/// The columns of `ensemble.csv` (same names, same order, same numbers),
+/// as names and a row-major (T+1)×k matrix, straight from the ensemble's
+/// series rather than through the CSV text.
+fn ensemble_columns(ens: &Ensemble) -> (Vec<String>, Vec<f64>) {
+    let s = &ens.series;
+    let mut names: Vec<String> =
+        ["t", "x_norm_mean", "x_norm_q05", "x_norm_q50", "x_norm_q95"].map(String::from).into();
+    names.extend((1..=s.x.len()).map(|i| format!("x{i}_mean")));
+    names.extend(["est_err_mean", "est_err_q05", "est_err_q50", "est_err_q95", "mpc_fraction"].map(String::from));
+    let mut data = Vec::with_capacity((ens.steps + 1) * names.len());
+    for t in 0..=ens.steps {
+        let (xn, e) = (&s.x_norm, &s.est_err);
+        data.extend([t as f64, xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]]);
+        data.extend(s.x.iter().map(|b| b.mean[t]));
+        data.extend([e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t]]);
     }
-    let cols = names.len();
-    Ok((names, data, cols))
+    (names, data)
 }
 
 /// The ensemble of a config (the CLI's `lbmpc run` without writing files):
 /// returns `summary.json`'s text and the columns of `ensemble.csv`.
+/// The GIL is released for the ensemble.
 #[pyfunction]
 #[pyo3(signature = (config, episodes = None, steps = None, seed = None, threads = None, progress = false))]
 pub fn run<'py>(
@@ -128,15 +132,16 @@ pub fn run<'py>(
         return Err(value_error("threads = 0: must be ≥ 1"));
     }
     let options = RunOptions { threads, progress };
-    let (summary, csv) = py
-        .detach(|| -> Result<(String, String), SimError> {
+    let (summary, names, data) = py
+        .detach(|| -> Result<(String, Vec<String>, Vec<f64>), SimError> {
             let ens = run_ensemble(&exp, &options)?;
             let summary = serde_json::to_string_pretty(&Summary::new(&exp, &ens))
                 .map_err(|e| SimError::Render { path: "summary.json".into(), message: e.to_string() })?;
-            Ok((summary + "\n", ensemble_csv(&ens)))
+            let (names, data) = ensemble_columns(&ens);
+            Ok((summary + "\n", names, data))
         })
         .map_err(sim_error)?;
-    let (names, data, cols) = parse_csv(&csv)?;
+    let cols = names.len();
     Ok((summary, names, rows_out(py, data, cols)?))
 }
 
