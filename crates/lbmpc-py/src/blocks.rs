@@ -70,6 +70,13 @@ impl Noise {
 }
 
 /// The plant x⁺ = A x + B u + w with its own noise stream.
+///
+/// `Plant(A, B, noise=None, x0=None, seed=0, episode=0)` or `Plant(sys,
+/// ...)` with a discrete-time system (python-control's `StateSpace`, or
+/// anything with `A`, `B`, `dt`). `step(u)` draws w from `noise` (none:
+/// w = 0, or pass `w=`) and returns the new state; `state` is the current
+/// one. `Plant.from_config(config, episode=e)` is the config's true plant
+/// with the noise stream of episode e, as lbmpc-sim's runner draws it.
 #[pyclass(module = "lbmpc._lbmpc")]
 #[derive(Debug)]
 pub struct Plant {
@@ -389,6 +396,12 @@ pub(crate) fn weight(r: &Bound<'_, PyAny>, p: usize) -> PyResult<Mat<f64>> {
 
 /// The MPC problem P_N (eq. `MPCProblem`) at a fixed model, with the fast
 /// or the Clarabel solver (warm-started across solves).
+///
+/// `Mpc(a_hat, b_hat, kappa=1, q=1.0, r=0.1, horizon=5, bound=3.0,
+/// solver="fast")`: minimizes Σ Qσ(x̂_i) + û_iᵀRû_i + Qσ(x̂_N), σ(x) =
+/// (e^{|x|} − 1)², over ‖û_i‖∞ ≤ bound (= u_max − C) for the lifted model
+/// (Â^κ, R_κ(Â, B̂)). `solve(x)` returns an `MpcSolution` (`u` as an (N, κm)
+/// array, `value` = Y_MPC, `y_db`, `status`, `iterations`).
 #[pyclass(module = "lbmpc._lbmpc")]
 #[derive(Debug)]
 pub struct Mpc {

@@ -15,8 +15,26 @@ use crate::convert::{mat_out, read_mat, read_vec_into, vec_out};
 use crate::errors::{crate_error, value_error};
 use crate::runs::{ConfigSource, load};
 
-/// The learning-based MPC/deadbeat switching controller (Algorithm 1),
-/// with its own excitation stream.
+/// The learning-based MPC/deadbeat switching controller (Algorithm 1 of the
+/// paper), with its own excitation stream.
+///
+/// `Controller(a0, b0, *, kappa=1, u_max=6.0, c=3.0, q=1.0, r=0.1,
+/// horizon=5, c_mpc=200.0, c_db=100.0, c3=50.0, psi=0.1, refactor_every=256,
+/// solver="fast", seed=0, episode=0)`
+///
+/// - `a0`, `b0`: the initial estimate θ̂_0 = [Â_0 B̂_0] (n×n, n×m; the paper:
+///   I and 0). The controller never sees the true model; it learns it by RLS.
+/// - `kappa`: the decision period κ (one decision every κ steps); `u_max`:
+///   the hard input bound ‖u_t‖∞ ≤ u_max; `c`: the excitation level C,
+///   v̄ ~ U[−C, C]^{κm}; `q`, `r`: the MPC weights (`r` a scalar, a
+///   diagonal or a κm×κm matrix); `horizon`: N ≥ 2; `c_mpc`, `c_db`, `c3`:
+///   the switching levels (c_mpc − c3 ≥ c_db); `psi`: the RLS regularization
+///   ψ; `solver`: "fast" or "clarabel".
+/// - `seed`, `episode`: the excitation stream (the one lbmpc-sim uses for
+///   that episode of that seed).
+///
+/// Use: `u = ctrl.input(x)`, apply u, `ctrl.observe(x_next)`; repeat.
+/// `Controller.from_config(config, episode=0)` builds it from a config.
 #[pyclass(module = "lbmpc._lbmpc")]
 #[derive(Debug)]
 pub struct Controller {
