@@ -7,6 +7,7 @@ use std::process::{Command, ExitCode};
 
 mod compare;
 mod sweeps;
+mod test;
 mod theorem;
 
 const HELP: &str = "\
@@ -32,6 +33,11 @@ Tasks:
                         docs/figures/compare/<name>/ (figures, compare.md or
                         c_sweep.*); without CONFIG, configs/paper.toml, the
                         two Dean et al. presets and configs/compare/*.toml
+  test [PYTEST_ARGS…]   every Rust test (`cargo test --workspace`), then the
+                        Python package: a venv in target/python-venv, `pip
+                        install crates/lbmpc-py[test]` (maturin builds the
+                        extension), pytest; ends with `tests: N passed, N
+                        failed`
 ";
 
 fn main() -> ExitCode {
@@ -44,6 +50,7 @@ fn main() -> ExitCode {
         Some("ensemble") => ensemble(&args[1..]),
         Some("sweeps") => sweeps::sweeps(&args[1..], &root(), &cargo, &run),
         Some("compare") => compare::compare(&args[1..], &root(), &cargo, &run),
+        Some("test") => test::test(&args[1..], &root(), &cargo),
         Some("theorem") => configs(&args[1..]).and_then(|c| theorem::theorem(&c, &root(), &cargo)),
         Some(other) => Err(format!("unknown task {other:?}\n\n{HELP}")),
     };
