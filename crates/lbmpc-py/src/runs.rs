@@ -101,13 +101,16 @@ fn ensemble_columns(ens: &Ensemble) -> (Vec<String>, Vec<f64>) {
     let mut names: Vec<String> =
         ["t", "x_norm_mean", "x_norm_q05", "x_norm_q50", "x_norm_q95"].map(String::from).into();
     names.extend((1..=s.x.len()).map(|i| format!("x{i}_mean")));
-    names.extend(["est_err_mean", "est_err_q05", "est_err_q50", "est_err_q95", "mpc_fraction"].map(String::from));
+    names.extend(
+        ["est_err_mean", "est_err_q05", "est_err_q50", "est_err_q95", "mpc_fraction", "episodes_running"]
+            .map(String::from),
+    );
     let mut data = Vec::with_capacity((ens.steps + 1) * names.len());
     for t in 0..=ens.steps {
         let (xn, e) = (&s.x_norm, &s.est_err);
         data.extend([t as f64, xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]]);
         data.extend(s.x.iter().map(|b| b.mean[t]));
-        data.extend([e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t]]);
+        data.extend([e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t], s.running[t] as f64]);
     }
     (names, data)
 }

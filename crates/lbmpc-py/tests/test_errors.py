@@ -23,11 +23,11 @@ def with_value(section: str, key: str, value) -> dict:
     ("config", "key", "words"),
     [
         (with_value("controller", "c", 7.0), "controller.c", "0 < C < u_max"),
-        (with_value("controller", "horizon", 1), "controller.horizon", "≥ 2"),
+        (with_value("controller", "horizon", 1), "controller.horizon", "must be in 2..=1000"),
         (with_value("controller", "c_db", 180.0), "controller.c_db", "c_MPC − c₃ ≥ c_DB"),
         (with_value("controller", "r", [[1.0, 2.0], [2.0, 1.0]]), "controller.r", "positive definite"),
         (with_value("run", "x0", [1.0, 2.0, 3.0]), "run.x0", "expected 2"),
-        (with_value("run", "episodes", 0), "run.episodes", "≥ 1"),
+        (with_value("run", "episodes", 0), "run.episodes", "must be in 1..="),
         (with_value("controller", "u_max", float("nan")), "controller.u_max", ""),
         (with_value("controller", "bogus", 1.0), "controller.bogus", "unknown key"),
         ({"controller": {}}, "system", "missing"),

@@ -83,7 +83,9 @@ class RunResult:
             of length T + 1: ``t``, ``x_norm_mean``, ``x_norm_q05``,
             ``x_norm_q50``, ``x_norm_q95``, ``x1_mean``, …, ``est_err_mean``,
             ``est_err_q05``, ``est_err_q50``, ``est_err_q95``,
-            ``mpc_fraction``.
+            ``mpc_fraction``, ``episodes_running``. Quantile bands are NaN
+            at steps off the quantile grid of long runs (empty cells in
+            ``ensemble.csv``; docs/performance.md, "Large ensembles").
         table: the same numbers as one (T + 1, k) array, columns in
             ``columns`` order.
         columns: the column names.
