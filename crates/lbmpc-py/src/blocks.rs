@@ -468,6 +468,7 @@ impl Mpc {
     /// solver="fast")`; bound = u_max − C is the box on every û_i.
     #[new]
     #[pyo3(signature = (a_hat, b_hat, kappa = 1, q = 1.0, r = None, horizon = 5, bound = 3.0, solver = "fast"))]
+    #[allow(clippy::too_many_arguments)] // keyword arguments of the Python API (named at every call site)
     fn new(
         a_hat: &Bound<'_, PyAny>,
         b_hat: &Bound<'_, PyAny>,

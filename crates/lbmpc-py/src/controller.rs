@@ -71,6 +71,7 @@ impl Controller {
         c_mpc = 200.0, c_db = 100.0, c3 = 50.0, psi = 0.1, refactor_every = 256,
         solver = "fast", seed = 0, episode = 0
     ))]
+    #[allow(clippy::too_many_arguments)] // keyword arguments of the Python API (named at every call site)
     fn new(
         a0: &Bound<'_, PyAny>,
         b0: &Bound<'_, PyAny>,

@@ -182,6 +182,7 @@ pub fn evaluate(config: &Bound<'_, PyAny>, state: &Bound<'_, PyAny>, solver: Opt
 #[pyfunction]
 #[pyo3(signature = (config, out, shard = None, episodes = None, steps = None, threads = None,
                     metric = "mean_state_norm_second_half", progress = false))]
+#[allow(clippy::too_many_arguments)] // keyword arguments of the Python API (named at every call site)
 pub fn sweep<'py>(
     py: Python<'py>,
     config: &Bound<'_, PyAny>,
