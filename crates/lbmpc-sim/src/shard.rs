@@ -14,7 +14,7 @@
 //! - `sums.f64`: the chunk sums, chunk after chunk, each (T+1)·(n+2)
 //!   little-endian f64 (per step: |x|, x_1…x_n, ‖θ̂ − θ*‖₂);
 //! - `counts.u64`: episodes running at t, then episodes in MPC mode at t;
-//! - `quantiles.f64`: the values on the quantile grid, [grid point][quantity][episode].
+//! - `quantiles.f64`: the values on the quantile grid, `[grid point][quantity][episode]`.
 //!
 //! `merge` refuses shards of different configs (seed, sizes included) or
 //! code versions, repeated shards, and names the missing ones.
