@@ -6,9 +6,13 @@
 //! driven by one input, gain by the SVD).
 //!
 //! This file is a test binary of its own because the allocator is global,
-//! and it holds a single `#[test]` running both cases one after the other:
-//! the counters are process-wide, so a second test running in parallel (the
-//! harness runs tests on threads) would be counted too.
+//! and it runs without the libtest harness (`harness = false` in
+//! Cargo.toml): the counters are process-wide, and under the harness the
+//! test runs on a thread of its own while the main thread waits for its
+//! result on a channel, whose first wait allocates — at a moment that races
+//! with the counted window (seen as a flaky "2 allocations" with
+//! `--test-threads=1`). Here `main` is the only thread, so whatever is counted
+//! is the controller's.
 
 use std::alloc::System;
 
@@ -53,10 +57,13 @@ fn count_allocations(
     (change.allocations + change.reallocations, controller)
 }
 
-#[test]
-fn a_closed_loop_step_allocates_nothing() {
+/// Both cases, one after the other; a failed check panics, which exits
+/// non-zero and fails `cargo test`. The last line has libtest's form, so
+/// `cargo xtask test` counts this binary like the others.
+fn main() {
     kappa_1();
     kappa_3();
+    println!("test result: ok. 1 passed; 0 failed; 0 ignored (a_closed_loop_step_allocates_nothing: κ = 1 and κ = 3)");
 }
 
 /// The paper's system (n = m = 2, κ = 1: the deadbeat gain by the closed form).
