@@ -93,24 +93,15 @@ pub fn validate(config: &Bound<'_, PyAny>) -> PyResult<(String, String)> {
     Ok((json_text(&exp.config)?, exp.name))
 }
 
-/// The columns of `ensemble.csv` (same names, same order, same numbers),
-/// as names and a row-major (T+1)×k matrix, straight from the ensemble's
+/// The columns of `ensemble.csv` (same names, same order, same numbers:
+/// [`lbmpc_sim::ensemble_columns`] and [`lbmpc_sim::ensemble_row`]), as
+/// names and a row-major (T+1)×k matrix, straight from the ensemble's
 /// series rather than through the CSV text.
 fn ensemble_columns(ens: &Ensemble) -> (Vec<String>, Vec<f64>) {
-    let s = &ens.series;
-    let mut names: Vec<String> =
-        ["t", "x_norm_mean", "x_norm_q05", "x_norm_q50", "x_norm_q95"].map(String::from).into();
-    names.extend((1..=s.x.len()).map(|i| format!("x{i}_mean")));
-    names.extend(
-        ["est_err_mean", "est_err_q05", "est_err_q50", "est_err_q95", "mpc_fraction", "episodes_running"]
-            .map(String::from),
-    );
+    let names = lbmpc_sim::ensemble_columns(ens.series.x.len());
     let mut data = Vec::with_capacity((ens.steps + 1) * names.len());
     for t in 0..=ens.steps {
-        let (xn, e) = (&s.x_norm, &s.est_err);
-        data.extend([t as f64, xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]]);
-        data.extend(s.x.iter().map(|b| b.mean[t]));
-        data.extend([e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t], s.running[t] as f64]);
+        lbmpc_sim::ensemble_row(&ens.series, t, &mut data);
     }
     (names, data)
 }

@@ -61,5 +61,6 @@ def paper() -> pathlib.Path:
 def read_csv_columns(path: pathlib.Path) -> Dict[str, List[float]]:
     lines = path.read_text().splitlines()
     names = lines[0].split(",")
-    rows = [[float(v) for v in line.split(",")] for line in lines[1:]]
+    # An empty cell (a quantile off the grid, a variance of one episode) is NaN.
+    rows = [[float(v) if v else float("nan") for v in line.split(",")] for line in lines[1:]]
     return {name: [row[i] for row in rows] for i, name in enumerate(names)}

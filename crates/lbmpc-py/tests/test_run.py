@@ -33,6 +33,31 @@ def test_run_equals_the_cli_summary_and_csv_to_the_last_digit(cli, paper, tmp_pa
     assert result.series["t"][-1] == 600
 
 
+def test_run_variances_are_numpys_over_the_full_traces(cli, paper, tmp_path) -> None:
+    # The streamed per-step sample variances (ensemble.csv's *_var columns)
+    # against numpy's two-pass var(ddof=1) over the traces of the same run.
+    out = tmp_path / "traces"
+    cli("run", paper, "--out", out, "--episodes", 5, "--steps", 300, "--seed", 4, "--traces", "--quiet")
+    result = lbmpc.run(paper, episodes=5, steps=300, seed=4)
+    csv = read_csv_columns(out / "ensemble.csv")
+    traces = {name: np.load(out / "traces" / f"{name}.npy") for name in ["x_norm", "x", "est_err"]}
+    quantities = {"x_norm": traces["x_norm"], "est_err": traces["est_err"]}
+    quantities.update({f"x{i + 1}": traces["x"][:, :, i] for i in range(traces["x"].shape[2])})
+    eps = np.finfo(float).eps
+    for name, values in quantities.items():
+        ours, reference = result.series[f"{name}_var"], np.var(values, axis=0, ddof=1)
+        np.testing.assert_array_equal(ours, np.array(csv[f"{name}_var"]), err_msg=name)
+        # Rounding of the running means (≈ ε·|mean|) enters M2 at first order
+        # (≈ ε·|mean|·σ) and, for a constant column (σ = 0), at second order.
+        mean = np.abs(values.mean(axis=0))
+        tol = 64 * eps * (reference + mean * np.sqrt(reference) + eps * mean**2)
+        assert np.all(np.abs(ours - reference) <= tol), name
+    # summary.json's ensemble_var: the per-episode numbers' sample variances.
+    for key, value in result.summary["ensemble_var"].items():
+        column = np.array([e[key] for e in result.summary["episodes"]], dtype=float)
+        np.testing.assert_allclose(value, np.var(column, ddof=1), rtol=1e-12, atol=1e-300, err_msg=key)
+
+
 def test_a_dict_config_runs_like_its_toml_file(paper) -> None:
     from_file = lbmpc.run(paper, episodes=2, steps=200)
     from_dict = lbmpc.run(lbmpc.paper_config(), episodes=2, steps=200)

@@ -25,11 +25,15 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
-/// Mean and 5 / 50 / 95 % quantiles across episodes, per time step.
+/// Mean, sample variance and 5 / 50 / 95 % quantiles across episodes, per
+/// time step.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Band {
     /// Ensemble mean.
     pub mean: Vec<f64>,
+    /// Sample variance (n − 1 denominator) over the episodes running at t;
+    /// NaN where fewer than two run ([`crate::aggregate`]).
+    pub var: Vec<f64>,
     /// 5 % quantile.
     pub q05: Vec<f64>,
     /// Median.
@@ -39,8 +43,8 @@ pub struct Band {
 }
 
 /// The ensemble time series, t = 0, …, T, over the episodes still running
-/// at t (all of them unless some diverged). Means are exact at every step;
-/// the quantiles are exact at the steps [`Series::quantile_times`] and NaN
+/// at t (all of them unless some diverged). Means and variances are exact
+/// (up to rounding) at every step; the quantiles are exact at the steps [`Series::quantile_times`] and NaN
 /// at the others (see [`crate::aggregate::quantile_times`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {

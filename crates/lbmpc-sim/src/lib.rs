@@ -80,8 +80,8 @@ pub use experiment::{
     Experiment, MAX_DIM, MAX_EPISODES, MAX_HORIZON, MAX_KAPPA, MAX_SAMPLES, MAX_STEPS, RunSettings, mpc_cost,
 };
 pub use output::{
-    Divergence, EnsembleMeans, ExperimentInfo, Outputs, SolverInfo, Summary, Timing, ensemble_csv, fmt_number,
-    write_atomic, write_ensemble_csv, write_outputs, write_outputs_into,
+    Divergence, EnsembleMeans, ExperimentInfo, Outputs, SolverInfo, Summary, Timing, ensemble_columns, ensemble_csv,
+    ensemble_row, fmt_number, write_atomic, write_ensemble_csv, write_outputs, write_outputs_into,
 };
 pub use values::{Kappa, PerComponent, Rows, Weight};
 

@@ -6,12 +6,11 @@
 //! they are byte-identical for any number of threads; `summary.json` differs
 //! between runs only in its `timing` object.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::ensemble::Ensemble;
+use crate::ensemble::{Ensemble, Series};
 use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
@@ -31,20 +30,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(|e| SimError::io(path, "cannot replace", e))
 }
 
-/// The means over episodes of the per-episode numbers.
+/// One statistic over episodes of each per-episode number: their means
+/// ([`EnsembleMeans::of`], `summary.json` key `ensemble`) or their sample
+/// variances ([`EnsembleMeans::variances_of`], key `ensemble_var`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EnsembleMeans {
-    /// Mean of `final_state_norm`.
+    /// Of `final_state_norm`.
     pub final_state_norm: f64,
-    /// Mean of `mean_state_norm_second_half`.
+    /// Of `mean_state_norm_second_half`.
     pub mean_state_norm_second_half: f64,
-    /// Mean of `final_estimation_error`.
+    /// Of `final_estimation_error`.
     pub final_estimation_error: f64,
-    /// Mean of `mpc_fraction`.
+    /// Of `mpc_fraction`.
     pub mpc_fraction: f64,
-    /// Mean of `switches`.
+    /// Of `switches`.
     pub switches: f64,
-    /// Mean of `max_abs_input`.
+    /// Of `max_abs_input`.
     pub max_abs_input: f64,
 }
 
@@ -64,6 +65,27 @@ impl EnsembleMeans {
             max_abs_input: mean(|e| e.max_abs_input),
         }
     }
+
+    /// The sample variances (n − 1 denominator) over the episodes of
+    /// `episodes` that did not diverge, by two passes in episode order (the
+    /// mean of [`EnsembleMeans::of`], then the squared deviations from it);
+    /// NaN (`null` in JSON) for fewer than two such episodes.
+    pub fn variances_of(episodes: &[EpisodeSummary]) -> Self {
+        let means = Self::of(episodes);
+        let kept = || episodes.iter().filter(|e| e.diverged_at.is_none());
+        let count = kept().count();
+        let var = |f: fn(&EpisodeSummary) -> f64, mean: f64| {
+            if count < 2 { f64::NAN } else { kept().map(|e| (f(e) - mean).powi(2)).sum::<f64>() / (count - 1) as f64 }
+        };
+        Self {
+            final_state_norm: var(|e| e.final_state_norm, means.final_state_norm),
+            mean_state_norm_second_half: var(|e| e.mean_state_norm_second_half, means.mean_state_norm_second_half),
+            final_estimation_error: var(|e| e.final_estimation_error, means.final_estimation_error),
+            mpc_fraction: var(|e| e.mpc_fraction, means.mpc_fraction),
+            switches: var(|e| e.switches as f64, means.switches),
+            max_abs_input: var(|e| e.max_abs_input, means.max_abs_input),
+        }
+    }
 }
 
 /// `summary.json`.
@@ -77,6 +99,8 @@ pub struct Summary<'a> {
     pub episodes: &'a [EpisodeSummary],
     /// Their means (over the episodes that did not diverge).
     pub ensemble: EnsembleMeans,
+    /// Their sample variances (n − 1 denominator, same episodes).
+    pub ensemble_var: EnsembleMeans,
     /// The episodes that diverged.
     pub divergence: Divergence,
     /// MPC solver counters over all episodes.
@@ -168,6 +192,7 @@ impl<'a> Summary<'a> {
             },
             episodes: &ens.episodes,
             ensemble: EnsembleMeans::of(&ens.episodes),
+            ensemble_var: EnsembleMeans::variances_of(&ens.episodes),
             divergence: Divergence::of(&ens.episodes, exp.run.divergence_threshold),
             solver: SolverInfo {
                 solves: stats.solves,
@@ -196,41 +221,65 @@ pub fn fmt_number(v: f64) -> String {
     if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) { format!("{v}") } else { format!("{v:e}") }
 }
 
-/// A CSV cell: empty for NaN (a quantile off the grid, or no episode
-/// running), else [`fmt_number`].
+/// A CSV cell: empty for NaN (a quantile off the grid, a variance of fewer
+/// than two episodes, or no episode running), else [`fmt_number`].
 fn cell(out: &mut String, v: f64) {
-    out.push(',');
     if !v.is_nan() {
         out.push_str(&fmt_number(v));
     }
 }
 
-/// Writes `ensemble.csv`: one row per t = 0, …, T; the quantile cells are
-/// empty off [`Series::quantile_times`](crate::Series::quantile_times), and
-/// every cell of a step at which no episode runs any more (all diverged) is
-/// empty but `t` and `episodes_running`.
+/// The column names of `ensemble.csv` for n state components: `t`,
+/// `x_norm_mean`, `x_norm_q05`, `x_norm_q50`, `x_norm_q95`, `x1_mean`, …,
+/// `est_err_mean`, `est_err_q05`, `est_err_q50`, `est_err_q95`,
+/// `mpc_fraction`, `episodes_running`, then the sample variances
+/// `x_norm_var`, `x1_var`, …, `est_err_var` (appended last, so the older
+/// columns keep their positions).
+pub fn ensemble_columns(n: usize) -> Vec<String> {
+    let mut names: Vec<String> =
+        ["t", "x_norm_mean", "x_norm_q05", "x_norm_q50", "x_norm_q95"].map(String::from).into();
+    names.extend((1..=n).map(|i| format!("x{i}_mean")));
+    names.extend(
+        ["est_err_mean", "est_err_q05", "est_err_q50", "est_err_q95", "mpc_fraction", "episodes_running", "x_norm_var"]
+            .map(String::from),
+    );
+    names.extend((1..=n).map(|i| format!("x{i}_var")));
+    names.push("est_err_var".to_owned());
+    names
+}
+
+/// Appends row t of `ensemble.csv` to `row`, as numbers in the order of
+/// [`ensemble_columns`] (NaN for an empty cell; `t` and `episodes_running`
+/// are integers).
+pub fn ensemble_row(s: &Series, t: usize, row: &mut Vec<f64>) {
+    let (xn, e) = (&s.x_norm, &s.est_err);
+    row.extend([t as f64, xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]]);
+    row.extend(s.x.iter().map(|b| b.mean[t]));
+    row.extend([e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t], s.running[t] as f64, xn.var[t]]);
+    row.extend(s.x.iter().map(|b| b.var[t]));
+    row.push(e.var[t]);
+}
+
+/// Writes `ensemble.csv`: the columns of [`ensemble_columns`], one row per
+/// t = 0, …, T; the quantile cells are empty off
+/// [`Series::quantile_times`], the variance cells where fewer than two
+/// episodes run, and every cell of a step at which no episode runs any
+/// more (all diverged) is empty but `t` and `episodes_running`.
 pub fn write_ensemble_csv(ens: &Ensemble, w: &mut dyn std::io::Write) -> std::io::Result<()> {
     let s = &ens.series;
-    let n = s.x.len();
-    let mut out = String::from("t,x_norm_mean,x_norm_q05,x_norm_q50,x_norm_q95");
-    for i in 1..=n {
-        let _ = write!(out, ",x{i}_mean");
-    }
-    out.push_str(",est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction,episodes_running\n");
+    let mut out = ensemble_columns(s.x.len()).join(",");
+    out.push('\n');
+    let mut row = Vec::new();
     for t in 0..=ens.steps {
-        let _ = write!(out, "{t}");
-        let xn = &s.x_norm;
-        for v in [xn.mean[t], xn.q05[t], xn.q50[t], xn.q95[t]] {
+        row.clear();
+        ensemble_row(s, t, &mut row);
+        for (j, &v) in row.iter().enumerate() {
+            if j > 0 {
+                out.push(',');
+            }
             cell(&mut out, v);
         }
-        for b in &s.x {
-            cell(&mut out, b.mean[t]);
-        }
-        let e = &s.est_err;
-        for v in [e.mean[t], e.q05[t], e.q50[t], e.q95[t], s.mpc_fraction[t]] {
-            cell(&mut out, v);
-        }
-        let _ = writeln!(out, ",{}", s.running[t]);
+        out.push('\n');
         if out.len() > 1 << 16 {
             w.write_all(out.as_bytes())?;
             out.clear();

@@ -201,6 +201,7 @@ impl Ctx<'_> {
             q05: b.q05.iter().map(|v| v.max(lo)).collect(),
             q50: b.q50.iter().map(|v| v.max(lo)).collect(),
             q95: b.q95.iter().map(|v| v.max(lo)).collect(),
+            var: Vec::new(), // not drawn
         };
         let mut chart = ChartBuilder::on(area)
             .caption("estimation error ‖θ̂_t − θ*‖₂ (log scale)", ("sans-serif", 18))

@@ -2,8 +2,8 @@
 //! refusal when that exceeds what the machine has (naming the flag that
 //! lowers the need).
 //!
-//! The estimate follows the layout of [`crate::aggregate`]: per-step sums
-//! and counts, the quantile values on the grid, one episode trace per
+//! The estimate follows the layout of [`crate::aggregate`]: per-step
+//! moments (sums, counts, second moments) and counts, the quantile values on the grid, one episode trace per
 //! worker in flight, the finished series, and the per-episode numbers.
 
 use std::path::Path;
@@ -46,14 +46,16 @@ pub fn estimate(exp: &Experiment, local_episodes: usize, threads: usize, shard: 
     let trace_bytes = t1 * (8 * n + 17);
     let in_flight = threads as u64 * trace_bytes;
     let quantiles = grid * q * e * 8;
-    let sums = 2 * t1 * q * 8 + 2 * t1 * 8;
-    let series = if shard { 0 } else { t1 * (4 * q * 8 + 16) };
-    let memory = BASE_BYTES + in_flight + quantiles + sums + series + e * EPISODE_BYTES;
+    // Moments of the totals and of the open chunk (count, sum, M2), MPC counts.
+    let moments = 2 * t1 * (2 * q * 8 + 8) + t1 * 8;
+    // Per quantity mean, variance and three quantiles; MPC fraction and running counts.
+    let series = if shard { 0 } else { t1 * (5 * q * 8 + 16) };
+    let memory = BASE_BYTES + in_flight + quantiles + moments + series + e * EPISODE_BYTES;
     let chunks = (local_episodes.div_ceil(chunk_size(exp.run.episodes))).min(chunk_count(exp.run.episodes)) as u64;
     let outputs = if shard {
-        chunks * t1 * q * 8 + 2 * t1 * 8 + quantiles + e * EPISODE_BYTES
+        chunks * t1 * (2 * q + 1) * 8 + t1 * 8 + quantiles + e * EPISODE_BYTES
     } else {
-        t1 * (q + 6) * CSV_CELL_BYTES + e_total * EPISODE_BYTES + (4 << 20)
+        t1 * (2 * q + 9) * CSV_CELL_BYTES + e_total * EPISODE_BYTES + (4 << 20)
     };
     let disk = outputs + if traces { e * trace_bytes } else { 0 };
     Estimate { memory, in_flight, quantiles, disk }

@@ -5,21 +5,24 @@
 //!
 //! Shard i/K runs chunks ⌊i·C/K⌋ … ⌊(i+1)·C/K⌋ − 1 of the C =
 //! [`chunk_count`] chunks of [`chunk_size`] episodes, so a merge repeats the
-//! additions of an unsharded run exactly ([`crate::aggregate`]); K ≤ C =
-//! min(E, 1024). A shard folder holds:
+//! operations of an unsharded run exactly ([`crate::aggregate`]); K ≤ C =
+//! min(E, 1024). A shard folder (format [`FORMAT`]) holds:
 //!
 //! - `shard.json`: the manifest — format, code version (package version
 //!   and a digest of the executable), the effective config, `i/K`, the
 //!   episode range, the per-episode numbers and the controller counters;
-//! - `sums.f64`: the chunk sums, chunk after chunk, each (T+1)·(n+2)
-//!   little-endian f64 (per step: |x|, x_1…x_n, ‖θ̂ − θ*‖₂);
-//! - `counts.u64`: episodes running at t, then episodes in MPC mode at t;
+//! - `moments.bin`: the chunks' moments, chunk after chunk, each the
+//!   (T+1) counts of episodes recorded at t (u64), then the (T+1)·(n+2)
+//!   sums and the (T+1)·(n+2) sums of squared deviations M2 (f64, per step:
+//!   |x|, x_1…x_n, ‖θ̂ − θ*‖₂), all little-endian;
+//! - `mpc.u64`: the episodes in MPC mode at t;
 //! - `quantiles.f64`: the values on the quantile grid, `[grid point][quantity][episode]`.
 //!
-//! `merge` refuses shards of different configs (seed, sizes included) or
-//! code versions, repeated shards, and names the missing ones.
+//! `merge` refuses shards of different configs (seed, sizes included),
+//! code versions or formats (format 1, before the variances, had no M2),
+//! repeated shards, and names the missing ones.
 
-use std::io::{BufReader, BufWriter, Read, Write};
+use std::io::{BufReader, BufWriter, Write};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -27,7 +30,7 @@ use std::sync::OnceLock;
 use lbmpc_switch::ControllerStats;
 use serde::{Deserialize, Serialize};
 
-use crate::aggregate::{Aggregator, ChunkSink, add_chunk, chunk_count, chunk_size, write_f64s};
+use crate::aggregate::{Aggregator, ChunkSink, Moments, chunk_count, chunk_size, read_f64s, write_f64s};
 use crate::ensemble::{Ensemble, add_stats, run_block};
 use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
@@ -36,8 +39,8 @@ use crate::outdir::Staging;
 use crate::output::{Outputs, write_outputs};
 use crate::sweep::Shard;
 
-/// The version of the shard folder layout.
-pub const FORMAT: u32 = 1;
+/// The version of the shard folder layout (2: the chunks' second moments).
+pub const FORMAT: u32 = 2;
 /// The manifest's file name; its presence makes a folder a shard folder.
 pub const MANIFEST: &str = "shard.json";
 
@@ -170,16 +173,16 @@ pub fn run_shard(
     report: &(dyn Fn(usize) + Sync),
 ) -> Result<ShardRun> {
     let range = shard_episodes(exp.run.episodes, shard)?;
-    let sums_path = staging.path().join("sums.f64");
-    let mut sums = create(&sums_path)?;
+    let moments_path = staging.path().join("moments.bin");
+    let mut moments = create(&moments_path)?;
     let block = {
-        let mut sink = ChunkSink::Write(&mut sums);
+        let mut sink = ChunkSink::Write(&mut moments);
         run_block(exp, range.start, range.len(), threads, report, &mut sink, &mut |_| Ok(()))?
     };
-    sums.flush().map_err(io(&sums_path, "cannot write"))?;
-    let counts_path = staging.path().join("counts.u64");
+    moments.flush().map_err(io(&moments_path, "cannot write"))?;
+    let counts_path = staging.path().join("mpc.u64");
     let mut counts = create(&counts_path)?;
-    for v in block.agg.running.iter().chain(&block.agg.in_mpc) {
+    for v in &block.agg.in_mpc {
         counts.write_all(&v.to_le_bytes()).map_err(io(&counts_path, "cannot write"))?;
     }
     counts.flush().map_err(io(&counts_path, "cannot write"))?;
@@ -249,14 +252,28 @@ fn bad(dir: &Path, reason: impl Into<String>) -> SimError {
     SimError::SweepDir { dir: dir.to_owned(), reason: reason.into() }
 }
 
+/// The first key of a manifest, read before the rest so that a folder of
+/// another format is named as such rather than as a malformed manifest.
+#[derive(Deserialize)]
+struct FormatOnly {
+    format: u32,
+}
+
 fn read_manifest(dir: &Path) -> Result<Manifest> {
     let path = dir.join(MANIFEST);
     let text = std::fs::read_to_string(&path).map_err(io(&path, "cannot read"))?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| bad(&path, format!("not a shard manifest: {e}")))?;
-    if m.format != FORMAT {
-        return Err(bad(&path, format!("shard format {} (this lbmpc reads format {FORMAT})", m.format)));
+    let not_a_manifest = |e: serde_json::Error| bad(&path, format!("not a shard manifest: {e}"));
+    let FormatOnly { format } = serde_json::from_str(&text).map_err(not_a_manifest)?;
+    if format != FORMAT {
+        return Err(bad(
+            &path,
+            format!(
+                "shard format {format}, but this lbmpc reads format {FORMAT} only (format 2 added the \
+                 variances): run the shards again with this lbmpc"
+            ),
+        ));
     }
-    Ok(m)
+    serde_json::from_str(&text).map_err(not_a_manifest)
 }
 
 /// Checks that `dirs` are the K shards of one run, and returns their
@@ -303,14 +320,15 @@ fn collect(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Manifest)>> {
     Ok(shards)
 }
 
-fn read_exact_f64s(r: &mut impl Read, out: &mut [f64], path: &Path) -> Result<()> {
-    let mut buf = vec![0u8; 8 * 4096];
-    for block in out.chunks_mut(4096) {
-        let bytes = &mut buf[..8 * block.len()];
-        r.read_exact(bytes).map_err(|e| bad(path, format!("is truncated or unreadable: {e}")))?;
-        for (v, b) in block.iter_mut().zip(bytes.chunks_exact(8)) {
-            *v = f64::from_le_bytes(b.try_into().unwrap_or([0; 8]));
-        }
+fn truncated(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
+    move |e| bad(path, format!("is truncated or unreadable: {e}"))
+}
+
+/// Fails unless the file at `path` has exactly `expected` bytes.
+fn check_len(path: &Path, expected: usize) -> Result<()> {
+    let len = std::fs::metadata(path).map_err(io(path, "cannot read"))?.len();
+    if len != expected as u64 {
+        return Err(bad(path, format!("has {len} bytes, expected {expected}")));
     }
     Ok(())
 }
@@ -326,8 +344,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Experiment, Ensemble, Outp
     let (n, steps, total) = (exp.n(), exp.run.steps, exp.run.episodes);
     let mut agg = Aggregator::new(n, steps, total, 0, total);
     let q = n + 2;
-    let len = (steps + 1) * q;
-    let mut chunk = vec![0.0; len];
+    let mut chunk = Moments::new(steps, q);
     let mut episodes = Vec::with_capacity(total);
     let mut stats = ControllerStats::default();
     let (mut wall_s, mut threads) = (0.0, 0);
@@ -336,26 +353,28 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Experiment, Ensemble, Outp
         if m.first_episode != range.start || m.episodes != range.len() || m.per_episode.len() != range.len() {
             return Err(bad(dir, "its episode range does not match its shard number"));
         }
-        let path = dir.join("sums.f64");
-        let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
+        let path = dir.join("moments.bin");
         let chunks = range.len().div_ceil(agg.chunk_size);
+        check_len(&path, 8 * chunks * Moments::words(steps, q))?;
+        let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
         for _ in 0..chunks {
-            read_exact_f64s(&mut r, &mut chunk, &path)?;
-            add_chunk(&mut agg.total, &chunk);
+            chunk.read(&mut r).map_err(truncated(&path))?;
+            agg.total.merge(&chunk);
         }
-        let path = dir.join("counts.u64");
+        let path = dir.join("mpc.u64");
         let bytes = std::fs::read(&path).map_err(io(&path, "cannot read"))?;
-        if bytes.len() != 16 * (steps + 1) {
-            return Err(bad(&path, format!("has {} bytes, expected {}", bytes.len(), 16 * (steps + 1))));
+        if bytes.len() != 8 * (steps + 1) {
+            return Err(bad(&path, format!("has {} bytes, expected {}", bytes.len(), 8 * (steps + 1))));
         }
-        let mut words = bytes.chunks_exact(8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
-        for slot in agg.running.iter_mut().chain(agg.in_mpc.iter_mut()) {
-            *slot += words.next().unwrap_or(0);
+        let words = bytes.chunks_exact(8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
+        for (slot, w) in agg.in_mpc.iter_mut().zip(words) {
+            *slot += w;
         }
         let path = dir.join("quantiles.f64");
         let mut local = vec![0.0; agg.times.len() * q * range.len()];
+        check_len(&path, 8 * local.len())?;
         let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
-        read_exact_f64s(&mut r, &mut local, &path)?;
+        read_f64s(&mut r, &mut local).map_err(truncated(&path))?;
         for (row, values) in local.chunks_exact(range.len().max(1)).enumerate() {
             let at = row * total + range.start;
             agg.qvals[at..at + values.len()].copy_from_slice(values);

@@ -120,7 +120,8 @@ fn run_writes_the_required_outputs_within_the_input_bound() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "t,x_norm_mean,x_norm_q05,x_norm_q50,x_norm_q95,x1_mean,x2_mean,est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction,episodes_running"
+        "t,x_norm_mean,x_norm_q05,x_norm_q50,x_norm_q95,x1_mean,x2_mean,est_err_mean,est_err_q05,est_err_q50,est_err_q95,mpc_fraction,episodes_running,\
+         x_norm_var,x1_var,x2_var,est_err_var"
     );
     assert!(lines.next().unwrap().starts_with("0,28.284271247461902,"));
     assert_eq!(csv.lines().count(), 1 + 201);

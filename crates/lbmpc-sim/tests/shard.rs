@@ -112,6 +112,12 @@ fn merge_refuses_missing_mixed_and_repeated_shards() {
     let err = fails(&["merge", "--out", &out, &a, &a]);
     assert!(err.contains("is shard 0/3 again"), "{err}");
     assert!(!Path::new(&out).exists());
+    // A shard of format 1 (no second moments) is named as such.
+    let manifest = Path::new(&a).join("shard.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    std::fs::write(&manifest, text.replacen("\"format\": 2", "\"format\": 1", 1)).unwrap();
+    let err = fails(&["merge", "--out", &out, &a, &b]);
+    assert!(err.contains("shard format 1") && err.contains("run the shards again"), "{err}");
     let err = fails(&["run", &config, "--episodes", "6", "--shard", "0/7"]);
     assert!(err.contains("--shard") && err.contains("K ≤ min(episodes, 1024)"), "{err}");
 }
@@ -141,7 +147,8 @@ fn a_diverging_closed_loop_is_counted_and_the_other_episodes_complete() {
     assert!(steps.iter().all(|&t| (1..=300).contains(&t)));
     let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
     assert!(!csv.contains("NaN") && !csv.contains("inf"));
-    let running: Vec<u64> = csv.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    let at = csv.lines().next().unwrap().split(',').position(|c| c == "episodes_running").unwrap();
+    let running: Vec<u64> = csv.lines().skip(1).map(|l| l.split(',').nth(at).unwrap().parse().unwrap()).collect();
     assert_eq!(running[0], 12);
     assert_eq!(*running.last().unwrap(), 12 - count);
     assert!(running.windows(2).all(|w| w[0] >= w[1]));
@@ -211,10 +218,15 @@ fn traces_stream_every_episode_to_npy_files_that_agree_with_the_csv() {
     assert!(h.contains("'|b1'") && mpc.len() == 3 * 41 && mpc.iter().all(|&b| b <= 1), "{h}");
     let f = |b: &[u8], i: usize| f64::from_le_bytes(b[8 * i..8 * i + 8].try_into().unwrap());
     let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
+    let var_at = csv.lines().next().unwrap().split(',').position(|c| c == "x_norm_var").unwrap();
     for (t, line) in csv.lines().skip(1).enumerate() {
         let mean = (0..3).map(|e| f(&x_norm, e * 41 + t)).sum::<f64>() / 3.0;
         let col: f64 = line.split(',').nth(1).unwrap().parse().unwrap();
         assert!(mean.to_bits() == col.to_bits(), "t = {t}: {mean} vs {col}");
+        // Two passes over the traces against the streamed sample variance.
+        let var = (0..3).map(|e| (f(&x_norm, e * 41 + t) - mean).powi(2)).sum::<f64>() / 2.0;
+        let col: f64 = line.split(',').nth(var_at).unwrap().parse().unwrap();
+        assert!((var - col).abs() <= 1e-12 * var, "t = {t}: variance {var} vs {col}");
         let e0 = (f(&x, 2 * t), f(&x, 2 * t + 1));
         assert!((e0.0.hypot(e0.1) - f(&x_norm, t)).abs() <= 1e-12 * f(&x_norm, t).max(1.0));
     }

@@ -83,8 +83,11 @@ class RunResult:
             of length T + 1: ``t``, ``x_norm_mean``, ``x_norm_q05``,
             ``x_norm_q50``, ``x_norm_q95``, ``x1_mean``, …, ``est_err_mean``,
             ``est_err_q05``, ``est_err_q50``, ``est_err_q95``,
-            ``mpc_fraction``, ``episodes_running``. Quantile bands are NaN
-            at steps off the quantile grid of long runs (empty cells in
+            ``mpc_fraction``, ``episodes_running``, then the sample
+            variances (n − 1 denominator, over the episodes running at t)
+            ``x_norm_var``, ``x1_var``, …, ``est_err_var``. Quantile bands
+            are NaN at steps off the quantile grid of long runs, variances
+            where fewer than two episodes run (empty cells in
             ``ensemble.csv``; docs/performance.md, "Large ensembles").
         table: the same numbers as one (T + 1, k) array, columns in
             ``columns`` order.
