@@ -30,14 +30,18 @@
 //!   difference of large sums is ever taken (the naive Σx² − (Σx)²/k loses
 //!   every digit when |mean| ≫ σ): the relative error of M2 is of the order
 //!   of ε·(|mean|/σ) (ε = 2⁻⁵²), the conditioning of the data itself, and a
-//!   few ε for centred data.
+//!   few ε for centred data. (So a quantity equal in every episode, such as
+//!   the estimation error at t = 0, can show a variance of order
+//!   (ε·mean)² instead of 0: the rounding of S/k.) The MPC fraction p_t, a
+//!   mean of 0/1 flags, needs no M2: its variance is p_t(1 − p_t)·k_t/(k_t − 1).
 //! - **Counts** per step of the episodes in MPC mode (integers, exact in any
 //!   order).
 //! - **Quantile values** on the grid [`quantile_times`]: every value of every
 //!   episode at those steps, so the 5/50/95 % quantiles there are exact.
 //!
-//! Memory: (T+1)·(n+2)·32 bytes of moments (the totals and the open
-//! chunk), (T+1)·24 bytes of counts and E·G·(n+2)·8 bytes of quantile
+//! Memory: (T+1)·((n+2)·16 + 8) bytes of moments for the totals, as much
+//! again for the open chunk (only with more than 1024 episodes, or in a
+//! shard), (T+1)·8 bytes of MPC counts and E·G·(n+2)·8 bytes of quantile
 //! values (G grid points, capped by [`QUANTILE_VALUES_CAP`]).
 
 use std::io::{Read, Write};
@@ -125,25 +129,24 @@ impl Moments {
     pub(crate) fn add_episode(&mut self, trace: &EpisodeTrace) {
         let (n, q) = (trace.n, self.q);
         for t in 0..trace.x_norm.len() {
-            let value = |j: usize| match j {
-                0 => trace.x_norm[t],
-                j if j <= n => trace.x[t * n + j - 1],
-                _ => trace.est_err[t],
-            };
-            let (sum, m2) = (&mut self.sum[t * q..(t + 1) * q], &mut self.m2[t * q..(t + 1) * q]);
+            // [|x_t|, x_{t,1}, …, x_{t,n}, ‖θ̂_t − θ*‖₂]
+            let values = std::iter::once(trace.x_norm[t])
+                .chain(trace.x[t * n..(t + 1) * n].iter().copied())
+                .chain(std::iter::once(trace.est_err[t]));
+            let row = t * q..(t + 1) * q;
+            let (sum, m2) = (&mut self.sum[row.clone()], &mut self.m2[row]);
             let k = self.count[t];
             if k == 0 {
-                for (j, s) in sum.iter_mut().enumerate() {
-                    *s += value(j);
+                for (s, x) in sum.iter_mut().zip(values) {
+                    *s += x;
                 }
             } else {
                 let ka = k as f64;
                 let weight = ka / (ka + 1.0);
-                for j in 0..q {
-                    let x = value(j);
-                    let delta = x - sum[j] / ka;
-                    sum[j] += x;
-                    m2[j] += delta * delta * weight;
+                for ((s, m), x) in sum.iter_mut().zip(m2.iter_mut()).zip(values) {
+                    let delta = x - *s / ka;
+                    *s += x;
+                    *m += delta * delta * weight;
                 }
             }
             self.count[t] = k + 1;
@@ -231,7 +234,9 @@ pub(crate) struct Aggregator {
     /// counts are the episodes running at t. Only [`ChunkSink::Fold`] and
     /// the merge of shards fill them.
     pub(crate) total: Moments,
-    chunk: Moments,
+    /// The open chunk; not allocated while every chunk is one episode
+    /// folded straight into the totals (bit for bit the same result).
+    chunk: Option<Moments>,
     chunk_filled: bool,
     /// Episodes in MPC mode at t.
     pub(crate) in_mpc: Vec<u64>,
@@ -256,7 +261,7 @@ impl Aggregator {
             qvals: vec![f64::NAN; times.len() * q * count],
             times,
             total: Moments::new(steps, q),
-            chunk: Moments::new(steps, q),
+            chunk: None,
             chunk_filled: false,
             in_mpc: vec![0; steps + 1],
             folded: 0,
@@ -271,11 +276,18 @@ impl Aggregator {
     pub(crate) fn fold(&mut self, trace: &EpisodeTrace, sink: &mut ChunkSink<'_>) -> std::io::Result<()> {
         let (n, q) = (self.n, self.quantities());
         let recorded = trace.x_norm.len();
-        self.chunk.add_episode(trace);
+        if self.chunk_size == 1 && matches!(sink, ChunkSink::Fold) {
+            // A chunk of one episode combined into the totals is Welford's
+            // update of the totals: the same operations, without the buffer.
+            self.total.add_episode(trace);
+        } else {
+            let (steps, q) = (self.steps, q);
+            self.chunk.get_or_insert_with(|| Moments::new(steps, q)).add_episode(trace);
+            self.chunk_filled = true;
+        }
         for t in 0..recorded {
             self.in_mpc[t] += u64::from(trace.mpc[t]);
         }
-        self.chunk_filled = true;
         let local = self.folded;
         for (g, &t) in self.times.iter().enumerate() {
             if t >= recorded {
@@ -297,14 +309,14 @@ impl Aggregator {
     }
 
     fn close_chunk(&mut self, sink: &mut ChunkSink<'_>) -> std::io::Result<()> {
-        if !self.chunk_filled {
+        let Some(chunk) = self.chunk.as_mut().filter(|_| self.chunk_filled) else {
             return Ok(());
-        }
+        };
         match sink {
-            ChunkSink::Fold => self.total.merge(&self.chunk),
-            ChunkSink::Write(w) => self.chunk.write(*w)?,
+            ChunkSink::Fold => self.total.merge(chunk),
+            ChunkSink::Write(w) => chunk.write(*w)?,
         }
-        self.chunk.clear();
+        chunk.clear();
         self.chunk_filled = false;
         Ok(())
     }

@@ -46,8 +46,10 @@ pub fn estimate(exp: &Experiment, local_episodes: usize, threads: usize, shard: 
     let trace_bytes = t1 * (8 * n + 17);
     let in_flight = threads as u64 * trace_bytes;
     let quantiles = grid * q * e * 8;
-    // Moments of the totals and of the open chunk (count, sum, M2), MPC counts.
-    let moments = 2 * t1 * (2 * q * 8 + 8) + t1 * 8;
+    // Moments (count, sum, M2) of the totals and, with chunks of several
+    // episodes or in a shard, of the open chunk; the MPC counts.
+    let buffers = if shard || chunk_size(exp.run.episodes) > 1 { 2 } else { 1 };
+    let moments = buffers * t1 * (2 * q * 8 + 8) + t1 * 8;
     // Per quantity mean, variance and three quantiles; MPC fraction and running counts.
     let series = if shard { 0 } else { t1 * (5 * q * 8 + 16) };
     let memory = BASE_BYTES + in_flight + quantiles + moments + series + e * EPISODE_BYTES;
