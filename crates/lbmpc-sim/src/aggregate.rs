@@ -6,7 +6,7 @@
 //!
 //! - **Moments** per step and quantity (|x_t|, x_{t,i}, ‖θ̂_t − θ*‖₂): the
 //!   count k_t of the episodes recorded at t, the sum S_t = Σ x and the sum
-//!   of squared deviations M2_t = Σ (x − S_t/k_t)² ([`Moments`]). The
+//!   of squared deviations M2_t = Σ (x − S_t/k_t)² (`Moments`). The
 //!   episodes are cut into at most [`MAX_CHUNKS`] contiguous chunks of
 //!   [`chunk_size`] episodes. Within a chunk each episode is added in order
 //!   by Welford's update, and the chunks are combined in order by the
@@ -28,7 +28,8 @@
 //!   M2_t/(k_t − 1) over the k_t episodes still running at t (n − 1
 //!   denominator, numpy's `var(ddof=1)`), undefined (NaN) for k_t < 2. No
 //!   difference of large sums is ever taken (the naive Σx² − (Σx)²/k loses
-//!   every digit when |mean| ≫ σ): the relative error of M2 is of the order
+//!   about 2·log₁₀(|mean|/σ) digits, all of them at |mean|/σ = 10⁸, a case
+//!   of the tests): the relative error of M2 is of the order
 //!   of ε·(|mean|/σ) (ε = 2⁻⁵²), the conditioning of the data itself, and a
 //!   few ε for centred data. (So a quantity equal in every episode, such as
 //!   the estimation error at t = 0, can show a variance of order
