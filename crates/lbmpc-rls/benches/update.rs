@@ -1,14 +1,12 @@
 //! Time of one `Rls::update_unchecked` (amortized over the periodic
 //! refactorization) for a grid of (n, m), and of one refactorization with
-//! the hand Cholesky kernel against faer's in-place `llt` (docs/performance.md,
-//! "faer for the non-hot decompositions").
+//! faer's in-place `llt` (`Rls::refactor`) against the hand Cholesky kernel
+//! it replaced (docs/performance.md, "faer for the non-hot decompositions").
 
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt;
-use faer::{Mat, Par};
+use faer::Mat;
 use lbmpc_rls::{Rls, RlsSettings};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -40,65 +38,102 @@ fn bench_update(c: &mut Criterion) {
     group.finish();
 }
 
-/// The refactorization of `Rls::refactor` (Cholesky of S_zz, then P = S_zz⁻¹
-/// and θ̂ from S_xz) done with faer's in-place `llt` and a caller-owned
-/// `MemStack`: the alternative issue 12 asks to measure against the hand
-/// kernel of `chol.rs`. Same work as `refactor`: sum the compensated halves,
-/// factor, d + n solves, symmetrize P.
-struct FaerRefactor {
-    l: Mat<f64>,
-    p: Mat<f64>,
-    theta_t: Mat<f64>,
-    buf: MemBuffer,
+/// The hand-written Cholesky kernel that `Rls::refactor` used before it
+/// moved to faer's `llt` (issue 12), kept here as the comparison: the same
+/// work as `refactor` — sum the compensated halves, factor (column-major
+/// lower triangle), d + n single-column solves, symmetrize P.
+struct HandRefactor {
+    d: usize,
+    n: usize,
+    chol: Vec<f64>,
+    g: Vec<f64>,
+    p: Vec<f64>,
+    theta: Vec<f64>,
 }
 
-impl FaerRefactor {
+impl HandRefactor {
     fn new(d: usize, n: usize) -> Self {
-        let req = llt::factor::cholesky_in_place_scratch::<f64>(d, Par::Seq, Default::default())
-            .or(llt::solve::solve_in_place_scratch::<f64>(d, d, Par::Seq));
-        Self { l: Mat::zeros(d, d), p: Mat::zeros(d, d), theta_t: Mat::zeros(d, n), buf: MemBuffer::new(req) }
+        Self { d, n, chol: vec![0.0; d * d], g: vec![0.0; d], p: vec![0.0; d * d], theta: vec![0.0; n * d] }
     }
 
     /// `gram`/`gram_lo` (d×d) and `sxz`/`sxz_lo` (n×d) row-major, as `Rls` holds them.
     fn refactor(&mut self, gram: &[f64], gram_lo: &[f64], sxz: &[f64], sxz_lo: &[f64]) -> bool {
-        let d = self.l.nrows();
-        let n = self.theta_t.ncols();
-        for j in 0..d {
-            for i in 0..d {
-                self.l[(i, j)] = gram[i * d + j] + gram_lo[i * d + j];
-            }
+        let (d, n) = (self.d, self.n);
+        for ((l, &hi), &lo) in self.chol.iter_mut().zip(gram).zip(gram_lo) {
+            *l = hi + lo;
         }
-        let stack = MemStack::new(&mut self.buf);
-        if llt::factor::cholesky_in_place(self.l.as_mut(), Default::default(), Par::Seq, stack, Default::default())
-            .is_err()
-        {
+        if !factor_in_place(&mut self.chol, d) {
             return false;
         }
-        for j in 0..d {
-            for i in 0..d {
-                self.p[(i, j)] = if i == j { 1.0 } else { 0.0 };
-            }
+        for (c, row) in self.p.chunks_exact_mut(d).enumerate() {
+            self.g.fill(0.0);
+            self.g[c] = 1.0;
+            solve_in_place(&self.chol, d, &mut self.g);
+            row.copy_from_slice(&self.g);
         }
-        llt::solve::solve_in_place(self.l.as_ref(), self.p.as_mut(), Par::Seq, MemStack::new(&mut self.buf));
         for j in 0..d {
             for i in j + 1..d {
-                let v = 0.5 * (self.p[(i, j)] + self.p[(j, i)]);
-                self.p[(i, j)] = v;
-                self.p[(j, i)] = v;
+                let v = 0.5 * (self.p[j * d + i] + self.p[i * d + j]);
+                self.p[j * d + i] = v;
+                self.p[i * d + j] = v;
             }
         }
         for i in 0..n {
-            for j in 0..d {
-                self.theta_t[(j, i)] = sxz[i * d + j] + sxz_lo[i * d + j];
+            for (j, gj) in self.g.iter_mut().enumerate() {
+                *gj = sxz[i * d + j] + sxz_lo[i * d + j];
             }
+            solve_in_place(&self.chol, d, &mut self.g);
+            self.theta[i * d..(i + 1) * d].copy_from_slice(&self.g);
         }
-        llt::solve::solve_in_place(self.l.as_ref(), self.theta_t.as_mut(), Par::Seq, MemStack::new(&mut self.buf));
         true
     }
 }
 
-/// One refactorization, hand kernel (`Rls::refactor`) against faer's `llt`
-/// with a `MemStack` ([`FaerRefactor`]), on the same sums, in the same run.
+/// A = L Lᵀ in the lower triangle of the column-major d×d `l`; `false` on a
+/// pivot that is not positive and finite.
+fn factor_in_place(l: &mut [f64], d: usize) -> bool {
+    for j in 0..d {
+        let mut pivot = l[j * d + j];
+        for k in 0..j {
+            pivot -= l[k * d + j] * l[k * d + j];
+        }
+        if !(pivot.is_finite() && pivot > 0.0) {
+            return false;
+        }
+        let ljj = pivot.sqrt();
+        l[j * d + j] = ljj;
+        for i in j + 1..d {
+            let mut s = l[j * d + i];
+            for k in 0..j {
+                s -= l[k * d + i] * l[k * d + j];
+            }
+            l[j * d + i] = s / ljj;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ y = b in place (`y` holds b on entry).
+fn solve_in_place(l: &[f64], d: usize, y: &mut [f64]) {
+    for j in 0..d {
+        let wj = y[j] / l[j * d + j];
+        y[j] = wj;
+        for i in j + 1..d {
+            y[i] -= l[j * d + i] * wj;
+        }
+    }
+    for j in (0..d).rev() {
+        let mut s = y[j];
+        for i in j + 1..d {
+            s -= l[j * d + i] * y[i];
+        }
+        y[j] = s / l[j * d + j];
+    }
+}
+
+/// One refactorization, `Rls::refactor` (faer's `llt` with a `MemStack`)
+/// against the previous hand kernel ([`HandRefactor`]), on the same sums, in
+/// the same run.
 /// The sizes the controller uses: d = n + m = 4 (the paper) and 12 (n = 8, m = 4).
 fn bench_refactor(c: &mut Criterion) {
     let mut group = c.benchmark_group("rls_refactor");
@@ -133,20 +168,20 @@ fn bench_refactor(c: &mut Criterion) {
             x = x_next;
         }
         let (gram_lo, sxz_lo) = (vec![0.0; d * d], vec![0.0; n * d]);
-        let mut faer_variant = FaerRefactor::new(d, n);
+        let mut hand = HandRefactor::new(d, n);
         // Both variants solve the same normal equations: the estimates agree.
-        assert!(rls.refactor() && faer_variant.refactor(&gram, &gram_lo, &sxz, &sxz_lo));
+        assert!(rls.refactor() && hand.refactor(&gram, &gram_lo, &sxz, &sxz_lo));
         let scale = rls.theta().norm_max().max(1.0);
         let diff = (0..n)
             .flat_map(|i| (0..d).map(move |j| (i, j)))
-            .map(|(i, j)| (rls.theta()[(i, j)] - faer_variant.theta_t[(j, i)]).abs())
+            .map(|(i, j)| (rls.theta()[(i, j)] - hand.theta[i * d + j]).abs())
             .fold(0.0, f64::max);
         assert!(diff <= 1e-9 * scale, "hand and faer refactorizations differ by {diff:e}");
 
         let size = format!("n{n}_m{m}");
-        group.bench_function(BenchmarkId::new("hand", &size), |b| b.iter(|| black_box(rls.refactor())));
-        group.bench_function(BenchmarkId::new("faer_llt", &size), |b| {
-            b.iter(|| black_box(faer_variant.refactor(black_box(&gram), &gram_lo, &sxz, &sxz_lo)))
+        group.bench_function(BenchmarkId::new("faer_llt", &size), |b| b.iter(|| black_box(rls.refactor())));
+        group.bench_function(BenchmarkId::new("hand", &size), |b| {
+            b.iter(|| black_box(hand.refactor(black_box(&gram), &gram_lo, &sxz, &sxz_lo)))
         });
     }
     group.finish();

@@ -8,7 +8,7 @@ use faer::{Mat, MatRef};
 use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape};
 use lbmpc_plant::{PlantError, RowMajor};
 
-use crate::chol;
+use crate::chol::CholWorkspace;
 use crate::error::{Result, RlsError};
 use crate::settings::RlsSettings;
 
@@ -63,9 +63,12 @@ struct Scratch {
     g: Vec<f64>,
     /// Prediction error x_next − θ̂ z (n).
     e: Vec<f64>,
-    /// Cholesky factor of S_zz (d×d in the column-major lower triangle that
-    /// `chol` works on; filled from the symmetric S_zz, so the layouts agree).
-    chol: Vec<f64>,
+    /// The Cholesky factor of S_zz and its scratch.
+    chol: CholWorkspace,
+    /// The refactorization's right-hand sides, solved in place: the identity
+    /// (d×d, giving P) and S_xzᵀ (d×n, giving θ̂ᵀ). faer `Mat`s, column-major.
+    rhs_p: Mat<f64>,
+    rhs_theta: Mat<f64>,
 }
 
 impl State {
@@ -151,7 +154,14 @@ impl Rls {
         let mut state = State::zeros(n, d);
         state.reset(d, settings.psi);
         let backup = state.clone();
-        let scratch = Scratch { z: vec![0.0; d], g: vec![0.0; d], e: vec![0.0; n], chol: vec![0.0; d * d] };
+        let scratch = Scratch {
+            z: vec![0.0; d],
+            g: vec![0.0; d],
+            e: vec![0.0; n],
+            chol: CholWorkspace::new(d),
+            rhs_p: Mat::zeros(d, d),
+            rhs_theta: Mat::zeros(d, n),
+        };
         Ok(Self { n, m, settings, theta0, state, backup, scratch })
     }
 
@@ -285,37 +295,46 @@ impl Rls {
     /// recursive P and θ̂ are kept and [`Rls::refactor_failures`] counts it.
     pub fn refactor(&mut self) -> bool {
         let (n, d) = (self.n, self.d());
-        let Scratch { g, chol, .. } = &mut self.scratch;
+        let Scratch { chol, rhs_p, rhs_theta, .. } = &mut self.scratch;
         let s = &mut self.state;
         s.since_refactor = 0;
-        for ((l, &hi), &lo) in chol.iter_mut().zip(s.gram.iter()).zip(s.gram_lo.iter()) {
-            *l = hi + lo;
+        // S_zz is exactly symmetric, so its row-major entries fill the matrix as they are.
+        let mut a = chol.matrix_mut();
+        for i in 0..d {
+            for j in 0..d {
+                a[(i, j)] = s.gram[i * d + j] + s.gram_lo[i * d + j];
+            }
         }
-        if !chol::factor_in_place(chol, d) {
+        if !chol.factor() {
             s.refactor_failures += 1;
             return false;
         }
-        // Column c of P solves S_zz p = e_c; S_zz is symmetric, so it is also row c.
-        for (c, row) in s.p.chunks_exact_mut(d).enumerate() {
-            g.fill(0.0);
-            g[c] = 1.0;
-            chol::solve_in_place(chol, d, g);
-            row.copy_from_slice(g);
-        }
+        // P solves S_zz P = I; its round-off is not symmetric, so it is averaged.
         for j in 0..d {
-            for i in j + 1..d {
-                let v = 0.5 * (s.p[j * d + i] + s.p[i * d + j]);
-                s.p[j * d + i] = v;
-                s.p[i * d + j] = v;
+            for i in 0..d {
+                rhs_p[(i, j)] = if i == j { 1.0 } else { 0.0 };
             }
         }
-        // Row i of θ̂ solves S_zz θ̂_iᵀ = (row i of S_xz)ᵀ (S_zz is symmetric).
-        for i in 0..n {
-            for (j, gj) in g.iter_mut().enumerate() {
-                *gj = s.sxz[i * d + j] + s.sxz_lo[i * d + j];
+        chol.solve_in_place(rhs_p.as_mut());
+        for i in 0..d {
+            s.p[i * d + i] = rhs_p[(i, i)];
+            for j in i + 1..d {
+                let v = 0.5 * (rhs_p[(i, j)] + rhs_p[(j, i)]);
+                s.p[i * d + j] = v;
+                s.p[j * d + i] = v;
             }
-            chol::solve_in_place(chol, d, g);
-            s.theta[i * d..(i + 1) * d].copy_from_slice(g);
+        }
+        // θ̂ᵀ solves S_zz θ̂ᵀ = S_xzᵀ (S_zz is symmetric).
+        for i in 0..n {
+            for j in 0..d {
+                rhs_theta[(j, i)] = s.sxz[i * d + j] + s.sxz_lo[i * d + j];
+            }
+        }
+        chol.solve_in_place(rhs_theta.as_mut());
+        for i in 0..n {
+            for j in 0..d {
+                s.theta[i * d + j] = rhs_theta[(j, i)];
+            }
         }
         true
     }
