@@ -1,6 +1,7 @@
 //! Errors of the baseline controllers and of the DARE solver.
 
 use lbmpc_mpc::MpcError;
+use lbmpc_plant::PlantError;
 use lbmpc_rls::RlsError;
 
 /// Why the DARE solver refused to return a gain.
@@ -63,16 +64,6 @@ pub enum BaselineError {
         /// The given shape.
         got: String,
     },
-    /// A vector entry is NaN or infinite.
-    #[error("{what}[{index}] = {value} is not finite")]
-    NonFinite {
-        /// The quantity.
-        what: &'static str,
-        /// The entry.
-        index: usize,
-        /// The bad value.
-        value: f64,
-    },
     /// `input` and `observe` must alternate, starting with `input`.
     #[error("{call}() called out of order: {reason}")]
     Order {
@@ -81,6 +72,10 @@ pub enum BaselineError {
         /// What was expected.
         reason: &'static str,
     },
+    /// A vector of the wrong length or a non-finite entry (the shared
+    /// checks of `lbmpc-plant`, as in `lbmpc-switch`; `what` names the argument).
+    #[error(transparent)]
+    Plant(#[from] PlantError),
     /// Bad LQR weights (a DARE refusal during a run is counted, not an error).
     #[error(transparent)]
     Dare(#[from] DareError),
@@ -97,22 +92,4 @@ pub type Result<T> = std::result::Result<T, BaselineError>;
 
 pub(crate) fn invalid(name: &'static str, value: f64, reason: impl Into<String>) -> BaselineError {
     BaselineError::Invalid { name, value, reason: reason.into() }
-}
-
-pub(crate) fn check_len(what: &'static str, v: &[f64], len: usize) -> Result<()> {
-    if v.len() != len {
-        return Err(BaselineError::Shape {
-            what,
-            expected: format!("length {len}"),
-            got: format!("length {}", v.len()),
-        });
-    }
-    Ok(())
-}
-
-pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<()> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(BaselineError::NonFinite { what, index, value: v[index] }),
-        None => Ok(()),
-    }
 }

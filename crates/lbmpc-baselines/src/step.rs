@@ -1,9 +1,10 @@
 //! The input/observe alternation every baseline shares: order and input
 //! checks, the pending sample (x_t, u_t) for the estimator, the time t.
 
+use lbmpc_plant::matrix::{check_finite_vec, check_len};
 use lbmpc_rls::Rls;
 
-use crate::error::{BaselineError, Result, check_finite, check_len};
+use crate::error::{BaselineError, Result};
 
 /// The step bookkeeping of a policy with n states and m inputs.
 #[derive(Debug, Clone)]
@@ -30,8 +31,8 @@ impl Alternation {
             return Err(BaselineError::Order { call: "input", reason: "observe() must report x_{t+1} first" });
         }
         check_len("x", x, self.x_prev.len())?;
-        check_finite("x", x)?;
-        check_len("u", u, self.u_prev.len())
+        check_finite_vec("x", x)?;
+        Ok(check_len("u", u, self.u_prev.len())?)
     }
 
     /// Records the applied (x_t, u_t).
@@ -48,7 +49,7 @@ impl Alternation {
             return Err(BaselineError::Order { call: "observe", reason: "input() must come first" });
         }
         check_len("x_next", x_next, self.x_prev.len())?;
-        check_finite("x_next", x_next)?;
+        check_finite_vec("x_next", x_next)?;
         if let Some(rls) = rls {
             rls.update(&self.x_prev, &self.u_prev, x_next)?;
         }

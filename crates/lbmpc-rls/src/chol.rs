@@ -52,8 +52,7 @@ impl CholWorkspace {
     /// garbage. Allocation-free.
     pub(crate) fn factor(&mut self) -> bool {
         let stack = MemStack::new(&mut self.stack);
-        llt::factor::cholesky_in_place(self.l.as_mut(), Default::default(), Par::Seq, stack, Default::default())
-            .is_ok()
+        llt::factor::cholesky_in_place(self.l.as_mut(), Default::default(), Par::Seq, stack, Default::default()).is_ok()
     }
 
     /// Solves S_zz X = B in place for the d rows of `rhs` (B on entry, X on

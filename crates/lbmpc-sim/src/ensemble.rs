@@ -6,7 +6,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use crate::progress::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lbmpc_switch::ControllerStats;
 use rayon::prelude::*;
 

@@ -64,6 +64,7 @@ pub mod load;
 pub mod outdir;
 mod output;
 pub mod plot;
+mod progress;
 pub mod resources;
 pub mod shard;
 pub mod sweep;

@@ -267,6 +267,7 @@ pub fn write_outputs(exp: &Experiment, ens: &Ensemble, dir: &Path) -> Result<Out
 
 /// Writes the files of a run into `tmp` (a staging folder of `dir`, whose
 /// name is used in messages and figures); returns the file names.
+#[cfg_attr(not(feature = "plot"), allow(unused_variables))] // `dir` names the figures only
 pub fn write_outputs_into(exp: &Experiment, ens: &Ensemble, tmp: &Path, dir: &Path) -> Result<Vec<String>> {
     let mut files = Vec::new();
     let csv = tmp.join("ensemble.csv");
@@ -276,6 +277,7 @@ pub fn write_outputs_into(exp: &Experiment, ens: &Ensemble, tmp: &Path, dir: &Pa
         .and_then(|()| std::io::Write::flush(&mut w))
         .map_err(|e| SimError::io(&csv, "cannot write", e))?;
     files.push("ensemble.csv".to_owned());
+    #[cfg(feature = "plot")]
     for (name, svg) in crate::plot::figures(exp, ens, dir)? {
         let path = tmp.join(name);
         std::fs::write(&path, svg.as_bytes()).map_err(|e| SimError::io(&path, "cannot write", e))?;

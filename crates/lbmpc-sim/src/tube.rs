@@ -220,13 +220,16 @@ impl Tube {
 }
 
 /// Points drawn per curve of `tube.svg` (every k-th t, and the last).
+#[cfg(feature = "plot")]
 const MAX_POINTS: usize = 2000;
 
+#[cfg(feature = "plot")]
 impl Tube {
     /// `tube.svg`: the quantile (line), its band (shaded) and the mean of
     /// |x_t| (dashed grey) over t, on a log axis; `path` only names the
-    /// file in errors.
+    /// file in errors. (Feature `plot`.)
     pub fn svg(&self, name: &str, path: &std::path::Path) -> Result<String> {
+        use crate::plot;
         use plotters::prelude::*;
         let stride = (self.quantile.len()).div_ceil(MAX_POINTS).max(1);
         let mut ts: Vec<usize> = (0..self.quantile.len()).step_by(stride).collect();
@@ -239,40 +242,25 @@ impl Tube {
         let (lo, hi) = if lo < hi { (lo / 1.5, hi * 1.5) } else { (1e-3, 1.0) };
         let clamp = |v: f64| v.max(lo);
         let title = format!("{name} — {:.0}% quantile of |x_t| across {} episodes", 100.0 * self.level, self.episodes);
-        crate::plot::render(path, (1000, 560), &title, |area| {
-            let e = crate::plot::err;
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!(
-                        "shaded: {:.0}% distribution-free band (order statistics {}–{}); dashed: mean |x_t|",
-                        100.0 * self.coverage,
-                        self.band_order_statistics.0,
-                        self.band_order_statistics.1
-                    ),
-                    ("sans-serif", 15),
-                )
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(64)
+        let caption = format!(
+            "shaded: {:.0}% distribution-free band (order statistics {}–{}); dashed: mean |x_t|",
+            100.0 * self.coverage,
+            self.band_order_statistics.0,
+            self.band_order_statistics.1
+        );
+        plot::render(path, (1000, 560), &title, |area| {
+            let e = plot::err;
+            let mut chart = plot::panel(area, &caption, 15, (36, 64))
                 .build_cartesian_2d(0.0..self.steps.max(1) as f64, (lo..hi).log_scale())
                 .map_err(e)?;
-            chart
-                .configure_mesh()
-                .bold_line_style(BLACK.mix(0.15))
-                .light_line_style(BLACK.mix(0.04))
-                .x_desc("t")
-                .y_desc("|x_t|")
-                .x_label_formatter(&|v| format!("{v:.0}"))
-                .y_label_formatter(&|v| format!("{v:.0e}"))
-                .draw()
-                .map_err(e)?;
+            plot::time_mesh(&mut chart, "|x_t|", true)?;
             let blue = RGBColor(31, 119, 180);
             let band: Vec<(f64, f64)> = ts
                 .iter()
                 .map(|&t| (t as f64, clamp(self.upper[t])))
                 .chain(ts.iter().rev().map(|&t| (t as f64, clamp(self.lower[t]))))
                 .collect();
-            chart.draw_series(std::iter::once(Polygon::new(band, blue.mix(0.2).filled()))).map_err(e)?;
+            plot::band(&mut chart, band, blue.mix(0.2).filled())?;
             let line = |v: &[f64]| ts.iter().map(|&t| (t as f64, clamp(v[t]))).collect::<Vec<_>>();
             chart.draw_series(LineSeries::new(line(&self.quantile), blue.stroke_width(2))).map_err(e)?;
             chart

@@ -51,6 +51,7 @@ mod build;
 mod config;
 mod episode;
 mod output;
+#[cfg(feature = "plot")]
 mod plot;
 mod run;
 mod signed;
@@ -63,6 +64,7 @@ pub use config::{
 };
 pub use episode::{ControllerEpisode, Record, run_controller, time_grid};
 pub use output::{LogRegret, compare_csv, compare_json, compare_md, notes, summary_table, write_compare};
+#[cfg(feature = "plot")]
 pub use plot::figures;
 pub use run::{
     Bands, CompareOptions, CompareSeries, Comparison, ControllerReport, Spread, fit_slope, run_compare, run_episode_all,

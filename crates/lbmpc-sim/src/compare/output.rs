@@ -304,6 +304,7 @@ pub fn write_compare(
         Ok(())
     };
     put("compare.csv", &compare_csv(cmp))?;
+    #[cfg(feature = "plot")]
     for (name, svg) in super::plot::figures(exp, cmp, dir)? {
         put(name, &svg)?;
     }

@@ -4,13 +4,15 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::config::ControllerKind;
 use super::run::{Bands, Comparison, ControllerReport};
 use crate::error::Result;
 use crate::experiment::Experiment;
-use crate::plot::{Res, err, render};
+use crate::plot::{Res, band, err, labelled_line, legend, panel, render, time_mesh};
 
 /// One color per controller kind (in `ControllerKind::ALL` order).
 const COLORS: [RGBColor; 7] = [
@@ -71,6 +73,8 @@ fn polygon(grid: &[usize], b: &Bands, clamp_lo: Option<f64>) -> Vec<(f64, f64)> 
 }
 
 impl Ctx<'_> {
+    /// Every controller's band of `pick` (5–95 %, shaded) and mean (labelled
+    /// line) over t, on a linear or (`log_y`) a log y axis.
     fn bands_chart<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
@@ -79,54 +83,41 @@ impl Ctx<'_> {
         pick: &dyn Fn(&ControllerReport) -> &Bands,
         log_y: bool,
     ) -> Res {
-        let reports: Vec<&ControllerReport> = self.cmp.controllers.iter().collect();
-        let all = || reports.iter().flat_map(|r| pick(r).q05.iter().chain(&pick(r).q95).chain(&pick(r).mean));
-        let grid = &self.cmp.grid;
-        macro_rules! draw {
-            ($chart:expr, $lo:expr) => {{
-                let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .bold_line_style(BLACK.mix(0.15))
-                    .light_line_style(BLACK.mix(0.04))
-                    .x_desc("t")
-                    .y_desc(y_desc)
-                    .x_label_formatter(&|v| format!("{v:.0}"))
-                    .draw()
-                    .map_err(err)?;
-                for r in &reports {
-                    let b = pick(r);
-                    let c = color(r);
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(polygon(grid, b, $lo), c.mix(0.12).filled())))
-                        .map_err(err)?;
-                    chart
-                        .draw_series(LineSeries::new(line(grid, &b.mean, $lo), c.stroke_width(2)))
-                        .map_err(err)?
-                        .label(r.kind.name())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-                }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(err)
-            }};
-        }
-        let builder = |area| {
-            let mut b = ChartBuilder::on(area);
-            b.caption(caption, ("sans-serif", 18)).margin(12).x_label_area_size(36).y_label_area_size(70);
-            b
-        };
+        let all =
+            || self.cmp.controllers.iter().flat_map(|r| pick(r).q05.iter().chain(&pick(r).q95).chain(&pick(r).mean));
+        let builder = || panel(area, caption, 18, (36, 70));
         if log_y {
             let (lo, hi) = positive_range(all());
-            draw!(builder(area).build_cartesian_2d(0.0..self.t_max, (lo..hi).log_scale()).map_err(err)?, Some(lo))
+            let mut chart = builder().build_cartesian_2d(0.0..self.t_max, (lo..hi).log_scale()).map_err(err)?;
+            self.overlay(&mut chart, y_desc, pick, Some(lo))
         } else {
             let (lo, hi) = finite_range(all());
-            draw!(builder(area).build_cartesian_2d(0.0..self.t_max, lo..hi).map_err(err)?, None)
+            let mut chart = builder().build_cartesian_2d(0.0..self.t_max, lo..hi).map_err(err)?;
+            self.overlay(&mut chart, y_desc, pick, None)
         }
+    }
+
+    /// The body of [`Ctx::bands_chart`] on its axes; values below `clamp_lo`
+    /// (the bottom of a log axis) are drawn at it.
+    fn overlay<'a, DB, Y>(
+        &self,
+        chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, Y>>,
+        y_desc: &str,
+        pick: &dyn Fn(&ControllerReport) -> &Bands,
+        clamp_lo: Option<f64>,
+    ) -> Res
+    where
+        DB: DrawingBackend + 'a,
+        Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    {
+        time_mesh(chart, y_desc, false)?;
+        let grid = &self.cmp.grid;
+        for r in &self.cmp.controllers {
+            let (b, c) = (pick(r), color(r));
+            band(chart, polygon(grid, b, clamp_lo), c.mix(0.12).filled())?;
+            labelled_line(chart, line(grid, &b.mean, clamp_lo), c.stroke_width(2), r.kind.name())?;
+        }
+        legend(chart, SeriesLabelPosition::UpperLeft)
     }
 
     /// ‖θ̂_t − θ*‖ on log–log axes, the mean of each learner with its fitted slope.
@@ -134,25 +125,11 @@ impl Ctx<'_> {
         let learners: Vec<&ControllerReport> = self.cmp.controllers.iter().filter(|r| !r.kind.knows_model()).collect();
         let grid = &self.cmp.grid;
         let (lo, hi) = positive_range(learners.iter().flat_map(|r| r.series.est_err.mean.iter()));
-        let mut chart = ChartBuilder::on(area)
-            .caption("estimation error ‖θ̂_t − θ*‖₂, ensemble mean (log–log)", ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(70)
+        let mut chart = panel(area, "estimation error ‖θ̂_t − θ*‖₂, ensemble mean (log–log)", 18, (36, 70))
             .build_cartesian_2d((1.0..self.t_max.max(2.0)).log_scale(), (lo..hi).log_scale())
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .bold_line_style(BLACK.mix(0.15))
-            .light_line_style(BLACK.mix(0.04))
-            .x_desc("t")
-            .y_desc("‖θ̂_t − θ*‖₂")
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .draw()
-            .map_err(err)?;
+        time_mesh(&mut chart, "‖θ̂_t − θ*‖₂", true)?;
         for r in learners {
-            let c = color(r);
             let pts: Vec<(f64, f64)> = grid
                 .iter()
                 .zip(&r.series.est_err.mean)
@@ -163,19 +140,9 @@ impl Ctx<'_> {
                 Some(s) => format!("{} (slope {s:.2})", r.kind.name()),
                 None => r.kind.name().to_owned(),
             };
-            chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(err)?
-                .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            labelled_line(&mut chart, pts, color(r).stroke_width(2), label)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)
+        legend(&mut chart, SeriesLabelPosition::LowerLeft)
     }
 }
 

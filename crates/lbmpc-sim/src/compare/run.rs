@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use crate::progress::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lbmpc_plant::{Assumption2Report, PolicyStats, assumption2};
 use rayon::prelude::*;
 use serde::Serialize;

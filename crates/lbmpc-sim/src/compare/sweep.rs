@@ -5,6 +5,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+#[cfg(feature = "plot")]
 use plotters::prelude::*;
 
 use super::config::{CompareSettings, ControllerKind};
@@ -12,7 +13,8 @@ use super::output::summary_metrics;
 use super::run::{CompareOptions, Comparison, run_compare};
 use crate::error::Result;
 use crate::experiment::Experiment;
-use crate::plot::{err, render};
+#[cfg(feature = "plot")]
+use crate::plot::{self as chart, Res, err, render};
 use crate::{fmt_number, write_atomic};
 
 /// One C of the sweep.
@@ -105,6 +107,7 @@ pub fn c_sweep_md(exp: &Experiment, points: &[SweepPoint]) -> String {
 
 /// `c_sweep.svg`: the mean final regret and the mean final estimation
 /// error against C, one line per controller.
+#[cfg(feature = "plot")]
 pub fn c_sweep_svg(exp: &Experiment, points: &[SweepPoint], dir: &Path) -> Result<String> {
     let cs: Vec<f64> = points.iter().map(|p| p.c).collect();
     let (c_lo, c_hi) = (cs.iter().copied().fold(f64::INFINITY, f64::min), cs.iter().copied().fold(0.0, f64::max));
@@ -141,40 +144,18 @@ pub fn c_sweep_svg(exp: &Experiment, points: &[SweepPoint], dir: &Path) -> Resul
                 let ys = || data.iter().flat_map(|(_, p)| p.iter().map(|&(_, y)| y));
                 let (lo, hi) = ys().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)));
                 let (lo, hi) = if lo > hi { (0.0, 1.0) } else { (lo, hi) };
-                let mut builder = ChartBuilder::on(panel);
-                builder.caption(caption, ("sans-serif", 18)).margin(12).x_label_area_size(36).y_label_area_size(70);
-                macro_rules! body {
-                    ($chart:expr) => {{
-                        let mut chart = $chart;
-                        chart.configure_mesh().x_desc("C").y_desc(metric).draw().map_err(err)?;
-                        for (k, pts) in &data {
-                            let c = super::plot::kind_color(*k);
-                            chart
-                                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-                                .map_err(err)?
-                                .label(k.name())
-                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-                            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(err)?;
-                        }
-                        chart
-                            .configure_series_labels()
-                            .position(SeriesLabelPosition::UpperRight)
-                            .background_style(WHITE.mix(0.85))
-                            .border_style(BLACK)
-                            .draw()
-                            .map_err(err)?;
-                    }};
-                }
+                let builder = || chart::panel(panel, caption, 18, (36, 70));
+                let x = (c_lo - pad)..(c_hi + pad);
                 if log {
                     let lo = if lo > 0.0 { lo / 1.5 } else { 1e-4 };
-                    body!(
-                        builder
-                            .build_cartesian_2d((c_lo - pad)..(c_hi + pad), (lo..hi.max(lo) * 1.5).log_scale())
-                            .map_err(err)?
-                    );
+                    let mut chart = builder().build_cartesian_2d(x, (lo..hi.max(lo) * 1.5).log_scale()).map_err(err)?;
+                    chart.configure_mesh().x_desc("C").y_desc(metric).draw().map_err(err)?;
+                    lines(&mut chart, &data)?;
                 } else {
                     let p = 0.05 * (hi - lo).max(1e-12);
-                    body!(builder.build_cartesian_2d((c_lo - pad)..(c_hi + pad), (lo - p)..(hi + p)).map_err(err)?);
+                    let mut chart = builder().build_cartesian_2d(x, (lo - p)..(hi + p)).map_err(err)?;
+                    chart.configure_mesh().x_desc("C").y_desc(metric).draw().map_err(err)?;
+                    lines(&mut chart, &data)?;
                 }
             }
             Ok(())
@@ -182,14 +163,30 @@ pub fn c_sweep_svg(exp: &Experiment, points: &[SweepPoint], dir: &Path) -> Resul
     )
 }
 
-/// Writes `c_sweep.csv`, `c_sweep.svg` and `c_sweep.md` into `dir`.
+/// One line with markers per controller, labelled, and the legend.
+#[cfg(feature = "plot")]
+fn lines<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>, data: &[(ControllerKind, Vec<(f64, f64)>)]) -> Res
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    for (k, pts) in data {
+        let c = super::plot::kind_color(*k);
+        chart::labelled_line(chart, pts.clone(), c.stroke_width(2), k.name())?;
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(err)?;
+    }
+    chart::legend(chart, SeriesLabelPosition::UpperRight)
+}
+
+/// Writes `c_sweep.csv`, `c_sweep.svg` (with the `plot` feature) and
+/// `c_sweep.md` into `dir`.
 pub fn write_c_sweep(exp: &Experiment, points: &[SweepPoint], dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
-    for (name, text) in [
-        ("c_sweep.csv", c_sweep_csv(points)),
-        ("c_sweep.svg", c_sweep_svg(exp, points, dir)?),
-        ("c_sweep.md", c_sweep_md(exp, points)),
-    ] {
+    let mut outputs = vec![("c_sweep.csv", c_sweep_csv(points))];
+    #[cfg(feature = "plot")]
+    outputs.push(("c_sweep.svg", c_sweep_svg(exp, points, dir)?));
+    outputs.push(("c_sweep.md", c_sweep_md(exp, points)));
+    for (name, text) in outputs {
         let path = dir.join(name);
         write_atomic(&path, text.as_bytes())?;
         files.push(path);

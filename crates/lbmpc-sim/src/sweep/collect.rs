@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Result, SimError};
 use crate::output::write_atomic;
+#[cfg(feature = "plot")]
 use crate::sweep::plot;
 use crate::sweep::record::{CombinationResult, Manifest, Metric, read_result, result_path, run_dir, write_shared};
 use crate::sweep::run::claim_dir;
@@ -51,6 +52,7 @@ impl Completion {
 /// Reads `dir`'s manifest and results; if every combination is complete,
 /// writes `sweep.csv`, `timing.csv` and the figures (heat map of `metric`
 /// for two parameters) into `dir`.
+#[cfg_attr(not(feature = "plot"), allow(unused_variables, unused_mut))] // `metric`: the figures only
 pub fn finish(dir: &Path, metric: Metric) -> Result<Completion> {
     let (_, manifest) = Manifest::read(dir)?;
     let mut results: Vec<CombinationResult> = Vec::with_capacity(manifest.combinations);
@@ -67,6 +69,7 @@ pub fn finish(dir: &Path, metric: Metric) -> Result<Completion> {
     let paths: Vec<&str> = manifest.parameters.iter().map(|p| p.path.as_str()).collect();
     let mut outputs =
         vec![("sweep.csv".to_owned(), sweep_csv(&paths, &results)), ("timing.csv".to_owned(), timing_csv(&results))];
+    #[cfg(feature = "plot")]
     outputs.extend(plot::figures(&manifest, &results, metric, dir)?);
     let mut files = Vec::new();
     for (name, text) in outputs {

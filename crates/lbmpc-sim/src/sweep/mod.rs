@@ -59,9 +59,11 @@
 pub mod boundary;
 pub mod collect;
 pub mod grid;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod record;
 pub mod region;
+#[cfg(feature = "plot")]
 pub mod region_plot;
 pub mod run;
 pub mod table;

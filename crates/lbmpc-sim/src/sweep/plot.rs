@@ -22,7 +22,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::Result;
-use crate::plot::{Res, err, render};
+use crate::plot::{self as chart, Res, err, render};
 use crate::sweep::record::{CombinationResult, Manifest, ManifestParameter, Metric, Stats};
 
 const BLUE: RGBColor = RGBColor(31, 119, 180);
@@ -136,17 +136,11 @@ fn line_figure(
             let stats: Vec<Stats> = order.iter().map(|&i| results[i].metrics.get(metric)).collect();
             let xs: Vec<f64> = order.iter().map(|&i| axis.positions[i]).collect();
             let (ylo, yhi) = y_range(&stats);
-            let mut chart = ChartBuilder::on(panel)
-                .caption(format!("{} ({})", metric.label(), metric.name()), ("sans-serif", 18))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(64)
+            let caption = format!("{} ({})", metric.label(), metric.name());
+            let mut chart = chart::panel(panel, &caption, 18, (40, 64))
                 .build_cartesian_2d(axis.range.0..axis.range.1, ylo..yhi)
                 .map_err(err)?;
-            chart
-                .configure_mesh()
-                .bold_line_style(BLACK.mix(0.15))
-                .light_line_style(BLACK.mix(0.04))
+            chart::mesh(&mut chart)
                 .x_desc(if axis.log { format!("{} (log scale)", p.path) } else { p.path.clone() })
                 .x_label_formatter(&|v| axis.tick(*v))
                 .y_label_formatter(&|v| short(*v))
@@ -155,32 +149,19 @@ fn line_figure(
             if xs.len() >= 2 {
                 let mut band: Vec<(f64, f64)> = xs.iter().zip(&stats).map(|(&x, s)| (x, s.q95)).collect();
                 band.extend(xs.iter().zip(&stats).rev().map(|(&x, s)| (x, s.q05)));
-                chart
-                    .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.18).filled())))
-                    .map_err(err)?
-                    .label("5–95 % of episodes")
-                    .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], BLUE.mix(0.18).filled()));
+                chart::labelled_band(&mut chart, band, BLUE.mix(0.18).filled(), "5–95 % of episodes")?;
             }
             chart
                 .draw_series(
                     xs.iter().zip(&stats).map(|(&x, s)| PathElement::new(vec![(x, s.q05), (x, s.q95)], BLUE.mix(0.5))),
                 )
                 .map_err(err)?;
-            chart
-                .draw_series(LineSeries::new(xs.iter().zip(&stats).map(|(&x, s)| (x, s.mean)), BLUE.stroke_width(2)))
-                .map_err(err)?
-                .label("mean")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+            let means = xs.iter().zip(&stats).map(|(&x, s)| (x, s.mean)).collect();
+            chart::labelled_line(&mut chart, means, BLUE.stroke_width(2), "mean")?;
             chart
                 .draw_series(xs.iter().zip(&stats).map(|(&x, s)| Circle::new((x, s.mean), 4, BLUE.filled())))
                 .map_err(err)?;
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            chart::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
         Ok(())
     })
@@ -256,14 +237,8 @@ fn heatmap(
     let height = (200 + 70 * nr as u32).clamp(600, 2000);
     render(path, (width, height), &title, |area| {
         let (main, bar) = area.split_horizontally(width - 150);
-        let mut chart = ChartBuilder::on(&main)
-            .caption(
-                "bold border: condition_ISS (as stated) holds; ✓ cor.: the corollary's premises hold",
-                ("sans-serif", 16),
-            )
-            .margin(12)
-            .x_label_area_size(48)
-            .y_label_area_size(110)
+        let caption = "bold border: condition_ISS (as stated) holds; ✓ cor.: the corollary's premises hold";
+        let mut chart = chart::panel(&main, caption, 16, (48, 110))
             // An i32 range a..b is segmented into b − a + 1 cells: 0..k−1 gives k.
             .build_cartesian_2d((0..nc as i32 - 1).into_segmented(), (0..nr as i32 - 1).into_segmented())
             .map_err(err)?;

@@ -234,6 +234,7 @@ pub fn region_csv(grid: &SweepGrid, rows: &[PremiseRow]) -> String {
 
 /// Writes `DIR/region.csv`, `DIR/boundary.csv` and (two parameters)
 /// `DIR/region.svg`; returns the files written.
+#[cfg_attr(not(feature = "plot"), allow(unused_mut))] // `files` grows by the figure only
 pub fn write_region(
     grid: &SweepGrid,
     rows: &[PremiseRow],
@@ -244,6 +245,7 @@ pub fn write_region(
     let mut files = vec![dir.join("region.csv"), dir.join("boundary.csv")];
     crate::output::write_atomic(&files[0], region_csv(grid, rows).as_bytes())?;
     crate::output::write_atomic(&files[1], super::boundary::boundary_csv(boundaries).as_bytes())?;
+    #[cfg(feature = "plot")]
     if grid.parameters.len() == 2 {
         let path = dir.join("region.svg");
         let svg = super::region_plot::region_svg(grid, rows, boundaries, &path)?;

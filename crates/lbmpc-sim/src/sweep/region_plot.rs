@@ -18,7 +18,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::Result;
-use crate::plot::{err, render};
+use crate::plot::{err, panel, render};
 use crate::sweep::boundary::Boundary;
 use crate::sweep::grid::{Parameter, SweepGrid};
 use crate::sweep::region::{Premise, PremiseRow};
@@ -117,18 +117,10 @@ pub fn region_svg(grid: &SweepGrid, rows: &[PremiseRow], boundaries: &[Boundary]
     render(path, (width, height), &title, |area| {
         let (x0, x1) = ax.range();
         let (y0, y1) = ay.range();
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                "grey: Assumption 2 / thresholds fail · red: condition_ISS fails · orange: holds as stated only · \
-                 light green: Ē_w form holds · green: all premises. H N>1+γ², S stated, E Ē_w form, C corollary. \
-                 Bisected boundaries: ● stated, ▲ Ē_w form, ■ horizon lemma, ✕ corollary",
-                ("sans-serif", 13),
-            )
-            .margin(12)
-            .x_label_area_size(48)
-            .y_label_area_size(90)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
+        let caption = "grey: Assumption 2 / thresholds fail · red: condition_ISS fails · orange: holds as stated only · \
+                       light green: Ē_w form holds · green: all premises. H N>1+γ², S stated, E Ē_w form, C corollary. \
+                       Bisected boundaries: ● stated, ▲ Ē_w form, ■ horizon lemma, ✕ corollary";
+        let mut chart = panel(area, caption, 13, (48, 90)).build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
         // Ticks at the grid values themselves (auto ticks on a log axis land
         // on odd numbers): the mesh draws the axes, the labels are placed by hand.
         chart
