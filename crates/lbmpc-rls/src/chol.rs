@@ -5,7 +5,7 @@
 //! faer rather than a hand loop (issue 12): measured in one run by
 //! `cargo bench -p lbmpc-rls --bench update` (group `rls_refactor`, which
 //! keeps the previous hand kernel for the comparison), faer's factor and
-//! multi-column solves take 0.28–0.43× the hand kernel's time at d = 4, 6
+//! multi-column solves take 0.3–0.5× the hand kernel's time at d = 4, 6
 //! and 12 (docs/performance.md, "faer for the non-hot decompositions").
 
 use faer::dyn_stack::{MemBuffer, MemStack};
