@@ -94,6 +94,9 @@ pub(crate) fn scaled_exp(r: f64, h: f64, eh: f64) -> (f64, f64) {
 pub struct MpcCost {
     q: f64,
     r: Mat<f64>,
+    /// λ_min(R) > 0, from the SPD test (the fast solver's strong-convexity
+    /// modulus).
+    r_min: f64,
     horizon: usize,
     bound: f64,
 }
@@ -143,8 +146,8 @@ impl MpcCostBuilder {
         if !bound.is_finite() || bound <= 0.0 {
             return Err(invalid("bound", bound, "the input bound u_max − C must be finite and > 0"));
         }
-        check_spd("R", r.as_ref())?;
-        Ok(MpcCost { q, r, horizon, bound })
+        let r_min = check_spd("R", r.as_ref())?.min;
+        Ok(MpcCost { q, r, r_min, horizon, bound })
     }
 }
 
@@ -163,6 +166,12 @@ impl MpcCost {
     /// R (κm × κm).
     pub fn r(&self) -> MatRef<'_, f64> {
         self.r.as_ref()
+    }
+
+    /// λ_min(R) > 0, the smallest eigenvalue of R: J is 2λ_min(R)-strongly
+    /// convex in û.
+    pub fn r_min(&self) -> f64 {
+        self.r_min
     }
 
     /// N.

@@ -56,7 +56,7 @@ use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 use start::Start;
-use tolerances::{DECREMENT_TOL, GAP_TOL};
+use tolerances::{DECREMENT_TOL, GAP_TOL, KKT_TOL, VALUE_RANGE};
 
 /// Settings of [`FastSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -224,6 +224,15 @@ struct Progress {
     last_dir: f64,
 }
 
+/// Why no search direction was found.
+#[derive(Clone, Copy, Debug)]
+enum NoDirection {
+    /// Every damped Riccati pass failed (non-finite or indefinite).
+    Singular,
+    /// Not even the steepest descent descends in f64.
+    Stationary,
+}
+
 /// The search direction of one iteration (in `FastSolver::d`).
 #[derive(Clone, Copy)]
 struct Direction {
@@ -325,25 +334,39 @@ impl FastSolver {
         let mut iterations = 0;
         while iterations < self.settings.max_iter {
             self.recenter(problem, d, &mut it);
-            self.stage_derivatives(problem, d, it.scale);
+            self.stage_derivatives(d, it.scale);
             self.gradient(problem, d, it.scale);
             let (gap, pg) = self.gap_and_projected_gradient(b);
+            // The Frank–Wolfe gap bounds J̃ − J̃* from above (it is the
+            // certificate of `kkt_certified` with μ = 0): optimal to f64
+            // precision, no further check needed.
             if gap <= GAP_TOL * it.jt {
                 status = SolveStatus::Solved;
                 break;
             }
-            let Some(dir) = self.direction(problem, d, it.scale, b, pg.max(it.last_dir)) else {
-                status = SolveStatus::NumericalError;
-                self.gains_valid = false;
-                break;
+            let dir = match self.direction(problem, d, it.scale, b, pg.max(it.last_dir)) {
+                Ok(dir) => dir,
+                Err(NoDirection::Singular) => {
+                    status = SolveStatus::NumericalError;
+                    self.gains_valid = false;
+                    break;
+                }
+                Err(NoDirection::Stationary) => {
+                    status = self.certify_here(problem, it.jt, it.scale, b);
+                    break;
+                }
             };
             it.last_dir = dir.newton_norm;
+            // The Newton decrement −gᵀd = g_Fᵀ H_FF⁻¹ g_F on an unchanged active
+            // set (whose held inputs have outward gradients): stationarity in
+            // the metric of the Hessian, the second certificate.
             if dir.newton && dir.same_active && -dir.slope <= DECREMENT_TOL * it.jt {
                 status = SolveStatus::Solved;
                 break;
             }
             let Some(acc) = self.line_search(problem, d, x0, &it, b) else {
-                status = SolveStatus::Stalled;
+                // No step made progress: solved only if certified as it is.
+                status = self.certify_here(problem, it.jt, it.scale, b);
                 break;
             };
             let step = self.cur.u.iter().zip(&self.trial.u).map(|(u, t)| (t - u).abs()).fold(0.0, f64::max);
@@ -352,17 +375,45 @@ impl FastSolver {
             it.jt = acc.jt;
             iterations += 1;
             let full_newton = acc.full && dir.newton;
-            if full_newton && self.certified(&it, &dir, &acc, step, decrease, b) {
+            // The convergence tests predict optimality; the certificate at
+            // the new point decides (if it fails, iterate on from there).
+            if full_newton && self.certified(&it, &dir, &acc, step, decrease, b) && self.kkt_at_new_point(problem, d, &mut it, b) {
                 status = SolveStatus::Solved;
                 break;
             }
             (it.prev_step, it.prev_full) = (step, full_newton && dir.same_active);
+        }
+        if !(VALUE_RANGE.0..=VALUE_RANGE.1).contains(&it.jt) {
+            // J̃ under- or overflowed at the scale of an earlier iterate: the
+            // value is that of the returned inputs at their own scale.
+            self.recenter_exact(problem, d, &mut it);
         }
         self.finish(status, iterations, it.jt, it.scale)
     }
 }
 
 impl FastSolver {
+    /// The KKT certificate of `cur` (with `g` its gradient):
+    /// [`Solved`](SolveStatus::Solved) if the suboptimality bound of
+    /// [`suboptimality_bound`](Self::suboptimality_bound) is at most
+    /// `KKT_TOL`·J̃, else [`Stalled`](SolveStatus::Stalled) (the iteration
+    /// cannot improve the point, and it cannot be certified).
+    fn certify_here(&self, problem: &MpcProblem, jt: f64, scale: Scale, b: f64) -> SolveStatus {
+        let mu = 2.0 * scale.e2h * problem.cost().r_min();
+        let bound = self.suboptimality_bound(b, mu);
+        if jt.is_finite() && bound <= KKT_TOL * jt { SolveStatus::Solved } else { SolveStatus::Stalled }
+    }
+
+    /// The gradient at the point just accepted (re-centering the scale if
+    /// the step moved it) and its KKT certificate.
+    #[inline(always)]
+    fn kkt_at_new_point<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress, b: f64) -> bool {
+        self.recenter(problem, d, it);
+        self.stage_gradients(d, it.scale);
+        self.gradient(problem, d, it.scale);
+        self.certify_here(problem, it.jt, it.scale, b) == SolveStatus::Solved
+    }
+
     /// The number of doubles the workspace holds (for the documented size).
     #[cfg(test)]
     pub(crate) fn workspace_doubles(&self) -> usize {

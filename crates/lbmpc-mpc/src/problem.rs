@@ -14,23 +14,31 @@ use crate::cost::{CostValue, MpcCost, scaled_exp};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm};
 use crate::error::{MpcError, Result};
 
-/// The scale e^{−2h} of the solver's objective e^{−2h}·J, with h ≈ max|x̂_i|
-/// so that the scaled objective is O(1) even when J overflows f64.
+/// The scale e^{−2h}/Q of the solver's objective J̃ = e^{−2h}·J/Q, with
+/// h ≈ max|x̂_i| so that the scaled objective is O(1) even when J overflows
+/// f64; dividing by Q keeps it O(1) for any weight Q (a Q near f64's range
+/// would otherwise overflow the gradient). In J̃ the state terms have
+/// weight 1 and the input terms e^{−2h}/Q.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Scale {
     /// h.
     pub(crate) h: f64,
     /// e^{−h}.
     pub(crate) eh: f64,
-    /// e^{−2h} (= eh², so cost, gradient and Hessian use the same value).
+    /// e^{−2h}/Q (with eh² for e^{−2h}, so cost, gradient and Hessian use
+    /// the same value): the weight of the input terms ûᵀRû in J̃.
     pub(crate) e2h: f64,
+    /// ln Q.
+    ln_q: f64,
 }
 
 impl Scale {
+    /// The scale for h and the state weight Q (exact for Q = 1: e^{−2h}/1
+    /// and + ln 1 change no bit).
     #[inline(always)]
-    pub(crate) fn new(h: f64) -> Self {
+    pub(crate) fn new(h: f64, q: f64) -> Self {
         let eh = (-h).exp();
-        Self { h, eh, e2h: eh * eh }
+        Self { h, eh, e2h: eh * eh / q, ln_q: q.ln() }
     }
 
     /// ln J from the scaled cost e^{−2h}J: +∞ when the rollout overflowed
@@ -40,7 +48,7 @@ impl Scale {
         if !self.h.is_finite() || !scaled.is_finite() {
             f64::INFINITY
         } else if scaled > 0.0 {
-            scaled.ln() + 2.0 * self.h
+            scaled.ln() + 2.0 * self.h + self.ln_q
         } else {
             f64::NEG_INFINITY
         }
@@ -243,8 +251,8 @@ impl MpcProblem {
         r_max
     }
 
-    /// e^{−2h}·J(u) for a rolled-out trajectory: the objective scaled so that
-    /// it is O(1) when h ≈ max|x̂_i|.
+    /// J̃ = e^{−2h}·J(u)/Q for a rolled-out trajectory: the objective scaled
+    /// so that it is O(1) when h ≈ max|x̂_i| (see [`Scale`]).
     #[inline(always)]
     pub(crate) fn scaled_cost<D: Dims>(&self, d: D, xs: &[f64], u: &[f64], scale: Scale) -> f64 {
         self.scaled_cost_cached(d, xs, u, scale, None)
@@ -264,7 +272,6 @@ impl MpcProblem {
     ) -> f64 {
         let (n, p, nh) = (d.n(), d.p(), self.horizon());
         let (xs, u, r_w) = (&xs[..(nh + 1) * n], &u[..nh * p], &self.r_w[..p * p]);
-        let q = self.cost.q();
         let mut state = 0.0;
         for (i, x) in xs.chunks_exact(n).enumerate() {
             let r = norm(x);
@@ -282,13 +289,13 @@ impl MpcProblem {
                 input += uj * row.iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
             }
         }
-        q * state + scale.e2h * input
+        state + scale.e2h * input
     }
 
     /// ln J(u) with the trajectory in `xs` (+∞ if the rollout overflows).
     #[inline(always)]
     pub(crate) fn log_cost_with<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
-        let scale = Scale::new(self.rollout(d, x0, u, xs));
+        let scale = Scale::new(self.rollout(d, x0, u, xs), self.cost.q());
         scale.log_of(self.scaled_cost(d, xs, u, scale))
     }
 

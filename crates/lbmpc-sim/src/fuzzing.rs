@@ -285,21 +285,30 @@ pub fn evaluate_bytes(data: &[u8]) {
     assert!(!json.contains("NaN"), "{json}");
 }
 
-/// Fuzz target `fast_solver`: the fast solver on an arbitrary finite,
-/// well-posed MPC problem (controllable (Â, B̂), Q, R, N, bound from the bytes).
-pub fn fast_solver_bytes(data: &[u8]) {
+/// The problem and state the `fast_solver` target decodes from `data`
+/// (`None` when the bytes give no well-posed problem): controllable (Â, B̂),
+/// Q, R = r·I, N ∈ 2..=20, the bound and x₀.
+pub fn fast_solver_problem(data: &[u8]) -> Option<(MpcProblem, Vec<f64>)> {
     let mut b = Bytes { data };
     let (n, m, a, bm) = system(&mut b);
-    let Ok(Some(kappa)) = lbmpc_plant::reachability_index(a.as_ref(), bm.as_ref()) else { return };
+    let Ok(Some(kappa)) = lbmpc_plant::reachability_index(a.as_ref(), bm.as_ref()) else { return None };
     let p = kappa * m;
     let q = b.number().abs().max(1e-6);
     let r_scale = b.number().abs().max(1e-6);
     let r = Mat::from_fn(p, p, |i, j| if i == j { r_scale } else { 0.0 });
     let horizon = 2 + b.below(19);
     let bound = b.number().abs().max(1e-3);
-    let Ok(cost) = MpcCost::builder(r).q(q).horizon(horizon).bound(bound).build() else { return };
-    let Ok(problem) = MpcProblem::new(a.as_ref(), bm.as_ref(), kappa, cost) else { return };
+    let cost = MpcCost::builder(r).q(q).horizon(horizon).bound(bound).build().ok()?;
+    let problem = MpcProblem::new(a.as_ref(), bm.as_ref(), kappa, cost).ok()?;
     let x0: Vec<f64> = (0..n).map(|_| b.number()).collect();
+    Some((problem, x0))
+}
+
+/// Fuzz target `fast_solver`: the fast solver on an arbitrary finite,
+/// well-posed MPC problem (controllable (Â, B̂), Q, R, N, bound from the bytes).
+pub fn fast_solver_bytes(data: &[u8]) {
+    let Some((problem, x0)) = fast_solver_problem(data) else { return };
+    let bound = problem.cost().bound();
     let Ok(mut fast) = Solver::of_kind(SolverKind::Fast) else { return };
     let Ok(info) = fast.solve(&problem, &x0) else { return };
     let u = fast.inputs();

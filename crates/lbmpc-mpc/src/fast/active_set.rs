@@ -3,13 +3,17 @@
 //! the fallbacks when that is no descent direction.
 
 use super::tolerances::ACTIVE_EPS_CAP;
-use super::{Direction, FastSolver};
+use super::{Direction, FastSolver, NoDirection};
 use crate::dense::Dims;
 use crate::problem::{MpcProblem, Scale};
 
 impl FastSolver {
     /// The search direction into `d`, from the ε-active set with
-    /// ε = min(`eps`, 10⁻³b); `None` if no Newton direction could be computed.
+    /// ε = min(`eps`, 10⁻³b). [`NoDirection::Singular`] if no Newton
+    /// direction could be computed, [`NoDirection::Stationary`] if not even
+    /// the steepest descent descends in f64 (the gradient is zero or
+    /// underflows: the iterate is stationary to round-off, and only the
+    /// optimality certificate can tell whether it is optimal).
     ///
     /// `eps` is the larger of the projected gradient (Bertsekas) and the last
     /// Newton step: the gradient alone is not scale-invariant, and when the
@@ -24,10 +28,10 @@ impl FastSolver {
         scale: Scale,
         b: f64,
         eps: f64,
-    ) -> Option<Direction> {
+    ) -> Result<Direction, NoDirection> {
         let eps = eps.min(ACTIVE_EPS_CAP * b);
         let mut same_active = self.mark_active(b, eps);
-        let mut damping = self.damped_direction(problem, d, scale, b)?;
+        let mut damping = self.damped_direction(problem, d, scale, b).ok_or(NoDirection::Singular)?;
         let mut slope = self.slope();
         if !is_descent(slope) && eps > 0.0 {
             // The ε-active moves onto the bounds made it no descent
@@ -35,7 +39,7 @@ impl FastSolver {
             // descent direction unless the iterate is stationary).
             self.mark_active(b, 0.0);
             same_active = false;
-            damping = self.damped_direction(problem, d, scale, b)?;
+            damping = self.damped_direction(problem, d, scale, b).ok_or(NoDirection::Singular)?;
             slope = self.slope();
         }
         self.gains_valid = true;
@@ -48,8 +52,10 @@ impl FastSolver {
             newton = false;
             newton_norm = 0.0;
         }
-        debug_assert!(slope < 0.0);
-        Some(Direction { slope, newton, same_active, newton_norm })
+        if !is_descent(slope) {
+            return Err(NoDirection::Stationary);
+        }
+        Ok(Direction { slope, newton, same_active, newton_norm })
     }
 
     /// Marks the ε-active inputs — within ε of a bound (or on it, ε = 0)
@@ -78,12 +84,14 @@ impl FastSolver {
         self.g.iter().zip(&self.d).map(|(g, d)| g * d).sum()
     }
 
-    /// d = −g·b/‖g‖∞, the steepest descent scaled to the box; returns gᵀd.
+    /// d = −b·g/‖g‖∞, the steepest descent scaled to the box; returns gᵀd
+    /// (NaN for g = 0). g/‖g‖∞ ∈ [−1, 1] is formed first: b/‖g‖∞ overflows
+    /// when the gradient is tiny and the box wide.
     #[inline(always)]
     fn gradient_direction(&mut self, b: f64) -> f64 {
         let gmax = self.g.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
         for (d, g) in self.d.iter_mut().zip(&self.g) {
-            *d = -g * (b / gmax);
+            *d = -b * (g / gmax);
         }
         self.slope()
     }

@@ -51,3 +51,15 @@ pub(super) const ROUND_OFF_PER_TERM: f64 = 4.0 * f64::EPSILON;
 /// Change of h = max_i |x̂_i| that re-centers the scale e^{−2h}: it keeps J̃
 /// within e^{±2} of O(1) when the iterates move far from the start.
 pub(super) const RESCALE_DRIFT: f64 = 1.0;
+
+/// Bound on J̃(û) − J̃* (the KKT certificate, `suboptimality_bound`),
+/// relative to J̃, below which a point the convergence tests stopped at is
+/// certified optimal: Y_MPC within a factor 1 + 1e-10 of the optimum, five
+/// orders below the 1e-5 at which the fuzz harness compares ln Y with
+/// Clarabel's, and far below the resolution of any threshold test on Y.
+pub(super) const KKT_TOL: f64 = 1e-10;
+
+/// Range of J̃ in which the reported ln Y = ln J̃ + 2h + ln Q keeps f64's
+/// relative precision: outside it (after a step that moved h far) the value
+/// is recomputed at the returned inputs' own scale, where J̃ = O(1).
+pub(super) const VALUE_RANGE: (f64, f64) = (1e-100, 1e100);
