@@ -66,10 +66,23 @@ impl GainWorkspace {
     /// K = R^† A^κ for R = `r_b` (n × κm) and `a_pow` (n × n); the entries
     /// must be finite. Allocation-free. NaN entries if faer's SVD does not
     /// converge (callers see them as a non-finite law).
-    pub(crate) fn gain(&mut self, r_b: MatRef<'_, f64>, a_pow: MatRef<'_, f64>) -> MatRef<'_, f64> {
+    /// K = R^†A^κ as K̂·2^e: e = 0 and K̂ = K whenever K is finite;
+    /// otherwise (extreme estimates: K, R^† or the Gram matrix of R beyond
+    /// f64) R and A^κ are first scaled by powers of two to a largest entry
+    /// ≈ 1, so that K̂ = (R/2^{e_R})^†(A^κ/2^{e_A}) is finite, and
+    /// e = e_A − e_R. Powers of two keep the scaling exact.
+    pub(crate) fn gain(&mut self, r_b: MatRef<'_, f64>, a_pow: MatRef<'_, f64>) -> (MatRef<'_, f64>, i32) {
         self.pinv(r_b);
         matmul(self.gain.as_mut(), Accum::Replace, self.pinv.as_ref(), a_pow, 1.0, Par::Seq);
-        self.gain.as_ref()
+        if all_finite(self.gain.as_ref()) {
+            return (self.gain.as_ref(), 0);
+        }
+        let (e_r, e_a) = (max_exponent(r_b), max_exponent(a_pow));
+        let r_scaled = Mat::from_fn(r_b.nrows(), r_b.ncols(), |i, j| pow2(r_b[(i, j)], -e_r));
+        let a_scaled = Mat::from_fn(a_pow.nrows(), a_pow.ncols(), |i, j| pow2(a_pow[(i, j)], -e_a));
+        self.pinv(r_scaled.as_ref());
+        matmul(self.gain.as_mut(), Accum::Replace, self.pinv.as_ref(), a_scaled.as_ref(), 1.0, Par::Seq);
+        (self.gain.as_ref(), e_a - e_r)
     }
 
     /// M^† for M = `m` of the workspace's shape (entries finite), with the
@@ -124,6 +137,37 @@ impl GainWorkspace {
 /// from the 2×2 Gram matrix so the rank decision is the SVD's. Writes `out`
 /// and returns `true`, or returns `false` (use the SVD) when the rank is not
 /// full or M is not well conditioned.
+fn all_finite(m: MatRef<'_, f64>) -> bool {
+    (0..m.ncols()).all(|j| (0..m.nrows()).all(|i| m[(i, j)].is_finite()))
+}
+
+/// The binary exponent of the largest |entry| (0 for a zero matrix).
+fn max_exponent(m: MatRef<'_, f64>) -> i32 {
+    let max = (0..m.ncols()).flat_map(|j| (0..m.nrows()).map(move |i| (i, j))).fold(0.0_f64, |s, (i, j)| s.max(m[(i, j)].abs()));
+    exponent(max)
+}
+
+/// The binary exponent of |v| (its IEEE exponent field; subnormals count as
+/// −1022, 0 as 0).
+pub(crate) fn exponent(v: f64) -> i32 {
+    if v == 0.0 || !v.is_finite() {
+        return 0;
+    }
+    let field = ((v.to_bits() >> 52) & 0x7ff) as i32;
+    field.max(1) - 1023
+}
+
+/// v·2^e, exact unless the result under- or overflows; in steps of at most
+/// 2^±1000 so that every factor is a normal f64.
+pub(crate) fn pow2(mut v: f64, mut e: i32) -> f64 {
+    while e != 0 {
+        let k = e.clamp(-1000, 1000);
+        v *= f64::from_bits(((1023 + k) as u64) << 52);
+        e -= k;
+    }
+    v
+}
+
 fn pinv_two_rows(m: MatRef<'_, f64>, mut out: MatMut<'_, f64>) -> bool {
     let (rows, cols) = (m.nrows(), m.ncols());
     if rows > 2 || cols < rows {

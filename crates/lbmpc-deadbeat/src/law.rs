@@ -9,7 +9,7 @@ use lbmpc_plant::matrix::{check_finite_vec, check_len, norm2};
 use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::error::{DeadbeatError, Result};
-use crate::gain::GainWorkspace;
+use crate::gain::{GainWorkspace, exponent, pow2};
 
 /// Euclidean saturation sat_r(y) = y if |y|₂ ≤ r, else r·y/|y|₂, in place.
 ///
@@ -55,8 +55,11 @@ pub fn saturate(y: &mut [f64], r: f64) {
 /// ```
 #[derive(Debug, Clone)]
 pub struct DeadbeatLaw {
-    /// K (κm × n).
+    /// K̂ (κm × n), with K = K̂·2^`gain_exp`.
     gain: RowMajor,
+    /// 0 unless K itself is beyond f64 (extreme estimates): then K̂ is K
+    /// scaled to finite entries.
+    gain_exp: i32,
     radius: f64,
     /// Buffers of the gain computation, reused by [`set_model`](Self::set_model).
     workspace: GainWorkspace,
@@ -64,7 +67,7 @@ pub struct DeadbeatLaw {
 
 impl PartialEq for DeadbeatLaw {
     fn eq(&self, other: &Self) -> bool {
-        (&self.gain, self.radius) == (&other.gain, other.radius)
+        (&self.gain, self.gain_exp, self.radius) == (&other.gain, other.gain_exp, other.radius)
     }
 }
 
@@ -77,8 +80,9 @@ impl DeadbeatLaw {
         }
         let (n, p) = (lifted.n(), lifted.input_dim());
         let mut workspace = GainWorkspace::new(n, p);
-        let gain = RowMajor::from_mat(workspace.gain(lifted.r_b(), lifted.a_pow()));
-        Ok(Self { gain, radius, workspace })
+        let (k, gain_exp) = workspace.gain(lifted.r_b(), lifted.a_pow());
+        let gain = RowMajor::from_mat(k);
+        Ok(Self { gain, gain_exp, radius, workspace })
     }
 
     /// Re-gains the law for a new lifted estimate of the same shape (n, κm),
@@ -92,7 +96,9 @@ impl DeadbeatLaw {
                 got: format!("({}, {})", lifted.n(), lifted.input_dim()),
             }));
         }
-        self.gain.copy_from_mat(self.workspace.gain(lifted.r_b(), lifted.a_pow()));
+        let (k, gain_exp) = self.workspace.gain(lifted.r_b(), lifted.a_pow());
+        self.gain.copy_from_mat(k);
+        self.gain_exp = gain_exp;
         Ok(())
     }
 
@@ -101,9 +107,17 @@ impl DeadbeatLaw {
         Self::new(&Lifted::new(a_hat, b_hat, kappa)?, radius)
     }
 
-    /// K = R_κ(Â,B̂)^† Â^κ (κm × n).
+    /// K = R_κ(Â,B̂)^† Â^κ (κm × n) — when f64 can hold it; for extreme
+    /// estimates it cannot, and this is K·2^{−[`gain_exponent`](Self::gain_exponent)}.
     pub fn gain(&self) -> MatRef<'_, f64> {
         self.gain.as_mat()
+    }
+
+    /// e with K = [`gain`](Self::gain)·2^e: 0 unless K has entries beyond
+    /// f64 (then `gain` is K scaled exactly by a power of two, and
+    /// π_DB still saturates the true −Kx).
+    pub fn gain_exponent(&self) -> i32 {
+        self.gain_exp
     }
 
     /// The saturation radius r = u_max − C.
@@ -142,6 +156,38 @@ impl DeadbeatLaw {
         for (ui, row) in u.iter_mut().zip(self.gain.chunks_exact(n)) {
             *ui = -row.iter().zip(x).map(|(k, v)| k * v).sum::<f64>();
         }
-        saturate(u, self.radius);
+        if self.gain_exp == 0 && u.iter().all(|v| v.is_finite()) {
+            saturate(u, self.radius);
+        } else {
+            self.input_scaled(x, u);
+        }
+    }
+
+    /// π_DB(x) when −Kx is beyond f64 (or K is, `gain_exp` ≠ 0): with
+    /// z = −(K̂/2^{e_K})(x/2^{e_x}), every term at most 1 in magnitude, and
+    /// −Kx = z·2^E, E = `gain_exp` + e_K + e_x: the saturation only needs
+    /// the direction of z and whether |z|·2^E > r. Finite for every finite
+    /// x (non-finite x stays the caller's to reject).
+    #[cold]
+    fn input_scaled(&self, x: &[f64], u: &mut [f64]) {
+        let n = x.len();
+        let max_abs = |v: &[f64]| v.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+        let (e_k, e_x) = (exponent(max_abs(&self.gain)), exponent(max_abs(x)));
+        for (ui, row) in u.iter_mut().zip(self.gain.chunks_exact(n)) {
+            *ui = -row.iter().zip(x).map(|(k, v)| pow2(*k, -e_k) * pow2(*v, -e_x)).sum::<f64>();
+        }
+        let e = self.gain_exp + e_k + e_x;
+        let z_norm = norm2(u);
+        if !z_norm.is_finite() || z_norm == 0.0 {
+            return; // NaN for non-finite x; 0 when −Kx vanishes to f64 precision
+        }
+        // |z|·2^E > r  ⇔  |z| > r·2^{−E} (both sides finite or ±∞ consistently).
+        if z_norm > pow2(self.radius, -e) {
+            let scale = self.radius / z_norm;
+            u.iter_mut().for_each(|v| *v *= scale);
+            saturate(u, self.radius); // removes the round-off excess, if any
+        } else {
+            u.iter_mut().for_each(|v| *v = pow2(*v, e));
+        }
     }
 }

@@ -56,7 +56,7 @@ use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 use start::Start;
-use tolerances::{DECREMENT_TOL, GAP_TOL, KKT_TOL, VALUE_RANGE};
+use tolerances::{DECREASE_TOL, DECREMENT_TOL, GAP_TOL, KKT_TOL, VALUE_RANGE};
 
 /// Settings of [`FastSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -222,6 +222,9 @@ struct Progress {
     prev_full: bool,
     /// ‖d‖∞ of the last Newton direction (widens the ε-active set).
     last_dir: f64,
+    /// The last accepted step changed J̃ only at round-off level: the
+    /// iteration may be stuck at an optimum no convergence test recognizes.
+    stuck: bool,
 }
 
 /// Why no search direction was found.
@@ -329,7 +332,7 @@ impl FastSolver {
             Start::Origin(scale) => return self.finish(SolveStatus::Solved, 0, 0.0, scale),
             Start::Point(scale, jt) => (scale, jt),
         };
-        let mut it = Progress { scale, jt, prev_step: f64::INFINITY, prev_full: false, last_dir: 0.0 };
+        let mut it = Progress { scale, jt, prev_step: f64::INFINITY, prev_full: false, last_dir: 0.0, stuck: false };
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         while iterations < self.settings.max_iter {
@@ -341,6 +344,12 @@ impl FastSolver {
             // certificate of `kkt_certified` with μ = 0): optimal to f64
             // precision, no further check needed.
             if gap <= GAP_TOL * it.jt {
+                status = SolveStatus::Solved;
+                break;
+            }
+            // Steps that no longer change J̃ (round-off) but pass no
+            // convergence test: stop if the point is certified.
+            if it.stuck && self.certify_here(problem, it.jt, it.scale, b) == SolveStatus::Solved {
                 status = SolveStatus::Solved;
                 break;
             }
@@ -382,6 +391,7 @@ impl FastSolver {
                 break;
             }
             (it.prev_step, it.prev_full) = (step, full_newton && dir.same_active);
+            it.stuck = decrease <= DECREASE_TOL * it.jt;
         }
         if !(VALUE_RANGE.0..=VALUE_RANGE.1).contains(&it.jt) {
             // J̃ under- or overflowed at the scale of an earlier iterate: the

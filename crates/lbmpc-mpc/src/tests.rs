@@ -460,3 +460,18 @@ fn slice_constructor_matches_the_faer_one() {
     let e = MpcProblem::from_slices(2, &[c, c, -c, c], &[1.0, 0.2, -0.3], 1, cost).unwrap_err();
     assert!(e.to_string().starts_with("B̂ has shape 3 entries"), "{e}");
 }
+/// Found by `fast_solutions_are_stationary` (kept in proptest-regressions
+/// too): at |x| ≈ 7.6 the iterates reach the optimum to round-off but pass
+/// no convergence test (the Frank–Wolfe gap stays at 1e-11, the steps are
+/// not full Newton steps) and ran into the iteration limit; the KKT
+/// certificate of a stuck iteration now stops it, solved.
+#[test]
+fn stuck_at_the_optimum_is_certified() {
+    let problem = paper_problem(7);
+    let mut fast = FastSolver::default();
+    let x = [-5.310169192614718, 5.489413544742515];
+    let info = check_fast_info(&problem, &mut fast, &x, "stuck");
+    assert_eq!(info.status, SolveStatus::Solved);
+    assert!(info.iterations < 20, "{info:?}");
+    assert!((info.log_value - 15.275297064370859).abs() < 1e-12, "{info:?}");
+}

@@ -25,30 +25,23 @@ fn replay(target: &str, body: fn(&[u8])) {
     assert!(count > 0, "{target}: no corpus under {}", root.display());
 }
 
-/// The open findings (`fuzz/findings/<target>/`, see docs/fuzzing.md): inputs
-/// that still break an invariant in a crate this harness does not own.
-/// Prints each one that still fails; passes only once all are fixed (then
-/// move them to `fuzz/regressions/`).
+/// Open findings (`fuzz/findings/<target>/`, see docs/fuzzing.md) are
+/// inputs that still break an invariant: there must be none. A fixed one
+/// moves to `fuzz/regressions/<target>/`, which [`replay`] runs.
 #[test]
-#[ignore = "open findings: fail until fixed"]
-fn open_findings_still_fail() {
+fn no_open_findings() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/findings");
-    let targets: [Target; 2] =
-        [("evaluate", lbmpc_sim::fuzzing::evaluate_bytes), ("fast_solver", lbmpc_sim::fuzzing::fast_solver_bytes)];
-    let mut failing = Vec::new();
-    for (name, body) in targets {
-        let Ok(entries) = std::fs::read_dir(root.join(name)) else { continue };
-        for file in entries.map(|e| e.unwrap().path()) {
-            let data = std::fs::read(&file).unwrap();
-            if std::panic::catch_unwind(|| body(&data)).is_err() {
-                println!("STILL FAILS {}", file.display());
-                failing.push(file);
-            } else {
-                println!("PASSES {}", file.display());
-            }
-        }
-    }
-    assert!(failing.is_empty(), "{} open findings", failing.len());
+    let open: Vec<_> = walk(&root);
+    assert!(open.is_empty(), "open fuzz findings (fix them, then move them to fuzz/regressions/): {open:?}");
+}
+
+/// Every file below `dir` (none if it does not exist).
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    entries
+        .map(|e| e.unwrap().path())
+        .flat_map(|p| if p.is_dir() { walk(&p) } else { vec![p] })
+        .collect()
 }
 
 #[test]
