@@ -143,7 +143,9 @@ fn all_finite(m: MatRef<'_, f64>) -> bool {
 
 /// The binary exponent of the largest |entry| (0 for a zero matrix).
 fn max_exponent(m: MatRef<'_, f64>) -> i32 {
-    let max = (0..m.ncols()).flat_map(|j| (0..m.nrows()).map(move |i| (i, j))).fold(0.0_f64, |s, (i, j)| s.max(m[(i, j)].abs()));
+    let max = (0..m.ncols())
+        .flat_map(|j| (0..m.nrows()).map(move |i| (i, j)))
+        .fold(0.0_f64, |s, (i, j)| s.max(m[(i, j)].abs()));
     exponent(max)
 }
 

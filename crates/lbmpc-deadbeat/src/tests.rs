@@ -171,3 +171,44 @@ fn in_place_gain_is_bitwise_pinv_times_a_pow() {
 fn lbmpc_deadbeat_pinv_times(lifted: &Lifted) -> Mat<f64> {
     crate::pinv(lifted.r_b()) * lifted.a_pow()
 }
+
+/// Fuzz findings of `evaluate` (fuzz/regressions/evaluate/): estimates with
+/// entries near f64's range made K = R^†Â^κ or −Kx overflow, and the
+/// saturation turned ±∞ into NaN. π_DB(x) is now finite and inside the
+/// radius for every finite x, and where K is representable it is unchanged.
+#[test]
+fn extreme_estimates_give_finite_saturated_inputs() {
+    let cases: [(f64, f64, f64); 4] = [
+        (6.810349668270873e305, 1.2406528371585614e-294, 3.536236542568856e-55), // K = +∞
+        (-7.9375, -4.303526360009319e-261, 3.9742602943275466e168),              // K finite, Kx = ∞
+        (1e300, 1e-300, 1e-300),                                                 // K = 1e600, Kx = 1e300
+        (1e-300, 1e300, 1e300),                                                  // K = 1e-600: tiny input
+    ];
+    for (a, b, x) in cases {
+        let law = DeadbeatLaw::from_model(
+            Mat::from_fn(1, 1, |_, _| a).as_ref(),
+            Mat::from_fn(1, 1, |_, _| b).as_ref(),
+            1,
+            3.0,
+        )
+        .unwrap();
+        let mut u = [0.0];
+        law.input(&[x], &mut u).unwrap();
+        assert!(u[0].is_finite() && u[0].abs() <= 3.0, "a={a} b={b} x={x}: u = {}", u[0]);
+        // The sign of −Kx = −(a/b)x, and its size when it is below the radius.
+        let exact = -(a / b) * x; // may overflow, but its sign is right
+        if exact.abs() > 3.0 {
+            assert_eq!(u[0].abs(), 3.0, "a={a} b={b} x={x}");
+        }
+        assert!(u[0] == 0.0 || u[0].signum() == exact.signum(), "a={a} b={b} x={x}: u = {}", u[0]);
+    }
+    // 1e300 · 1e-300 · … stays representable: unchanged, unscaled gain.
+    let law = DeadbeatLaw::from_model(
+        Mat::from_fn(1, 1, |_, _| 2.0).as_ref(),
+        Mat::from_fn(1, 1, |_, _| 4.0).as_ref(),
+        1,
+        3.0,
+    )
+    .unwrap();
+    assert_eq!(law.gain_exponent(), 0);
+}

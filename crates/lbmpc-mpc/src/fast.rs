@@ -386,7 +386,10 @@ impl FastSolver {
             let full_newton = acc.full && dir.newton;
             // The convergence tests predict optimality; the certificate at
             // the new point decides (if it fails, iterate on from there).
-            if full_newton && self.certified(&it, &dir, &acc, step, decrease, b) && self.kkt_at_new_point(problem, d, &mut it, b) {
+            if full_newton
+                && self.certified(&it, &dir, &acc, step, decrease, b)
+                && self.kkt_at_new_point(problem, d, &mut it, b)
+            {
                 status = SolveStatus::Solved;
                 break;
             }

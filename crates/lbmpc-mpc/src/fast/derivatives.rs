@@ -6,7 +6,6 @@ use super::FastSolver;
 use crate::dense::{Dims, matvec, matvec_t_add};
 use crate::problem::{MpcProblem, Scale};
 
-
 impl FastSolver {
     /// Gradients q_i and Hessians W_i of the state terms σ of J̃ (weight 1,
     /// see `Scale`) at x̂_1..x̂_N.
@@ -116,7 +115,13 @@ impl FastSolver {
             }
             // t = û_j − v_j ranges over [û_j − b, û_j + b]; the unconstrained
             // maximizer is g/μ (±∞ for μ = 0, clamped to the box).
-            let t = if mu > 0.0 { (g / mu).clamp(u - b, u + b) } else if g > 0.0 { u + b } else { u - b };
+            let t = if mu > 0.0 {
+                (g / mu).clamp(u - b, u + b)
+            } else if g > 0.0 {
+                u + b
+            } else {
+                u - b
+            };
             // t·(g − μt/2) rather than gt − μt²/2: μt ≤ |g| keeps it finite.
             sum + (t * (g - 0.5 * mu * t)).max(0.0)
         })
