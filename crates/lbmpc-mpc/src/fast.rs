@@ -16,12 +16,29 @@
 //!    no condensed N·κm × N·κm Hessian is ever formed);
 //! 4. backtracks along the projection arc P(û + αd) with an Armijo test.
 //!
-//! It stops when a full, undamped Newton step moves no input by more than
-//! `step_tol·b`, changes J only at round-off level, or quadratic convergence
-//! predicts the next step below `newton_tol·b`; or when the Frank–Wolfe gap
-//! Σ_j (g_j û_j + b|g_j|) ≥ J(û) − J* is at round-off level. The objective
-//! is scaled by e^{−2h}, h = max_i |x̂_i| of the starting point, so that it
-//! is O(1) even when J itself overflows f64 (|x| ≳ 354).
+//! "Solved" is certified, by one of three optimality certificates of the
+//! box-constrained problem (its KKT conditions):
+//!
+//! - the Frank–Wolfe gap Σ_j (g_j û_j + b|g_j|) ≥ J(û) − J* at round-off
+//!   level;
+//! - the Newton decrement −gᵀd = g_Fᵀ H_FF⁻¹ g_F on an unchanged active set
+//!   at round-off level (stationarity in the metric of the Hessian, the held
+//!   inputs' gradients pushing outward);
+//! - the strong-convexity bound J̃(û) − J̃* ≤ Σ_j max_t (g_j t − μt²/2)
+//!   (`derivatives::suboptimality_bound`; stationarity of the free inputs
+//!   and the multipliers' sign of the held ones in one number) below
+//!   `KKT_TOL`·J̃, checked at the new point when the step-based tests
+//!   below predict convergence, or when steps stop changing J̃.
+//!
+//! The step-based tests — a full, undamped Newton step moves no input by
+//! more than `step_tol·b`, changes J only at round-off level, or quadratic
+//! convergence predicts the next step below `newton_tol·b` — only *predict*
+//! convergence (relative to b they say nothing when the box is wide): if the
+//! certificate at the new point fails, the iteration goes on. The objective
+//! is scaled to J̃ = e^{−2h}J/Q, h = max_i |x̂_i| of the starting point, so
+//! that it is O(1) even when J itself overflows f64 (|x| ≳ 354) or Q is
+//! extreme; the reported ln Y is that of the returned inputs, recomputed at
+//! their own scale if J̃ left [1e-100, 1e100].
 //!
 //! Starting point: the better (lower cost) of the deadbeat sequence and the
 //! warm start — the previous solution shifted by one stage and corrected to
