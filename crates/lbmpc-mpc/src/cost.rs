@@ -97,6 +97,8 @@ pub struct MpcCost {
     /// λ_min(R) > 0, from the SPD test (the fast solver's strong-convexity
     /// modulus).
     r_min: f64,
+    /// ln Q (the solvers add it to the log of their Q-free scaled cost).
+    ln_q: f64,
     horizon: usize,
     bound: f64,
 }
@@ -147,7 +149,7 @@ impl MpcCostBuilder {
             return Err(invalid("bound", bound, "the input bound u_max − C must be finite and > 0"));
         }
         let r_min = check_spd("R", r.as_ref())?.min;
-        Ok(MpcCost { q, r, r_min, horizon, bound })
+        Ok(MpcCost { q, r, r_min, ln_q: q.ln(), horizon, bound })
     }
 }
 
@@ -172,6 +174,11 @@ impl MpcCost {
     /// convex in û.
     pub fn r_min(&self) -> f64 {
         self.r_min
+    }
+
+    /// ln Q, computed once.
+    pub(crate) fn ln_q(&self) -> f64 {
+        self.ln_q
     }
 
     /// N.

@@ -33,12 +33,12 @@ pub(crate) struct Scale {
 }
 
 impl Scale {
-    /// The scale for h and the state weight Q (exact for Q = 1: e^{−2h}/1
-    /// and + ln 1 change no bit).
+    /// The scale for h and the cost's state weight Q (exact for Q = 1:
+    /// e^{−2h}/1 and + ln 1 change no bit).
     #[inline(always)]
-    pub(crate) fn new(h: f64, q: f64) -> Self {
+    pub(crate) fn new(h: f64, cost: &MpcCost) -> Self {
         let eh = (-h).exp();
-        Self { h, eh, e2h: eh * eh / q, ln_q: q.ln() }
+        Self { h, eh, e2h: eh * eh / cost.q(), ln_q: cost.ln_q() }
     }
 
     /// ln J from the scaled cost e^{−2h}J: +∞ when the rollout overflowed
@@ -295,7 +295,7 @@ impl MpcProblem {
     /// ln J(u) with the trajectory in `xs` (+∞ if the rollout overflows).
     #[inline(always)]
     pub(crate) fn log_cost_with<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
-        let scale = Scale::new(self.rollout(d, x0, u, xs), self.cost.q());
+        let scale = Scale::new(self.rollout(d, x0, u, xs), &self.cost);
         scale.log_of(self.scaled_cost(d, xs, u, scale))
     }
 

@@ -32,11 +32,11 @@ impl FastSolver {
         let max_norm = |xs: &[f64]| xs[..(nh + 1) * n].chunks_exact(n).map(norm).fold(0.0, f64::max);
         self.gains_valid = false;
         problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
-        let mut scale = Scale::new(max_norm(&self.cur.xs), problem.cost().q());
+        let mut scale = Scale::new(max_norm(&self.cur.xs), problem.cost());
         let mut jt = self.cur.cost(problem, d, scale);
         let mut log_j = scale.log_of(jt);
         if self.settings.warm_start && self.has_warm {
-            let scale_w = Scale::new(self.warm_candidate(problem, d, x0, b), problem.cost().q());
+            let scale_w = Scale::new(self.warm_candidate(problem, d, x0, b), problem.cost());
             let jt_w = self.trial.cost(problem, d, scale_w);
             let log_w = scale_w.log_of(jt_w);
             if log_w < log_j {
@@ -100,7 +100,7 @@ impl FastSolver {
         let nh = self.horizon;
         let h_now = self.cur.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
         if (h_now - it.scale.h).abs() > RESCALE_DRIFT {
-            it.scale = Scale::new(h_now, problem.cost().q());
+            it.scale = Scale::new(h_now, problem.cost());
             it.jt = self.cur.cost(problem, d, it.scale);
             it.prev_full = false;
         }
@@ -111,7 +111,7 @@ impl FastSolver {
     pub(super) fn recenter_exact<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress) {
         let nh = self.horizon;
         let h_now = self.cur.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
-        it.scale = Scale::new(h_now, problem.cost().q());
+        it.scale = Scale::new(h_now, problem.cost());
         it.jt = self.cur.cost(problem, d, it.scale);
     }
 
