@@ -178,6 +178,13 @@ impl DeadbeatLaw {
         }
         let e = self.gain_exp + e_k + e_x;
         let z_norm = norm2(u);
+        if z_norm.is_nan() && x.iter().all(|v| v.is_finite()) {
+            // K̂ itself is not finite: the lifted model overflowed f64 (an
+            // estimate MpcProblem refuses, but `set_model` in a diverging
+            // closed loop may meet): the law is undefined, the safe input 0.
+            u.fill(0.0);
+            return;
+        }
         if !z_norm.is_finite() || z_norm == 0.0 {
             return; // NaN for non-finite x; 0 when −Kx vanishes to f64 precision
         }

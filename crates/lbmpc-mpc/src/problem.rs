@@ -7,7 +7,7 @@ use faer::MatRef;
 use lbmpc_deadbeat::DeadbeatLaw;
 #[cfg(not(feature = "std"))]
 use lbmpc_plant::math::Float as _;
-use lbmpc_plant::matrix::{check_finite_vec, check_len, mat_from_slice};
+use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, mat_from_slice};
 use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::cost::{CostValue, MpcCost, scaled_exp};
@@ -145,8 +145,12 @@ impl MpcProblem {
         Self::new(a.as_ref(), b.as_ref(), kappa, cost)
     }
 
-    /// The problem for an already lifted model.
+    /// The problem for an already lifted model. Errors if the lifted model
+    /// is not finite (a finite but extreme estimate whose powers Â^κ or
+    /// R_κ(Â,B̂) overflow f64: there is no problem to pose).
     pub fn from_lifted(lifted: &Lifted, cost: MpcCost) -> Result<Self> {
+        check_finite_mat("the lifted estimate Â^κ", lifted.a_pow())?;
+        check_finite_mat("the lifted estimate R_κ(Â,B̂)", lifted.r_b())?;
         let n = lifted.a_pow().nrows();
         let p = lifted.r_b().ncols();
         if cost.r().nrows() != p {
