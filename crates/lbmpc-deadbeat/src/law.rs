@@ -86,7 +86,8 @@ impl DeadbeatLaw {
     }
 
     /// Re-gains the law for a new lifted estimate of the same shape (n, κm),
-    /// keeping the radius; allocation-free. Errors (leaving the law
+    /// keeping the radius; allocation-free (except for an estimate whose
+    /// gain K is beyond f64, whose exactly rescaled copy is allocated). Errors (leaving the law
     /// unchanged) if the shape differs.
     pub fn set_model(&mut self, lifted: &Lifted) -> Result<()> {
         if (lifted.n(), lifted.input_dim()) != (self.n(), self.input_dim()) {
