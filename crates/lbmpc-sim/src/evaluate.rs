@@ -77,7 +77,11 @@ pub fn evaluate(exp: &Experiment, state: &[f64], solver: Option<SolverKind>) -> 
     let spec = &exp.controller;
     let internal = |e: lbmpc_mpc::MpcError| SimError::config_key(&exp.file, "controller", e.to_string());
     let cost = crate::experiment::mpc_cost(spec).map_err(internal)?;
-    let problem = MpcProblem::new(a, b, spec.kappa, cost).map_err(internal)?;
+    // A model error is the estimate's (e.g. one whose lifted model Â^κ
+    // overflows f64) when `[estimate]` gave it.
+    let section = if exp.estimate.is_some() { "estimate" } else { "controller" };
+    let problem =
+        MpcProblem::new(a, b, spec.kappa, cost).map_err(|e| SimError::config_key(&exp.file, section, e.to_string()))?;
     let mut u_db = vec![0.0; problem.input_dim()];
     problem.deadbeat().input(state, &mut u_db).map_err(|e| internal(e.into()))?;
     let y_db = problem.deadbeat_cost(state).map_err(internal)?;
