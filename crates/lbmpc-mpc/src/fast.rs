@@ -16,12 +16,29 @@
 //!    no condensed N·κm × N·κm Hessian is ever formed);
 //! 4. backtracks along the projection arc P(û + αd) with an Armijo test.
 //!
-//! It stops when a full, undamped Newton step moves no input by more than
-//! `step_tol·b`, changes J only at round-off level, or quadratic convergence
-//! predicts the next step below `newton_tol·b`; or when the Frank–Wolfe gap
-//! Σ_j (g_j û_j + b|g_j|) ≥ J(û) − J* is at round-off level. The objective
-//! is scaled by e^{−2h}, h = max_i |x̂_i| of the starting point, so that it
-//! is O(1) even when J itself overflows f64 (|x| ≳ 354).
+//! "Solved" is certified, by one of three optimality certificates of the
+//! box-constrained problem (its KKT conditions):
+//!
+//! - the Frank–Wolfe gap Σ_j (g_j û_j + b|g_j|) ≥ J(û) − J* at round-off
+//!   level;
+//! - the Newton decrement −gᵀd = g_Fᵀ H_FF⁻¹ g_F on an unchanged active set
+//!   at round-off level (stationarity in the metric of the Hessian, the held
+//!   inputs' gradients pushing outward);
+//! - the strong-convexity bound J̃(û) − J̃* ≤ Σ_j max_t (g_j t − μt²/2)
+//!   (`derivatives::suboptimality_bound`; stationarity of the free inputs
+//!   and the multipliers' sign of the held ones in one number) below
+//!   `KKT_TOL`·J̃, checked at the new point when the step-based tests
+//!   below predict convergence, or when steps stop changing J̃.
+//!
+//! The step-based tests — a full, undamped Newton step moves no input by
+//! more than `step_tol·b`, changes J only at round-off level, or quadratic
+//! convergence predicts the next step below `newton_tol·b` — only *predict*
+//! convergence (relative to b they say nothing when the box is wide): if the
+//! certificate at the new point fails, the iteration goes on. The objective
+//! is scaled to J̃ = e^{−2h}J/Q, h = max_i |x̂_i| of the starting point, so
+//! that it is O(1) even when J itself overflows f64 (|x| ≳ 354) or Q is
+//! extreme; the reported ln Y is that of the returned inputs, recomputed at
+//! their own scale if J̃ left [1e-100, 1e100].
 //!
 //! Starting point: the better (lower cost) of the deadbeat sequence and the
 //! warm start — the previous solution shifted by one stage and corrected to
@@ -56,7 +73,7 @@ use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 use start::Start;
-use tolerances::{DECREMENT_TOL, GAP_TOL};
+use tolerances::{DECREASE_TOL, DECREMENT_TOL, GAP_TOL, KKT_TOL, VALUE_RANGE};
 
 /// Settings of [`FastSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -222,6 +239,18 @@ struct Progress {
     prev_full: bool,
     /// ‖d‖∞ of the last Newton direction (widens the ε-active set).
     last_dir: f64,
+    /// The last accepted step changed J̃ only at round-off level: the
+    /// iteration may be stuck at an optimum no convergence test recognizes.
+    stuck: bool,
+}
+
+/// Why no search direction was found.
+#[derive(Clone, Copy, Debug)]
+enum NoDirection {
+    /// Every damped Riccati pass failed (non-finite or indefinite).
+    Singular,
+    /// Not even the steepest descent descends in f64.
+    Stationary,
 }
 
 /// The search direction of one iteration (in `FastSolver::d`).
@@ -320,30 +349,50 @@ impl FastSolver {
             Start::Origin(scale) => return self.finish(SolveStatus::Solved, 0, 0.0, scale),
             Start::Point(scale, jt) => (scale, jt),
         };
-        let mut it = Progress { scale, jt, prev_step: f64::INFINITY, prev_full: false, last_dir: 0.0 };
+        let mut it = Progress { scale, jt, prev_step: f64::INFINITY, prev_full: false, last_dir: 0.0, stuck: false };
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
         while iterations < self.settings.max_iter {
             self.recenter(problem, d, &mut it);
-            self.stage_derivatives(problem, d, it.scale);
+            self.stage_derivatives(d, it.scale);
             self.gradient(problem, d, it.scale);
             let (gap, pg) = self.gap_and_projected_gradient(b);
+            // The Frank–Wolfe gap bounds J̃ − J̃* from above (it is the
+            // certificate of `kkt_certified` with μ = 0): optimal to f64
+            // precision, no further check needed.
             if gap <= GAP_TOL * it.jt {
                 status = SolveStatus::Solved;
                 break;
             }
-            let Some(dir) = self.direction(problem, d, it.scale, b, pg.max(it.last_dir)) else {
-                status = SolveStatus::NumericalError;
-                self.gains_valid = false;
+            // Steps that no longer change J̃ (round-off) but pass no
+            // convergence test: stop if the point is certified.
+            if it.stuck && self.certify_here(problem, it.jt, it.scale, b) == SolveStatus::Solved {
+                status = SolveStatus::Solved;
                 break;
+            }
+            let dir = match self.direction(problem, d, it.scale, b, pg.max(it.last_dir)) {
+                Ok(dir) => dir,
+                Err(NoDirection::Singular) => {
+                    status = SolveStatus::NumericalError;
+                    self.gains_valid = false;
+                    break;
+                }
+                Err(NoDirection::Stationary) => {
+                    status = self.certify_here(problem, it.jt, it.scale, b);
+                    break;
+                }
             };
             it.last_dir = dir.newton_norm;
+            // The Newton decrement −gᵀd = g_Fᵀ H_FF⁻¹ g_F on an unchanged active
+            // set (whose held inputs have outward gradients): stationarity in
+            // the metric of the Hessian, the second certificate.
             if dir.newton && dir.same_active && -dir.slope <= DECREMENT_TOL * it.jt {
                 status = SolveStatus::Solved;
                 break;
             }
             let Some(acc) = self.line_search(problem, d, x0, &it, b) else {
-                status = SolveStatus::Stalled;
+                // No step made progress: solved only if certified as it is.
+                status = self.certify_here(problem, it.jt, it.scale, b);
                 break;
             };
             let step = self.cur.u.iter().zip(&self.trial.u).map(|(u, t)| (t - u).abs()).fold(0.0, f64::max);
@@ -352,17 +401,49 @@ impl FastSolver {
             it.jt = acc.jt;
             iterations += 1;
             let full_newton = acc.full && dir.newton;
-            if full_newton && self.certified(&it, &dir, &acc, step, decrease, b) {
+            // The convergence tests predict optimality; the certificate at
+            // the new point decides (if it fails, iterate on from there).
+            if full_newton
+                && self.certified(&it, &dir, &acc, step, decrease, b)
+                && self.kkt_at_new_point(problem, d, &mut it, b)
+            {
                 status = SolveStatus::Solved;
                 break;
             }
             (it.prev_step, it.prev_full) = (step, full_newton && dir.same_active);
+            it.stuck = decrease <= DECREASE_TOL * it.jt;
+        }
+        if !(VALUE_RANGE.0..=VALUE_RANGE.1).contains(&it.jt) {
+            // J̃ under- or overflowed at the scale of an earlier iterate: the
+            // value is that of the returned inputs at their own scale.
+            self.recenter_exact(problem, d, &mut it);
         }
         self.finish(status, iterations, it.jt, it.scale)
     }
 }
 
 impl FastSolver {
+    /// The KKT certificate of `cur` (with `g` its gradient):
+    /// [`Solved`](SolveStatus::Solved) if the suboptimality bound of
+    /// [`suboptimality_bound`](Self::suboptimality_bound) is at most
+    /// `KKT_TOL`·J̃, else [`Stalled`](SolveStatus::Stalled) (the iteration
+    /// cannot improve the point, and it cannot be certified).
+    fn certify_here(&self, problem: &MpcProblem, jt: f64, scale: Scale, b: f64) -> SolveStatus {
+        let mu = 2.0 * scale.e2h * problem.cost().r_min();
+        let bound = self.suboptimality_bound(b, mu);
+        if jt.is_finite() && bound <= KKT_TOL * jt { SolveStatus::Solved } else { SolveStatus::Stalled }
+    }
+
+    /// The gradient at the point just accepted (re-centering the scale if
+    /// the step moved it) and its KKT certificate.
+    #[inline(always)]
+    fn kkt_at_new_point<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress, b: f64) -> bool {
+        self.recenter(problem, d, it);
+        self.stage_gradients(d, it.scale);
+        self.gradient(problem, d, it.scale);
+        self.certify_here(problem, it.jt, it.scale, b) == SolveStatus::Solved
+    }
+
     /// The number of doubles the workspace holds (for the documented size).
     #[cfg(test)]
     pub(crate) fn workspace_doubles(&self) -> usize {

@@ -7,30 +7,38 @@ use faer::MatRef;
 use lbmpc_deadbeat::DeadbeatLaw;
 #[cfg(not(feature = "std"))]
 use lbmpc_plant::math::Float as _;
-use lbmpc_plant::matrix::{check_finite_vec, check_len, mat_from_slice};
+use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, mat_from_slice};
 use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::cost::{CostValue, MpcCost, scaled_exp};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm};
 use crate::error::{MpcError, Result};
 
-/// The scale e^{−2h} of the solver's objective e^{−2h}·J, with h ≈ max|x̂_i|
-/// so that the scaled objective is O(1) even when J overflows f64.
+/// The scale e^{−2h}/Q of the solver's objective J̃ = e^{−2h}·J/Q, with
+/// h ≈ max|x̂_i| so that the scaled objective is O(1) even when J overflows
+/// f64; dividing by Q keeps it O(1) for any weight Q (a Q near f64's range
+/// would otherwise overflow the gradient). In J̃ the state terms have
+/// weight 1 and the input terms e^{−2h}/Q.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Scale {
     /// h.
     pub(crate) h: f64,
     /// e^{−h}.
     pub(crate) eh: f64,
-    /// e^{−2h} (= eh², so cost, gradient and Hessian use the same value).
+    /// e^{−2h}/Q (with eh² for e^{−2h}, so cost, gradient and Hessian use
+    /// the same value): the weight of the input terms ûᵀRû in J̃.
     pub(crate) e2h: f64,
+    /// ln Q.
+    ln_q: f64,
 }
 
 impl Scale {
+    /// The scale for h and the cost's state weight Q (exact for Q = 1:
+    /// e^{−2h}/1 and + ln 1 change no bit).
     #[inline(always)]
-    pub(crate) fn new(h: f64) -> Self {
+    pub(crate) fn new(h: f64, cost: &MpcCost) -> Self {
         let eh = (-h).exp();
-        Self { h, eh, e2h: eh * eh }
+        Self { h, eh, e2h: eh * eh / cost.q(), ln_q: cost.ln_q() }
     }
 
     /// ln J from the scaled cost e^{−2h}J: +∞ when the rollout overflowed
@@ -40,7 +48,7 @@ impl Scale {
         if !self.h.is_finite() || !scaled.is_finite() {
             f64::INFINITY
         } else if scaled > 0.0 {
-            scaled.ln() + 2.0 * self.h
+            scaled.ln() + 2.0 * self.h + self.ln_q
         } else {
             f64::NEG_INFINITY
         }
@@ -137,8 +145,12 @@ impl MpcProblem {
         Self::new(a.as_ref(), b.as_ref(), kappa, cost)
     }
 
-    /// The problem for an already lifted model.
+    /// The problem for an already lifted model. Errors if the lifted model
+    /// is not finite (a finite but extreme estimate whose powers Â^κ or
+    /// R_κ(Â,B̂) overflow f64: there is no problem to pose).
     pub fn from_lifted(lifted: &Lifted, cost: MpcCost) -> Result<Self> {
+        check_finite_mat("the lifted estimate Â^κ", lifted.a_pow())?;
+        check_finite_mat("the lifted estimate R_κ(Â,B̂)", lifted.r_b())?;
         let n = lifted.a_pow().nrows();
         let p = lifted.r_b().ncols();
         if cost.r().nrows() != p {
@@ -243,8 +255,8 @@ impl MpcProblem {
         r_max
     }
 
-    /// e^{−2h}·J(u) for a rolled-out trajectory: the objective scaled so that
-    /// it is O(1) when h ≈ max|x̂_i|.
+    /// J̃ = e^{−2h}·J(u)/Q for a rolled-out trajectory: the objective scaled
+    /// so that it is O(1) when h ≈ max|x̂_i| (see [`Scale`]).
     #[inline(always)]
     pub(crate) fn scaled_cost<D: Dims>(&self, d: D, xs: &[f64], u: &[f64], scale: Scale) -> f64 {
         self.scaled_cost_cached(d, xs, u, scale, None)
@@ -264,7 +276,6 @@ impl MpcProblem {
     ) -> f64 {
         let (n, p, nh) = (d.n(), d.p(), self.horizon());
         let (xs, u, r_w) = (&xs[..(nh + 1) * n], &u[..nh * p], &self.r_w[..p * p]);
-        let q = self.cost.q();
         let mut state = 0.0;
         for (i, x) in xs.chunks_exact(n).enumerate() {
             let r = norm(x);
@@ -282,13 +293,13 @@ impl MpcProblem {
                 input += uj * row.iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
             }
         }
-        q * state + scale.e2h * input
+        state + scale.e2h * input
     }
 
     /// ln J(u) with the trajectory in `xs` (+∞ if the rollout overflows).
     #[inline(always)]
     pub(crate) fn log_cost_with<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
-        let scale = Scale::new(self.rollout(d, x0, u, xs));
+        let scale = Scale::new(self.rollout(d, x0, u, xs), &self.cost);
         scale.log_of(self.scaled_cost(d, xs, u, scale))
     }
 
