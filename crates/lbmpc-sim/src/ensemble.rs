@@ -131,9 +131,28 @@ impl Progress {
     }
 }
 
-/// A rayon pool of `threads` workers (default: the available parallelism).
-pub(crate) fn thread_pool(threads: Option<usize>) -> Result<(rayon::ThreadPool, usize)> {
-    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+/// The largest accepted worker-thread count (`--threads`, `threads=` in
+/// Python): more threads than this only load a shared machine (docs/spec.md).
+pub const MAX_THREADS: usize = 1024;
+
+/// A rayon pool of `threads` workers (default: the available parallelism),
+/// with the count it uses. The one place every command builds its pool, so
+/// the range 1..=[`MAX_THREADS`] is checked the same way everywhere.
+///
+/// # Errors
+/// [`SimError::Usage`] naming `--threads` for 0 or more than
+/// [`MAX_THREADS`], or when the threads cannot be started.
+pub fn thread_pool(threads: Option<usize>) -> Result<(rayon::ThreadPool, usize)> {
+    if let Some(t) = threads
+        && !(1..=MAX_THREADS).contains(&t)
+    {
+        return Err(SimError::Usage {
+            option: "--threads".into(),
+            reason: format!("= {t}: must be in 1..={MAX_THREADS}"),
+        });
+    }
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).clamp(1, MAX_THREADS);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SimError::Usage {
         option: "--threads".into(),
         reason: format!("cannot start {threads} threads: {e}"),
@@ -263,6 +282,18 @@ pub(crate) fn add_stats(acc: &mut ControllerStats, s: &ControllerStats) {
 #[allow(clippy::float_cmp)] // order statistics of exact inputs are exact
 mod tests {
     use super::*;
+
+    #[test]
+    fn thread_counts_outside_the_range_are_usage_errors_naming_the_flag() {
+        for bad in [0, MAX_THREADS + 1, usize::MAX] {
+            let err = thread_pool(Some(bad)).err().expect("refused");
+            let text = err.to_string();
+            assert!(text.contains("--threads") && text.contains(&format!("1..={MAX_THREADS}")), "{text}");
+        }
+        let (pool, threads) = thread_pool(Some(1)).unwrap();
+        assert_eq!((pool.current_num_threads(), threads), (1, 1));
+        assert!((1..=MAX_THREADS).contains(&thread_pool(None).unwrap().1));
+    }
 
     #[test]
     fn quantiles_interpolate_like_numpy() {

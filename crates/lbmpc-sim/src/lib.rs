@@ -73,7 +73,10 @@ pub mod traces;
 pub mod tube;
 mod values;
 
-pub use ensemble::{Band, Ensemble, RunOptions, Series, quantile_sorted, run_ensemble, run_ensemble_with_traces};
+pub use ensemble::{
+    Band, Ensemble, MAX_THREADS, RunOptions, Series, quantile_sorted, run_ensemble, run_ensemble_with_traces,
+    thread_pool,
+};
 pub use episode::{EpisodeSummary, EpisodeTrace, Stream, episode_rng, run_episode};
 pub use error::{Result, SimError};
 pub use evaluate::{DeadbeatEval, Evaluation, MpcEval, evaluate};

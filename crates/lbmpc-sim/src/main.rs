@@ -14,8 +14,8 @@ use lbmpc_mpc::SolverKind;
 use lbmpc_sim::outdir::Staging;
 use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, evaluate, run_ensemble, write_outputs_into};
 
-/// The largest accepted `--threads`.
-const MAX_THREADS: u64 = 1024;
+/// The largest accepted `--threads` (the library's bound, as clap wants it).
+const MAX_THREADS: u64 = lbmpc_sim::MAX_THREADS as u64;
 
 /// Learning-based MPC with input constraints and unbounded stochastic noise:
 /// closed-loop ensembles and control-law evaluation.
@@ -146,7 +146,7 @@ enum Command {
         steps: Option<u64>,
         /// Worker threads [default: the available parallelism]; does not
         /// change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
         threads: Option<u64>,
         /// The metric of the two-parameter heat map: final_state_norm,
         /// mean_state_norm_second_half, final_estimation_error, mpc_fraction,
@@ -175,7 +175,7 @@ enum Command {
         rtol: f64,
         /// Worker threads [default: the available parallelism]; does not
         /// change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
         threads: Option<u64>,
         /// Only the output paths.
         #[arg(long)]
@@ -201,7 +201,7 @@ enum Command {
         #[arg(long, value_name = "D")]
         delta: Option<f64>,
         /// Worker threads [default: the available parallelism].
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
         threads: Option<u64>,
         /// Only the output paths.
         #[arg(long)]
@@ -232,7 +232,7 @@ enum Command {
         seed: Option<u64>,
         /// Worker threads [default: the available parallelism]; does not
         /// change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
         threads: Option<u64>,
         /// No progress bar and no table; only the notes and the output paths.
         #[arg(long)]
@@ -427,7 +427,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let grid = lbmpc_sim::sweep::SweepGrid::load(&config)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(grid.name()).join("region"));
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(to_usize(threads).unwrap_or(0)).build()?;
+            let (pool, _) = lbmpc_sim::thread_pool(to_usize(threads))?;
             let (rows, bounds) = pool.install(|| -> anyhow::Result<_> {
                 let rows = lbmpc_sim::sweep::region_rows(&grid)?;
                 let bounds = lbmpc_sim::sweep::boundaries(&grid, &rows, &lbmpc_sim::sweep::BoundaryOptions { rtol })?;

@@ -122,11 +122,7 @@ pub fn measure_tube(exp: &Experiment, options: &TubeOptions) -> Result<Tube> {
     if !(options.alpha > 0.0 && options.alpha < 1.0) {
         return Err(usage("--alpha", format!("= {}: must be in (0, 1)", options.alpha)));
     }
-    let threads = options.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| usage("--threads", format!("cannot start {threads} threads: {e}")))?;
+    let (pool, _) = crate::ensemble::thread_pool(options.threads)?;
     let traces: Vec<EpisodeTrace> = pool.install(|| {
         (0..exp.run.episodes).into_par_iter().map(|e| run_episode(exp, e, &|_| {})).collect::<Result<_>>()
     })?;

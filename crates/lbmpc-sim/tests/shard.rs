@@ -165,9 +165,20 @@ fn an_unusable_out_or_oversized_flag_is_refused_before_the_first_step() {
     let long = dir.join("n".repeat(240));
     let err = fails(&["run", &config, "--out", long.to_str().unwrap()]);
     assert!(err.contains("at most 200"), "{err}");
-    let out = lbmpc(&["run", &config, "--threads", "1000000"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("--threads"), "{}", stderr(&out));
+    // Every command that starts a pool has the same bound (a million threads
+    // once loaded the machine for a minute before anything was checked).
+    let sweep = format!("{}/../../configs/sweeps/paper_corollary.toml", env!("CARGO_MANIFEST_DIR"));
+    for args in [
+        vec!["run", &config],
+        vec!["compare", &config],
+        vec!["tube", &config],
+        vec!["sweep", &sweep],
+        vec!["region", &sweep],
+    ] {
+        let out = lbmpc(&[&args[..], &["--threads", "1000000"]].concat());
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&out).contains("--threads") && stderr(&out).contains("1..=1024"), "{args:?}: {}", stderr(&out));
+    }
     let err = fails(&["run", &config, "--steps", "2000000000"]);
     assert!(err.contains("--steps") && err.contains("1..=1000000000"), "{err}");
 }

@@ -279,11 +279,7 @@ fn progress_bar(total: u64, enabled: bool) -> ProgressBar {
 /// recorded times (episodes × controllers × points × 6 numbers), independent
 /// of T; no trace is kept.
 pub fn run_compare(exp: &Experiment, settings: &CompareSettings, options: &CompareOptions) -> Result<Comparison> {
-    let threads = options.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SimError::Usage {
-        option: "--threads".into(),
-        reason: format!("cannot start {threads} threads: {e}"),
-    })?;
+    let (pool, threads) = crate::ensemble::thread_pool(options.threads)?;
     let assumption2 = assumption2(exp.plant.a(), exp.plant.b(), exp.controller.kappa)
         .map_err(|e| SimError::config_key(&exp.file, "system", e.to_string()))?;
     let (episodes, steps) = (exp.run.episodes, exp.run.steps);
