@@ -286,7 +286,7 @@ mod tests {
     #[test]
     fn thread_counts_outside_the_range_are_usage_errors_naming_the_flag() {
         for bad in [0, MAX_THREADS + 1, usize::MAX] {
-            let err = thread_pool(Some(bad)).err().expect("refused");
+            let err = thread_pool(Some(bad)).expect_err("refused");
             let text = err.to_string();
             assert!(text.contains("--threads") && text.contains(&format!("1..={MAX_THREADS}")), "{text}");
         }
