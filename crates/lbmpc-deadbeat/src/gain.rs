@@ -10,12 +10,11 @@
 
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::matmul::matmul;
 use faer::linalg::svd::{ComputeSvdVectors, svd, svd_scratch};
-use faer::{Accum, Mat, MatMut, MatRef, Par};
+use faer::{Mat, MatMut, MatRef, Par};
 #[cfg(not(feature = "std"))]
 use lbmpc_plant::math::Float as _;
-use lbmpc_plant::matrix::rank_tolerance;
+use lbmpc_plant::matrix::{matmul, rank_tolerance};
 
 /// Largest ratio σ_max/σ_min for which the closed form is used: its error
 /// grows like (σ_max/σ_min)²·ε, ≤ 1e4·ε here.
@@ -73,7 +72,7 @@ impl GainWorkspace {
     /// e = e_A − e_R. Powers of two keep the scaling exact.
     pub(crate) fn gain(&mut self, r_b: MatRef<'_, f64>, a_pow: MatRef<'_, f64>) -> (MatRef<'_, f64>, i32) {
         self.pinv(r_b);
-        matmul(self.gain.as_mut(), Accum::Replace, self.pinv.as_ref(), a_pow, 1.0, Par::Seq);
+        matmul(self.gain.as_mut(), self.pinv.as_ref(), a_pow);
         if all_finite(self.gain.as_ref()) {
             return (self.gain.as_ref(), 0);
         }
@@ -81,7 +80,7 @@ impl GainWorkspace {
         let r_scaled = Mat::from_fn(r_b.nrows(), r_b.ncols(), |i, j| pow2(r_b[(i, j)], -e_r));
         let a_scaled = Mat::from_fn(a_pow.nrows(), a_pow.ncols(), |i, j| pow2(a_pow[(i, j)], -e_a));
         self.pinv(r_scaled.as_ref());
-        matmul(self.gain.as_mut(), Accum::Replace, self.pinv.as_ref(), a_scaled.as_ref(), 1.0, Par::Seq);
+        matmul(self.gain.as_mut(), self.pinv.as_ref(), a_scaled.as_ref());
         (self.gain.as_ref(), e_a - e_r)
     }
 

@@ -12,12 +12,11 @@
 
 use alloc::format;
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Mat, MatRef};
 
 use crate::error::{PlantError, Result};
 use crate::matrix::{
-    check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add, numerical_rank, rank_tolerance, sigma_min,
+    check_finite_mat, matmul, check_finite_vec, check_len, check_shape, mat_vec_add, numerical_rank, rank_tolerance, sigma_min,
     singular_values, spectral_norm,
 };
 
@@ -103,16 +102,9 @@ impl Lifted {
         }
         for k in 0..kappa {
             let block = kappa - 1 - k;
-            matmul(
-                self.r_b.as_mut().submatrix_mut(0, block * m, n, m),
-                Accum::Replace,
-                self.a_pow.as_ref(),
-                b,
-                1.0,
-                Par::Seq,
-            );
+            matmul(self.r_b.as_mut().submatrix_mut(0, block * m, n, m), self.a_pow.as_ref(), b);
             self.r_i.as_mut().submatrix_mut(0, block * n, n, n).copy_from(&self.a_pow);
-            matmul(self.scratch.as_mut(), Accum::Replace, a, self.a_pow.as_ref(), 1.0, Par::Seq);
+            matmul(self.scratch.as_mut(), a, self.a_pow.as_ref());
             self.a_pow.copy_from(&self.scratch);
         }
     }

@@ -31,6 +31,8 @@ pub trait Float: Sized {
     fn hypot(self, other: Self) -> Self;
     /// xⁿ by repeated squaring.
     fn powi(self, n: i32) -> Self;
+    /// self·a + b with one rounding (IEEE 754 fusedMultiplyAdd).
+    fn mul_add(self, a: Self, b: Self) -> Self;
 }
 
 impl Float for f64 {
@@ -51,6 +53,9 @@ impl Float for f64 {
     }
     fn hypot(self, other: f64) -> f64 {
         libm::hypot(self, other)
+    }
+    fn mul_add(self, a: f64, b: f64) -> f64 {
+        libm::fma(self, a, b)
     }
     fn powi(self, n: i32) -> f64 {
         // compiler-rt's __powidf2, which std's powi calls for a run-time n.

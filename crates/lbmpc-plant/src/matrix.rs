@@ -6,7 +6,7 @@ use alloc::string::ToString;
 use alloc::vec::Vec;
 use alloc::{format, vec};
 
-use faer::{Mat, MatRef};
+use faer::{Mat, MatMut, MatRef};
 
 #[cfg(not(feature = "std"))]
 use crate::math::Float as _;
@@ -137,6 +137,43 @@ pub fn numerical_rank(m: MatRef<'_, f64>) -> usize {
 /// The rank cut-off max(rows, cols)·ε·σ_max used throughout lbmpc.
 pub fn rank_tolerance(nrows: usize, ncols: usize, sigma_max: f64) -> f64 {
     nrows.max(ncols) as f64 * f64::EPSILON * sigma_max
+}
+
+/// The largest dimension [`matmul`] multiplies by its own loop; above it
+/// faer's blocked kernels are faster than a triple loop.
+pub const SMALL_MATMUL_DIM: usize = 16;
+
+/// C = A·B (no allocation). For matrices up to [`SMALL_MATMUL_DIM`] in
+/// every dimension each entry is the chain of fused multiply-adds
+/// c_ij = fma(a_{i,k−1}, b_{k−1,j}, … fma(a_{i,0}, b_{0,j}, 0)) — the
+/// operations, in the order, of faer's small-matrix kernel on a CPU with
+/// FMA, so on such a CPU the result is faer's bit for bit (checked by a
+/// test), without faer's dispatch, which costs about a thousand
+/// instructions per call at 2 × 2 (docs/performance.md, "Small matrix
+/// products"). Unlike faer's kernel the result does not depend on the CPU:
+/// `mul_add` is correctly rounded everywhere. Larger products go to faer.
+///
+/// # Panics
+/// If the shapes do not match (C m×n, A m×k, B k×n): a bug of the caller,
+/// not an input error.
+pub fn matmul(mut c: MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    assert!(b.nrows() == k && c.nrows() == m && c.ncols() == n, "matmul: shapes do not match");
+    if m.max(k).max(n) > SMALL_MATMUL_DIM {
+        faer::linalg::matmul::matmul(c, faer::Accum::Replace, a, b, 1.0, faer::Par::Seq);
+        return;
+    }
+    for j in 0..n {
+        let bj = b.col(j);
+        for i in 0..m {
+            let ai = a.row(i);
+            let mut s = 0.0_f64;
+            for l in 0..k {
+                s = ai[l].mul_add(bj[l], s);
+            }
+            c[(i, j)] = s;
+        }
+    }
 }
 
 /// y = m·x for a dense matrix and slices (no allocation).

@@ -100,3 +100,47 @@ fn bad_input_is_a_typed_error_naming_the_quantity() {
     assert!(e.to_string().contains("x[1]"), "{e}");
     assert!(p.step(&[1.0], &[0.0, 0.0], &[0.0, 0.0], &mut out).is_err());
 }
+
+/// `matrix::matmul` is the chain of fused multiply-adds its docs state, and
+/// (on a CPU with FMA, where faer's small-matrix kernel computes that same
+/// chain) equals faer's product bit for bit; above the small size it is
+/// faer's product.
+#[test]
+fn small_matmul_is_the_fma_chain_and_faers_product() {
+    use crate::matrix::{SMALL_MATMUL_DIM, matmul};
+    use faer::linalg::matmul::matmul as faer_matmul;
+    use faer::{Accum, Par};
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((seed % 7) as i32 - 3)
+    };
+    #[cfg(target_arch = "x86_64")]
+    let fma = std::arch::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    let fma = cfg!(target_arch = "aarch64");
+    for (m, k, n) in [(1, 1, 1), (2, 2, 2), (2, 4, 4), (3, 3, 3), (4, 2, 2), (8, 8, 8), (5, 16, 3), (17, 17, 17)] {
+        for _ in 0..50 {
+            let a = Mat::from_fn(m, k, |_, _| rnd());
+            let b = Mat::from_fn(k, n, |_, _| rnd());
+            let mut c = Mat::<f64>::zeros(m, n);
+            matmul(c.as_mut(), a.as_ref(), b.as_ref());
+            let mut reference = Mat::<f64>::zeros(m, n);
+            faer_matmul(reference.as_mut(), Accum::Replace, a.as_ref(), b.as_ref(), 1.0, Par::Seq);
+            let small = m.max(k).max(n) <= SMALL_MATMUL_DIM;
+            for i in 0..m {
+                for j in 0..n {
+                    if small {
+                        let chain = (0..k).fold(0.0_f64, |s, l| a[(i, l)].mul_add(b[(l, j)], s));
+                        assert_eq!(c[(i, j)].to_bits(), chain.to_bits(), "{m}×{k}×{n} ({i},{j})");
+                    }
+                    if fma || !small {
+                        assert_eq!(c[(i, j)].to_bits(), reference[(i, j)].to_bits(), "{m}×{k}×{n} ({i},{j}) vs faer");
+                    }
+                }
+            }
+        }
+    }
+}
