@@ -73,7 +73,7 @@ pub use clarabel_settings::ClarabelSettings;
 pub use cost::{CostValue, MpcCost, MpcCostBuilder, ln_sigma, sigma};
 pub use error::{MpcError, Result};
 pub use fast::{FastSettings, FastSolver};
-pub use problem::{MpcProblem, RolloutBuffers};
+pub use problem::MpcProblem;
 pub use solver::{MpcInfo, MpcSolver, SolveStatus, Solver, SolverKind, SolverSettings};
 
 #[cfg(all(test, feature = "std"))]

@@ -75,6 +75,8 @@ pub struct MpcProblem {
     p: usize,
     /// The lifted estimate (Â^κ, R_κ(Â,B̂), R_κ(Â,I)).
     lifted: Lifted,
+    /// The last rollout of [`deadbeat_cost_kept`](Self::deadbeat_cost_kept).
+    pub(crate) kept: DeadbeatRollout,
     /// Â^κ (n × n).
     pub(crate) a_bar: RowMajor,
     /// R_κ(Â,B̂) (n × κm).
@@ -84,28 +86,47 @@ pub struct MpcProblem {
     deadbeat: DeadbeatLaw,
 }
 
-/// Caller-owned buffers for [`MpcProblem::deadbeat_cost_with`]: the deadbeat
-/// input sequence (N·κm) and its trajectory ((N+1)·n). Sized on first use
-/// for a problem's (n, κm, N); reused without allocating after that.
+/// The N-step deadbeat rollout at one state x̄ and its cost: what Y_DB
+/// (eq. `eq:Y2hat`) is computed from, and the fast solver's deadbeat
+/// starting point. [`MpcProblem::deadbeat_cost_kept`] keeps it in the
+/// problem until the next [`MpcProblem::set_model`], so that a solve at the
+/// same x̄ starts from it instead of rolling the deadbeat law out again.
 #[derive(Debug, Clone, Default)]
-pub struct RolloutBuffers {
-    u: Vec<f64>,
-    xs: Vec<f64>,
+pub(crate) struct DeadbeatRollout {
+    /// The state it starts from (compared bit for bit).
+    pub(crate) x0: Vec<f64>,
+    /// The deadbeat inputs û_i = π_DB(x̂_i) (N·κm) and the trajectory x̂_i
+    /// ((N+1)·n).
+    pub(crate) u: Vec<f64>,
+    pub(crate) xs: Vec<f64>,
+    /// The cost's stage cache (3(N+1), see `scaled_cost_cached`).
+    pub(crate) sc: Vec<f64>,
+    /// h = max_i |x̂_i| and the scaled cost J̃ = e^{−2h}J/Q at that scale.
+    pub(crate) h: f64,
+    pub(crate) jt: f64,
+    /// Whether the fields describe the current model.
+    pub(crate) valid: bool,
 }
 
-impl RolloutBuffers {
-    /// Buffers sized for `problem`.
-    pub fn for_problem(problem: &MpcProblem) -> Self {
-        let mut buffers = Self::default();
-        buffers.fit(problem);
-        buffers
+impl DeadbeatRollout {
+    fn fit(&mut self, n: usize, p: usize, horizon: usize) {
+        self.x0.resize(n, 0.0);
+        self.u.resize(horizon * p, 0.0);
+        self.xs.resize((horizon + 1) * n, 0.0);
+        self.sc.resize(3 * (horizon + 1), 0.0);
     }
 
-    fn fit(&mut self, problem: &MpcProblem) {
-        let nh = problem.horizon();
-        self.u.resize(nh * problem.p, 0.0);
-        self.xs.resize((nh + 1) * problem.n, 0.0);
+    /// ln Y_DB.
+    fn log_value(&self, cost: &MpcCost) -> f64 {
+        Scale::new(self.h, cost).log_of(self.jt)
     }
+}
+
+/// The largest |x̂_i| of a trajectory ((N+1)·n, stage-major); the same
+/// number the rollouts return.
+#[inline(always)]
+pub(crate) fn max_stage_norm(xs: &[f64], n: usize) -> f64 {
+    xs.chunks_exact(n).map(norm).fold(0.0, f64::max)
 }
 
 impl MpcProblem {
@@ -168,6 +189,7 @@ impl MpcProblem {
             r_bar: RowMajor::from_mat(lifted.r_b()),
             r_w: RowMajor::from_mat(cost.r()),
             lifted: lifted.clone(),
+            kept: DeadbeatRollout::default(),
             deadbeat,
             cost,
         })
@@ -178,6 +200,7 @@ impl MpcProblem {
     /// place: no allocation. On error the problem is unchanged.
     pub fn set_model(&mut self, a_hat: MatRef<'_, f64>, b_hat: MatRef<'_, f64>) -> Result<()> {
         self.lifted.set_model(a_hat, b_hat)?;
+        self.kept.valid = false;
         self.deadbeat.set_model(&self.lifted)?;
         self.a_bar.copy_from_mat(self.lifted.a_pow());
         self.r_bar.copy_from_mat(self.lifted.r_b());
@@ -347,20 +370,58 @@ impl MpcProblem {
     /// π_DB under the estimated lifted model. Always Y_MPC ≤ Y_DB.
     /// An overflowing rollout (wildly wrong estimate) has Y_DB = +∞.
     ///
-    /// Allocates its two rollout vectors; hot loops call
-    /// [`deadbeat_cost_with`](Self::deadbeat_cost_with) with buffers they own.
+    /// Allocates the rollout; a controller calls
+    /// [`deadbeat_cost_kept`](Self::deadbeat_cost_kept), which does not.
     pub fn deadbeat_cost(&self, x0: &[f64]) -> Result<CostValue> {
-        self.deadbeat_cost_with(x0, &mut RolloutBuffers::for_problem(self))
+        self.check_state(x0)?;
+        let mut rollout = DeadbeatRollout::default();
+        self.deadbeat_into(x0, &mut rollout);
+        Ok(CostValue { log_value: rollout.log_value(&self.cost) })
     }
 
-    /// [`deadbeat_cost`](Self::deadbeat_cost) in caller-owned buffers: no
-    /// allocation once `buffers` fit this problem's dimensions.
-    pub fn deadbeat_cost_with(&self, x0: &[f64], buffers: &mut RolloutBuffers) -> Result<CostValue> {
+    /// [`deadbeat_cost`](Self::deadbeat_cost) in the problem's own buffers
+    /// (no allocation after the first call), keeping the rollout until the
+    /// next [`set_model`](Self::set_model): a [`FastSolver`](crate::FastSolver)
+    /// solve at the same `x0` then starts from it instead of rolling the
+    /// deadbeat law out again — the same numbers, so the solve's result is
+    /// bit for bit the one without it — and
+    /// [`kept_deadbeat_inputs`](Self::kept_deadbeat_inputs) returns its
+    /// inputs. Algorithm 1 needs Y_DB at every decision and solves at the
+    /// same state in about half of them.
+    pub fn deadbeat_cost_kept(&mut self, x0: &[f64]) -> Result<CostValue> {
         self.check_state(x0)?;
-        buffers.fit(self);
-        let RolloutBuffers { u, xs } = buffers;
-        self.deadbeat_rollout(self.dims(), x0, u, xs);
-        let log_value = self.log_cost_with(self.dims(), x0, u, xs);
+        let mut rollout = core::mem::take(&mut self.kept);
+        self.deadbeat_into(x0, &mut rollout);
+        let log_value = rollout.log_value(&self.cost);
+        self.kept = rollout;
         Ok(CostValue { log_value })
+    }
+
+    /// The deadbeat input sequence û_i = π_DB(x̂_i) (N·κm, stage-major) of
+    /// the last [`deadbeat_cost_kept`](Self::deadbeat_cost_kept) if it was
+    /// at `x0` (bit for bit) for the current model; its first block is
+    /// π_DB(x0).
+    pub fn kept_deadbeat_inputs(&self, x0: &[f64]) -> Option<&[f64]> {
+        self.kept_at(x0).map(|r| &r.u[..])
+    }
+
+    /// The kept rollout if it is valid and starts at `x0`.
+    #[inline(always)]
+    pub(crate) fn kept_at(&self, x0: &[f64]) -> Option<&DeadbeatRollout> {
+        let r = &self.kept;
+        let same = r.valid && r.x0.len() == x0.len() && r.x0.iter().zip(x0).all(|(a, b)| a.to_bits() == b.to_bits());
+        same.then_some(r)
+    }
+
+    /// The deadbeat rollout from `x0` (finite, of length n) into `out`, with
+    /// its scale and scaled cost and the cost's stage cache.
+    fn deadbeat_into(&self, x0: &[f64], out: &mut DeadbeatRollout) {
+        let (n, p, d) = (self.n, self.p, self.dims());
+        out.fit(n, p, self.horizon());
+        out.x0.copy_from_slice(x0);
+        self.deadbeat_rollout(d, x0, &mut out.u, &mut out.xs);
+        out.h = max_stage_norm(&out.xs, n);
+        out.jt = self.scaled_cost_cached(d, &out.xs, &out.u, Scale::new(out.h, &self.cost), Some(&mut out.sc));
+        out.valid = true;
     }
 }

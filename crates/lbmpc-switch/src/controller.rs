@@ -2,7 +2,7 @@
 //! RLS after every step.
 
 use faer::MatRef;
-use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, RolloutBuffers, Solver, SolverKind};
+use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, Solver, SolverKind};
 use lbmpc_plant::matrix::{check_finite_vec, check_len};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
@@ -45,8 +45,6 @@ pub struct Controller {
     rls: Rls,
     problem: MpcProblem,
     solver: Solver,
-    /// Buffers of the Y_DB rollout, reused at every decision.
-    rollout: RolloutBuffers,
     mode: Mode,
     /// ū_τ = π_{s_{τ+1}}(x̄_τ) + v̄_τ (κm), clamped to ±u_max.
     u_bar: Vec<f64>,
@@ -73,7 +71,7 @@ impl Controller {
         let cost = config.cost()?;
         let (n, m, kappa) = (config.n(), config.m(), config.kappa);
         let rls = Rls::from_ab(config.a0.as_ref(), config.b0.as_ref(), config.rls)?;
-        let problem = MpcProblem::new(config.a0.as_ref(), config.b0.as_ref(), kappa, cost)?;
+        let mut problem = MpcProblem::new(config.a0.as_ref(), config.b0.as_ref(), kappa, cost)?;
         let mut solver = Solver::new(&config.solver)?;
         if solver.kind() == SolverKind::Fast {
             // Size the fast solver's workspace now, so that the first real
@@ -82,7 +80,8 @@ impl Controller {
             solver.solve(&problem, &vec![0.0; n])?;
             solver.reset();
         }
-        let rollout = RolloutBuffers::for_problem(&problem);
+        // Size the problem's Y_DB buffers now (no allocation at the first decision).
+        problem.deadbeat_cost_kept(&vec![0.0; n])?;
         Ok(Self {
             config,
             n,
@@ -90,7 +89,6 @@ impl Controller {
             rls,
             problem,
             solver,
-            rollout,
             mode: Mode::Deadbeat,
             u_bar: vec![0.0; kappa * m],
             x_prev: vec![0.0; n],
@@ -176,7 +174,7 @@ impl Controller {
     fn decide<R: Rng + ?Sized>(&mut self, x: &[f64], rng: &mut R) -> Result<()> {
         let s = self.config.switch;
         self.problem.set_model(self.rls.a_hat(), self.rls.b_hat())?;
-        let y_db = self.problem.deadbeat_cost_with(x, &mut self.rollout)?;
+        let y_db = self.problem.deadbeat_cost_kept(x)?;
         let prev = self.mode;
         let mut d = Decision {
             tau: self.t / self.config.kappa,
@@ -208,7 +206,14 @@ impl Controller {
 
         match d.mode {
             Mode::Mpc => self.u_bar.copy_from_slice(self.solver.first_input(&self.problem)),
-            Mode::Deadbeat => self.problem.deadbeat().input_unchecked(x, &mut self.u_bar),
+            // π_DB(x̄) is the first input of Y_DB's rollout.
+            Mode::Deadbeat => match self.problem.kept_deadbeat_inputs(x) {
+                Some(u) => {
+                    let p = self.u_bar.len();
+                    self.u_bar.copy_from_slice(&u[..p]);
+                }
+                None => self.problem.deadbeat().input_unchecked(x, &mut self.u_bar),
+            },
         }
         let bound = s.nominal_bound() * (1.0 - SATURATION_TOL);
         self.nominal_saturated = match d.mode {

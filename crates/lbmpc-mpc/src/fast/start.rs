@@ -8,7 +8,7 @@ use lbmpc_plant::math::Float as _;
 use super::tolerances::RESCALE_DRIFT;
 use super::{FastSolver, Progress};
 use crate::dense::{Dims, matvec, matvec_add, norm};
-use crate::problem::{MpcProblem, Scale};
+use crate::problem::{MpcProblem, Scale, max_stage_norm};
 use crate::solver::{MpcInfo, SolveStatus};
 
 /// Where the iteration starts.
@@ -29,11 +29,19 @@ impl FastSolver {
     #[inline(always)]
     pub(super) fn start<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> Start {
         let (n, nh) = (d.n(), self.horizon);
-        let max_norm = |xs: &[f64]| xs[..(nh + 1) * n].chunks_exact(n).map(norm).fold(0.0, f64::max);
         self.gains_valid = false;
-        problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
-        let mut scale = Scale::new(max_norm(&self.cur.xs), problem.cost());
-        let mut jt = self.cur.cost(problem, d, scale);
+        let (mut scale, mut jt) = if let Some(kept) = problem.kept_at(x0) {
+            // Y_DB's rollout at this x0 (`MpcProblem::deadbeat_cost_kept`):
+            // the numbers the lines below would compute.
+            self.cur.u.copy_from_slice(&kept.u);
+            self.cur.xs.copy_from_slice(&kept.xs);
+            self.cur.sc.copy_from_slice(&kept.sc);
+            (Scale::new(kept.h, problem.cost()), kept.jt)
+        } else {
+            problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
+            let scale = Scale::new(max_stage_norm(&self.cur.xs[..(nh + 1) * n], n), problem.cost());
+            (scale, self.cur.cost(problem, d, scale))
+        };
         let mut log_j = scale.log_of(jt);
         if self.settings.warm_start && self.has_warm {
             let scale_w = Scale::new(self.warm_candidate(problem, d, x0, b), problem.cost());
