@@ -94,18 +94,33 @@ impl Lifted {
 
     /// Fills the blocks from the last one (B, I) backwards, multiplying by A
     /// each time; `a_pow` holds A^{κ−1−block} during the loop and A^κ after.
+    /// The products by A⁰ = I are not formed: [`matmul`]'s fused chain
+    /// gives exactly v + 0.0 for every entry v there (the entry itself, −0
+    /// turned into +0), which is what is stored.
     fn lift_unchecked(&mut self, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
         let (n, m, kappa) = (a.nrows(), b.ncols(), self.kappa);
-        self.a_pow.fill(0.0);
-        for i in 0..n {
-            self.a_pow[(i, i)] = 1.0;
+        let last = (kappa - 1) * m;
+        for j in 0..m {
+            for i in 0..n {
+                self.r_b[(i, last + j)] = b[(i, j)] + 0.0;
+            }
         }
-        for k in 0..kappa {
-            let block = kappa - 1 - k;
+        let last = (kappa - 1) * n;
+        for j in 0..n {
+            for i in 0..n {
+                self.r_i[(i, last + j)] = if i == j { 1.0 } else { 0.0 };
+                self.a_pow[(i, j)] = a[(i, j)] + 0.0;
+            }
+        }
+        for block in (0..kappa - 1).rev() {
             matmul(self.r_b.as_mut().submatrix_mut(0, block * m, n, m), self.a_pow.as_ref(), b);
-            self.r_i.as_mut().submatrix_mut(0, block * n, n, n).copy_from(&self.a_pow);
+            for j in 0..n {
+                for i in 0..n {
+                    self.r_i[(i, block * n + j)] = self.a_pow[(i, j)];
+                }
+            }
             matmul(self.scratch.as_mut(), a, self.a_pow.as_ref());
-            self.a_pow.copy_from(&self.scratch);
+            core::mem::swap(&mut self.a_pow, &mut self.scratch);
         }
     }
 

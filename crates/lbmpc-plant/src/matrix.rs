@@ -87,11 +87,12 @@ pub fn check_len(what: &str, v: &[f64], len: usize) -> Result<()> {
 /// Errors on the first non-finite entry of `m`.
 pub fn check_finite_mat(what: &str, m: MatRef<'_, f64>) -> Result<()> {
     for j in 0..m.ncols() {
-        for i in 0..m.nrows() {
-            let value = m[(i, j)];
-            if !value.is_finite() {
-                return Err(PlantError::NonFinite { what: what.to_owned(), index: format!("{i},{j}"), value });
-            }
+        let bad = match col_slice(m, j) {
+            Some(col) => col.iter().position(|v| !v.is_finite()),
+            None => (0..m.nrows()).position(|i| !m[(i, j)].is_finite()),
+        };
+        if let Some(i) = bad {
+            return Err(PlantError::NonFinite { what: what.to_owned(), index: format!("{i},{j}"), value: m[(i, j)] });
         }
     }
     Ok(())
@@ -163,17 +164,33 @@ pub fn matmul(mut c: MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
         faer::linalg::matmul::matmul(c, faer::Accum::Replace, a, b, 1.0, faer::Par::Seq);
         return;
     }
+    // Column j of C accumulates Σ_l A[:, l]·B[l, j] with l ascending: for
+    // every entry the same chain as the inner-product loop.
+    let mut acc = [0.0_f64; SMALL_MATMUL_DIM];
+    let acc = &mut acc[..m];
+    let a_cols = a.try_as_col_major();
     for j in 0..n {
-        let bj = b.col(j);
-        for i in 0..m {
-            let ai = a.row(i);
-            let mut s = 0.0_f64;
-            for l in 0..k {
-                s = ai[l].mul_add(bj[l], s);
+        acc.fill(0.0);
+        for l in 0..k {
+            let blj = b[(l, j)];
+            match a_cols {
+                Some(a) => acc.iter_mut().zip(a.col(l).as_slice()).for_each(|(s, &ail)| *s = ail.mul_add(blj, *s)),
+                None => acc.iter_mut().enumerate().for_each(|(i, s)| *s = a[(i, l)].mul_add(blj, *s)),
             }
-            c[(i, j)] = s;
+        }
+        match c.as_mut().try_as_col_major_mut() {
+            Some(c) => c.col_mut(j).as_slice_mut().copy_from_slice(acc),
+            None => acc.iter().enumerate().for_each(|(i, &v)| c[(i, j)] = v),
         }
     }
+}
+
+/// Column j of `m` as a slice when `m` is column-major (unit row stride),
+/// as every owned faer `Mat` is: the hot copies and products read it
+/// without per-entry index checks.
+#[inline]
+pub(crate) fn col_slice(m: MatRef<'_, f64>, j: usize) -> Option<&[f64]> {
+    m.try_as_col_major().map(|c| c.col(j).as_slice())
 }
 
 /// y = m·x for a dense matrix and slices (no allocation).
@@ -318,9 +335,11 @@ impl RowMajor {
     pub fn copy_from_mat(&mut self, m: MatRef<'_, f64>) {
         (self.nrows, self.ncols) = (m.nrows(), m.ncols());
         self.data.resize(m.nrows() * m.ncols(), 0.0);
-        for (i, row) in self.data.chunks_exact_mut(m.ncols().max(1)).enumerate().take(m.nrows()) {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = m[(i, j)];
+        let ncols = m.ncols();
+        for j in 0..ncols {
+            match col_slice(m, j) {
+                Some(col) => col.iter().enumerate().for_each(|(i, &v)| self.data[i * ncols + j] = v),
+                None => (0..m.nrows()).for_each(|i| self.data[i * ncols + j] = m[(i, j)]),
             }
         }
     }

@@ -144,3 +144,38 @@ fn small_matmul_is_the_fma_chain_and_faers_product() {
         }
     }
 }
+
+/// The lifting stores v + 0.0 for the products by A⁰ = I instead of
+/// forming them: bit for bit what `matrix::matmul` gives for I·B and A·I,
+/// −0.0 entries included, so the lifted blocks equal the fully multiplied
+/// ones for every κ.
+#[test]
+fn lifting_skips_the_identity_products_bit_for_bit() {
+    use crate::matrix::matmul;
+    let a = mat_from_rows("A", &[vec![0.5, -0.0], vec![0.0, -1.25]]).unwrap();
+    let b = mat_from_rows("B", &[vec![-0.0, 0.2], vec![-0.3, 0.0]]).unwrap();
+    let eye = Mat::<f64>::identity(2, 2);
+    for kappa in 1..=3 {
+        let lifted = Lifted::new(a.as_ref(), b.as_ref(), kappa).unwrap();
+        // The reference: every block a full product, A^{κ−1−k}·B with A⁰ = I.
+        let mut power = eye.clone();
+        for block in (0..kappa).rev() {
+            let mut rb = Mat::<f64>::zeros(2, 2);
+            matmul(rb.as_mut(), power.as_ref(), b.as_ref());
+            for i in 0..2 {
+                for j in 0..2 {
+                    assert_eq!(lifted.r_b()[(i, block * 2 + j)].to_bits(), rb[(i, j)].to_bits(), "κ = {kappa}");
+                    assert_eq!(lifted.r_i()[(i, block * 2 + j)].to_bits(), power[(i, j)].to_bits(), "κ = {kappa}");
+                }
+            }
+            let mut next = Mat::<f64>::zeros(2, 2);
+            matmul(next.as_mut(), a.as_ref(), power.as_ref());
+            power = next;
+        }
+        for i in 0..2 {
+            for j in 0..2 {
+                assert_eq!(lifted.a_pow()[(i, j)].to_bits(), power[(i, j)].to_bits(), "κ = {kappa}");
+            }
+        }
+    }
+}
