@@ -217,15 +217,24 @@ impl<'a> Summary<'a> {
 /// A number for the CSV: the shortest representation that reads back to
 /// the same f64, in exponent form outside [1e-4, 1e15).
 pub fn fmt_number(v: f64) -> String {
+    let mut s = String::new();
+    push_number(&mut s, v);
+    s
+}
+
+/// Appends [`fmt_number`]`(v)` to `out` (no allocation beyond `out`'s growth).
+fn push_number(out: &mut String, v: f64) {
+    use std::fmt::Write as _;
     let a = v.abs();
-    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) { format!("{v}") } else { format!("{v:e}") }
+    // Writing into a String cannot fail.
+    let _ = if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) { write!(out, "{v}") } else { write!(out, "{v:e}") };
 }
 
 /// A CSV cell: empty for NaN (a quantile off the grid, a variance of fewer
 /// than two episodes, or no episode running), else [`fmt_number`].
 fn cell(out: &mut String, v: f64) {
     if !v.is_nan() {
-        out.push_str(&fmt_number(v));
+        push_number(out, v);
     }
 }
 
