@@ -37,6 +37,30 @@ impl<const N: usize, const P: usize> Dims for Fixed<N, P> {
     }
 }
 
+/// Evaluates `$body` with `$d` bound to the dimensions (n, p) = (`$n`,
+/// `$p`): a compile-time [`Fixed`] for the common small sizes, `$dynamic`
+/// (a [`Dynamic`]) for any other. The solver and the Y_DB rollout are
+/// monomorphized this way; the arithmetic is the same in either case (the
+/// same operations in the same order), only faster.
+macro_rules! with_dims {
+    ($n:expr, $p:expr, $dynamic:expr, |$d:ident| $body:expr) => {
+        with_dims!(@arms ($n, $p), $dynamic, $d, $body, (1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2))
+    };
+    (@arms $dims:expr, $dynamic:expr, $d:ident, $body:expr, $(($fn:literal, $fp:literal)),*) => {
+        match $dims {
+            $(($fn, $fp) => {
+                let $d = $crate::dense::Fixed::<$fn, $fp>;
+                $body
+            })*
+            _ => {
+                let $d = $dynamic;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_dims;
+
 /// Run-time dimensions (any size).
 #[derive(Clone, Copy)]
 pub(crate) struct Dynamic {

@@ -68,7 +68,7 @@ mod tolerances;
 use alloc::vec;
 use alloc::vec::Vec;
 
-use crate::dense::{Dims, Fixed, StageVecs};
+use crate::dense::{Dims, StageVecs, with_dims};
 use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
@@ -325,15 +325,7 @@ impl FastSolver {
         self.ensure(problem);
         // Monomorphized for common small sizes (n, κm); any other size runs
         // the same code with run-time dimensions.
-        macro_rules! dispatch {
-            ($(($n:literal, $p:literal)),*) => {
-                match (problem.n(), problem.input_dim()) {
-                    $(($n, $p) => self.solve_with(problem, x0, Fixed::<$n, $p>),)*
-                    _ => self.solve_with(problem, x0, problem.dims()),
-                }
-            };
-        }
-        Ok(dispatch!((1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2)))
+        Ok(with_dims!(problem.n(), problem.input_dim(), problem.dims(), |d| self.solve_with(problem, x0, d)))
     }
 
     /// The projected-Newton iteration, as the named steps of the module

@@ -11,7 +11,7 @@ use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, mat_fro
 use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::cost::{CostValue, MpcCost, scaled_exp};
-use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm};
+use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm, with_dims};
 use crate::error::{MpcError, Result};
 
 /// The scale e^{−2h}/Q of the solver's objective J̃ = e^{−2h}·J/Q, with
@@ -416,7 +416,12 @@ impl MpcProblem {
     /// The deadbeat rollout from `x0` (finite, of length n) into `out`, with
     /// its scale and scaled cost and the cost's stage cache.
     fn deadbeat_into(&self, x0: &[f64], out: &mut DeadbeatRollout) {
-        let (n, p, d) = (self.n, self.p, self.dims());
+        with_dims!(self.n, self.p, self.dims(), |d| self.deadbeat_into_dims(d, x0, out));
+    }
+
+    #[inline(always)]
+    fn deadbeat_into_dims<D: Dims>(&self, d: D, x0: &[f64], out: &mut DeadbeatRollout) {
+        let (n, p) = (d.n(), d.p());
         out.fit(n, p, self.horizon());
         out.x0.copy_from_slice(x0);
         self.deadbeat_rollout(d, x0, &mut out.u, &mut out.xs);
