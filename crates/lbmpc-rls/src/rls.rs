@@ -118,7 +118,9 @@ impl State {
 
     /// The first quantity holding a NaN or ∞, if any.
     fn non_finite(&self) -> Option<&'static str> {
-        let bad = |v: &[f64]| v.iter().any(|x| !x.is_finite());
+        // A fold without early exit (the state is finite at nearly every
+        // call): the compiler vectorizes it, unlike `any`.
+        let bad = |v: &[f64]| v.iter().fold(false, |bad, x| bad | !x.is_finite());
         if bad(&self.gram) || bad(&self.gram_lo) {
             Some("the Gram matrix Σ z zᵀ + ψI")
         } else if bad(&self.sxz) || bad(&self.sxz_lo) {

@@ -197,35 +197,35 @@ fn is_numerical(e: &lbmpc_switch::SwitchError) -> bool {
 /// round-off (relative ~ε for the largest eigenvalue), unlike an SVD it
 /// costs O(n²(n+m)) flops for small n.
 pub(crate) struct ErrorNorm {
-    d: Mat<f64>,
+    n: usize,
+    cols: usize,
+    /// D/s, row-major (n × cols), s the largest |D_ij|.
+    d: Vec<f64>,
     gram: Mat<f64>,
 }
 
 impl ErrorNorm {
     pub(crate) fn new(n: usize, cols: usize) -> Self {
-        Self { d: Mat::zeros(n, cols), gram: Mat::zeros(n, n) }
+        Self { n, cols, d: vec![0.0; n * cols], gram: Mat::zeros(n, n) }
     }
 
     pub(crate) fn of(&mut self, theta_hat: MatRef<'_, f64>, theta: MatRef<'_, f64>) -> f64 {
-        let (n, cols) = (self.d.nrows(), self.d.ncols());
-        for j in 0..cols {
-            for i in 0..n {
-                self.d[(i, j)] = theta_hat[(i, j)] - theta[(i, j)];
+        let (n, cols) = (self.n, self.cols);
+        for i in 0..n {
+            for j in 0..cols {
+                self.d[i * cols + j] = theta_hat[(i, j)] - theta[(i, j)];
             }
         }
         // Scale by the largest entry so the squares neither overflow nor underflow.
-        let mut scale = 0.0_f64;
-        for j in 0..cols {
-            for i in 0..n {
-                scale = scale.max(self.d[(i, j)].abs());
-            }
-        }
+        let scale = self.d.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
         if scale == 0.0 || !scale.is_finite() {
             return scale;
         }
+        self.d.iter_mut().for_each(|v| *v /= scale);
+        let d = &self.d;
         for i in 0..n {
             for k in 0..=i {
-                let s: f64 = (0..cols).map(|j| (self.d[(i, j)] / scale) * (self.d[(k, j)] / scale)).sum();
+                let s: f64 = d[i * cols..(i + 1) * cols].iter().zip(&d[k * cols..(k + 1) * cols]).map(|(a, b)| a * b).sum();
                 self.gram[(i, k)] = s;
                 self.gram[(k, i)] = s;
             }
