@@ -5,7 +5,8 @@
 //! closed-loop order so the fast solver is warm-started as in Algorithm 1;
 //! the same states through Clarabel in the same run.
 //!
-//! `scaling`: cold solves over N ∈ {5, 10, 20, 50} and n ∈ {2, 4, 8}.
+//! `scaling`: cold solves over N ∈ {5, 10, 20, 50} and n ∈ {2, 4, 8}; the
+//! Newton iterations of each are printed to stderr (time per iteration).
 //!
 //! Run: `cargo bench -p lbmpc-mpc --bench solve`.
 
@@ -93,6 +94,10 @@ fn scaling(c: &mut Criterion) {
             let problem = random_problem(n, horizon);
             let x: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 1.5 } else { -1.0 } / (n as f64).sqrt()).collect();
             let mut fast = FastSolver::default();
+            // The solve is deterministic: report its Newton iterations once,
+            // so that time per iteration (and per flop) can be derived.
+            let info = fast.solve(&problem, &x).unwrap();
+            eprintln!("scaling/fast_n{n}/{horizon}: {} Newton iterations, status {:?}", info.iterations, info.status);
             group.bench_with_input(BenchmarkId::new(format!("fast_n{n}"), horizon), &horizon, |bench, _| {
                 bench.iter(|| {
                     fast.reset();

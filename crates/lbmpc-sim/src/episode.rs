@@ -225,7 +225,8 @@ impl ErrorNorm {
         let d = &self.d;
         for i in 0..n {
             for k in 0..=i {
-                let s: f64 = d[i * cols..(i + 1) * cols].iter().zip(&d[k * cols..(k + 1) * cols]).map(|(a, b)| a * b).sum();
+                let s: f64 =
+                    d[i * cols..(i + 1) * cols].iter().zip(&d[k * cols..(k + 1) * cols]).map(|(a, b)| a * b).sum();
                 self.gram[(i, k)] = s;
                 self.gram[(k, i)] = s;
             }
