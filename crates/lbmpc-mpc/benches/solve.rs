@@ -65,6 +65,20 @@ fn paper_closed_loop(c: &mut Criterion) {
             black_box(fast.solve(&problem, black_box(&states[k])).unwrap())
         })
     });
+    // One decision of Algorithm 1 in MPC mode: Y_DB at x, then the solve at
+    // the same x (the controller's order; the fast solver starts from Y_DB's
+    // rollout where the problem keeps it).
+    let mut decision_problem = paper_problem();
+    let mut decision = FastSolver::default();
+    group.bench_function("y_db_and_solve", |bench| {
+        bench.iter(|| {
+            k = (k + 1) % states.len();
+            let x = black_box(&states[k]);
+            let problem = &mut decision_problem;
+            let y_db = black_box(problem.deadbeat_cost_kept(x).unwrap());
+            black_box((y_db, decision.solve(problem, x).unwrap()))
+        })
+    });
     let mut clarabel = ClarabelSolver::new(ClarabelSettings::default()).unwrap();
     group.bench_function("clarabel", |bench| {
         bench.iter(|| {
