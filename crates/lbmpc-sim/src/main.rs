@@ -17,6 +17,41 @@ use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, evaluate, run_ensem
 /// The largest accepted `--threads` (the library's bound, as clap wants it).
 const MAX_THREADS: u64 = lbmpc_sim::MAX_THREADS as u64;
 
+/// `--episodes` and `--steps`, the ensemble's size (overrides of the
+/// config's [run] table), shared by the commands that run episodes.
+#[derive(Debug, Clone, Copy, clap::Args)]
+struct SizeArgs {
+    /// Number of episodes (overrides run.episodes; ≥ 1).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    episodes: Option<u64>,
+    /// Steps per episode (overrides run.steps; ≥ 1).
+    #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
+    steps: Option<u64>,
+}
+
+impl SizeArgs {
+    /// The overrides of the config, with `seed` (for the commands that take one).
+    fn overrides(self, seed: Option<u64>) -> Overrides {
+        Overrides { episodes: to_usize(self.episodes), steps: to_usize(self.steps), seed }
+    }
+}
+
+/// `--threads`, shared by every command with a worker pool.
+#[derive(Debug, Clone, Copy, clap::Args)]
+struct ThreadArgs {
+    /// Worker threads, 1..=1024 [default: the available parallelism];
+    /// does not change any result.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
+    threads: Option<u64>,
+}
+
+impl ThreadArgs {
+    /// The count, if given.
+    fn get(self) -> Option<usize> {
+        to_usize(self.threads)
+    }
+}
+
 /// Learning-based MPC with input constraints and unbounded stochastic noise:
 /// closed-loop ensembles and control-law evaluation.
 #[derive(Debug, Parser)]
@@ -40,20 +75,14 @@ enum Command {
         /// `name` or its file stem].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Number of episodes (overrides run.episodes; ≥ 1).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-        episodes: Option<u64>,
-        /// Steps per episode (overrides run.steps; ≥ 1).
-        #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
-        steps: Option<u64>,
+        #[command(flatten)]
+        size: SizeArgs,
         /// Base random seed (overrides run.seed); episode e's noise and
         /// excitation streams depend only on (seed, e).
         #[arg(long, value_name = "S")]
         seed: Option<u64>,
-        /// Worker threads, 1..=1024 [default: the available parallelism];
-        /// does not change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
-        threads: Option<u64>,
+        #[command(flatten)]
+        threads: ThreadArgs,
         /// Run only block i of K of the episodes (contiguous, K ≤
         /// min(episodes, 1024)) and write its partial aggregates into DIR
         /// [default: runs/<name>.shard-i-of-K/]; `lbmpc merge` turns the K
@@ -138,16 +167,10 @@ enum Command {
         /// write into one shared DIR.
         #[arg(long, value_name = "i/K")]
         shard: Option<lbmpc_sim::sweep::Shard>,
-        /// Episodes per combination (overrides run.episodes; ≥ 1).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-        episodes: Option<u64>,
-        /// Steps per episode (overrides run.steps; ≥ 1).
-        #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
-        steps: Option<u64>,
-        /// Worker threads [default: the available parallelism]; does not
-        /// change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
-        threads: Option<u64>,
+        #[command(flatten)]
+        size: SizeArgs,
+        #[command(flatten)]
+        threads: ThreadArgs,
         /// The metric of the two-parameter heat map: final_state_norm,
         /// mean_state_norm_second_half, final_estimation_error, mpc_fraction,
         /// switches or max_abs_input.
@@ -173,10 +196,8 @@ enum Command {
         /// exact).
         #[arg(long, value_name = "R", default_value_t = 1e-3)]
         rtol: f64,
-        /// Worker threads [default: the available parallelism]; does not
-        /// change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
-        threads: Option<u64>,
+        #[command(flatten)]
+        threads: ThreadArgs,
         /// Only the output paths.
         #[arg(long)]
         quiet: bool,
@@ -191,18 +212,13 @@ enum Command {
         /// Output directory [default: runs/<name>/tube/].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Number of episodes (overrides run.episodes; ≥ 1).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-        episodes: Option<u64>,
-        /// Steps per episode (overrides run.steps; ≥ 1).
-        #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
-        steps: Option<u64>,
+        #[command(flatten)]
+        size: SizeArgs,
         /// δ of the theorem [default: [bounds] delta, else 0.05].
         #[arg(long, value_name = "D")]
         delta: Option<f64>,
-        /// Worker threads [default: the available parallelism].
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
-        threads: Option<u64>,
+        #[command(flatten)]
+        threads: ThreadArgs,
         /// Only the output paths.
         #[arg(long)]
         quiet: bool,
@@ -221,19 +237,13 @@ enum Command {
         /// Output directory [default: runs/<name>/compare/].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Number of episodes (overrides run.episodes; ≥ 1).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-        episodes: Option<u64>,
-        /// Steps per episode (overrides run.steps; ≥ 1).
-        #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
-        steps: Option<u64>,
+        #[command(flatten)]
+        size: SizeArgs,
         /// Base random seed (overrides run.seed).
         #[arg(long, value_name = "S")]
         seed: Option<u64>,
-        /// Worker threads [default: the available parallelism]; does not
-        /// change any result.
-        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
-        threads: Option<u64>,
+        #[command(flatten)]
+        threads: ThreadArgs,
         /// No progress bar and no table; only the notes and the output paths.
         #[arg(long)]
         quiet: bool,
@@ -307,14 +317,14 @@ fn print_run(exp: &Experiment, ens: &Ensemble) {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run { config, out, episodes, steps, seed, threads, shard, traces, quiet } => {
+        Command::Run { config, out, size, seed, threads, shard, traces, quiet } => {
             let mut exp = Experiment::load(&config)?;
-            exp.apply(&Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed })?;
+            exp.apply(&size.overrides(seed))?;
             let dir = out.unwrap_or_else(|| match shard {
                 Some(s) => PathBuf::from("runs").join(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
                 None => PathBuf::from("runs").join(&exp.name),
             });
-            let threads = to_usize(threads);
+            let threads = threads.get();
             let workers = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             let block = match shard {
                 Some(s) => lbmpc_sim::shard::shard_episodes(exp.run.episodes, s)?.len(),
@@ -380,24 +390,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Sweep { config, out, shard, episodes, steps, threads, metric, quiet } => {
+        Command::Sweep { config, out, shard, size, threads, metric, quiet } => {
             let grid = lbmpc_sim::sweep::SweepGrid::load(&config)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(grid.name()));
             let options = lbmpc_sim::sweep::SweepOptions {
                 shard,
-                threads: to_usize(threads),
+                threads: threads.get(),
                 progress: !quiet && std::io::stderr().is_terminal(),
-                overrides: Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed: None },
+                overrides: size.overrides(None),
                 metric,
             };
             print!("{}", lbmpc_sim::sweep::run_sweep(&grid, &dir, &options)?.text(quiet));
             Ok(())
         }
-        Command::Compare { config, out, episodes, steps, seed, threads, quiet } => {
+        Command::Compare { config, out, size, seed, threads, quiet } => {
             let mut exp = Experiment::load(&config)?;
-            exp.apply(&Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed })?;
+            exp.apply(&size.overrides(seed))?;
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("compare"));
-            print!("{}", lbmpc_sim::compare::run_cli(&exp, &dir, to_usize(threads), quiet)?);
+            print!("{}", lbmpc_sim::compare::run_cli(&exp, &dir, threads.get(), quiet)?);
             Ok(())
         }
         Command::Merge { dirs, out, metric, quiet } => {
@@ -427,7 +437,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let grid = lbmpc_sim::sweep::SweepGrid::load(&config)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(grid.name()).join("region"));
-            let (pool, _) = lbmpc_sim::thread_pool(to_usize(threads))?;
+            let (pool, _) = lbmpc_sim::thread_pool(threads.get())?;
             let (rows, bounds) = pool.install(|| -> anyhow::Result<_> {
                 let rows = lbmpc_sim::sweep::region_rows(&grid)?;
                 let bounds = lbmpc_sim::sweep::boundaries(&grid, &rows, &lbmpc_sim::sweep::BoundaryOptions { rtol })?;
@@ -448,11 +458,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Tube { config, out, episodes, steps, delta, threads, quiet } => {
+        Command::Tube { config, out, size, delta, threads, quiet } => {
             let mut exp = Experiment::load(&config)?;
-            exp.apply(&Overrides { episodes: to_usize(episodes), steps: to_usize(steps), seed: None })?;
+            exp.apply(&size.overrides(None))?;
             let delta = delta.or(exp.config.bounds.as_ref().and_then(|b| b.delta)).unwrap_or(0.05);
-            let options = lbmpc_sim::tube::TubeOptions { delta, threads: to_usize(threads), ..Default::default() };
+            let options = lbmpc_sim::tube::TubeOptions { delta, threads: threads.get(), ..Default::default() };
             let tube = lbmpc_sim::tube::measure_tube(&exp, &options)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("tube"));
             std::fs::create_dir_all(&dir)?;
