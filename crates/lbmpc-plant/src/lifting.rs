@@ -101,16 +101,15 @@ impl Lifted {
         let (n, m, kappa) = (a.nrows(), b.ncols(), self.kappa);
         let last = (kappa - 1) * m;
         for j in 0..m {
-            for i in 0..n {
-                self.r_b[(i, last + j)] = b[(i, j)] + 0.0;
-            }
+            let col = self.r_b.col_as_slice_mut(last + j);
+            col.iter_mut().enumerate().for_each(|(i, v)| *v = b[(i, j)] + 0.0);
         }
         let last = (kappa - 1) * n;
         for j in 0..n {
-            for i in 0..n {
-                self.r_i[(i, last + j)] = if i == j { 1.0 } else { 0.0 };
-                self.a_pow[(i, j)] = a[(i, j)] + 0.0;
-            }
+            let col = self.r_i.col_as_slice_mut(last + j);
+            col.iter_mut().enumerate().for_each(|(i, v)| *v = if i == j { 1.0 } else { 0.0 });
+            let col = self.a_pow.col_as_slice_mut(j);
+            col.iter_mut().enumerate().for_each(|(i, v)| *v = a[(i, j)] + 0.0);
         }
         for block in (0..kappa - 1).rev() {
             matmul(self.r_b.as_mut().submatrix_mut(0, block * m, n, m), self.a_pow.as_ref(), b);

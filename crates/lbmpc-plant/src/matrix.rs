@@ -86,6 +86,14 @@ pub fn check_len(what: &str, v: &[f64], len: usize) -> Result<()> {
 
 /// Errors on the first non-finite entry of `m`.
 pub fn check_finite_mat(what: &str, m: MatRef<'_, f64>) -> Result<()> {
+    if let Some(rows) = m.transpose().try_as_col_major() {
+        // Row-major (e.g. a view of a `RowMajor`): all finite is the common
+        // case, decided row by row; the first bad entry in column order is
+        // then searched below, as for any layout.
+        if (0..m.nrows()).all(|i| rows.col(i).as_slice().iter().all(|v| v.is_finite())) {
+            return Ok(());
+        }
+    }
     for j in 0..m.ncols() {
         let bad = match col_slice(m, j) {
             Some(col) => col.iter().position(|v| !v.is_finite()),
