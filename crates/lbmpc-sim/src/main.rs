@@ -356,7 +356,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } else {
                 run_ensemble(&exp, &options)?
             };
-            let mut names = write_outputs_into(&exp, &ens, staging.path(), &dir)?;
+            // The outputs are made on as many threads as the episodes were.
+            let (pool, _) = lbmpc_sim::thread_pool(threads)?;
+            let mut names = pool.install(|| write_outputs_into(&exp, &ens, staging.path(), &dir))?;
             if traces {
                 names.extend(["x.npy", "x_norm.npy", "est_err.npy", "mpc.npy"].map(|f| format!("traces/{f}")));
             }

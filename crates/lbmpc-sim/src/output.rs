@@ -276,11 +276,36 @@ pub fn ensemble_row(s: &Series, t: usize, row: &mut Vec<f64>) {
 /// episodes run, and every cell of a step at which no episode runs any
 /// more (all diverged) is empty but `t` and `episodes_running`.
 pub fn write_ensemble_csv(ens: &Ensemble, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    use rayon::prelude::*;
     let s = &ens.series;
-    let mut out = ensemble_columns(s.x.len()).join(",");
-    out.push('\n');
+    let mut header = ensemble_columns(s.x.len()).join(",");
+    header.push('\n');
+    w.write_all(header.as_bytes())?;
+    // Rows are formatted in parallel (on the current rayon pool), chunk by
+    // chunk, and written in order; at most one block of rows is in memory.
+    const CHUNK: usize = 512;
+    const BLOCK: usize = 64 * CHUNK;
+    let rows = ens.steps + 1;
+    for block in (0..rows).step_by(BLOCK) {
+        let end = (block + BLOCK).min(rows);
+        let texts: Vec<String> = (block..end)
+            .step_by(CHUNK)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|first| csv_rows(s, first..(first + CHUNK).min(end)))
+            .collect();
+        for text in &texts {
+            w.write_all(text.as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
+/// Rows `ts` of `ensemble.csv` (see [`write_ensemble_csv`]).
+fn csv_rows(s: &Series, ts: std::ops::Range<usize>) -> String {
+    let mut out = String::new();
     let mut row = Vec::new();
-    for t in 0..=ens.steps {
+    for t in ts {
         row.clear();
         ensemble_row(s, t, &mut row);
         for (j, &v) in row.iter().enumerate() {
@@ -290,12 +315,8 @@ pub fn write_ensemble_csv(ens: &Ensemble, w: &mut dyn std::io::Write) -> std::io
             cell(&mut out, v);
         }
         out.push('\n');
-        if out.len() > 1 << 16 {
-            w.write_all(out.as_bytes())?;
-            out.clear();
-        }
     }
-    w.write_all(out.as_bytes())
+    out
 }
 
 /// `ensemble.csv` as a string (see [`write_ensemble_csv`]).
@@ -330,14 +351,23 @@ pub fn write_outputs(exp: &Experiment, ens: &Ensemble, dir: &Path) -> Result<Out
 pub fn write_outputs_into(exp: &Experiment, ens: &Ensemble, tmp: &Path, dir: &Path) -> Result<Vec<String>> {
     let mut files = Vec::new();
     let csv = tmp.join("ensemble.csv");
-    let file = std::fs::File::create(&csv).map_err(|e| SimError::io(&csv, "cannot write", e))?;
-    let mut w = std::io::BufWriter::new(file);
-    write_ensemble_csv(ens, &mut w)
-        .and_then(|()| std::io::Write::flush(&mut w))
-        .map_err(|e| SimError::io(&csv, "cannot write", e))?;
+    // The CSV and the figures are independent: made side by side on the
+    // current rayon pool (the run's workers), the bytes are the same.
+    let write_csv = || -> Result<()> {
+        let file = std::fs::File::create(&csv).map_err(|e| SimError::io(&csv, "cannot write", e))?;
+        let mut w = std::io::BufWriter::new(file);
+        write_ensemble_csv(ens, &mut w)
+            .and_then(|()| std::io::Write::flush(&mut w))
+            .map_err(|e| SimError::io(&csv, "cannot write", e))
+    };
+    #[cfg(feature = "plot")]
+    let (csv_done, figures) = rayon::join(write_csv, || crate::plot::figures(exp, ens, dir));
+    #[cfg(not(feature = "plot"))]
+    let csv_done = write_csv();
+    csv_done?;
     files.push("ensemble.csv".to_owned());
     #[cfg(feature = "plot")]
-    for (name, svg) in crate::plot::figures(exp, ens, dir)? {
+    for (name, svg) in figures? {
         let path = tmp.join(name);
         std::fs::write(&path, svg.as_bytes()).map_err(|e| SimError::io(&path, "cannot write", e))?;
         files.push(name.to_owned());
