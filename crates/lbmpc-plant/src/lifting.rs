@@ -16,8 +16,8 @@ use faer::{Mat, MatRef};
 
 use crate::error::{PlantError, Result};
 use crate::matrix::{
-    check_finite_mat, matmul, check_finite_vec, check_len, check_shape, mat_vec_add, numerical_rank, rank_tolerance, sigma_min,
-    singular_values, spectral_norm,
+    check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add, matmul, numerical_rank, rank_tolerance,
+    sigma_min, singular_values, spectral_norm,
 };
 
 /// The lifted model (A^κ, R_κ(A,B), R_κ(A,I)) of a pair (A, B).

@@ -227,7 +227,8 @@ fn push_number(out: &mut String, v: f64) {
     use std::fmt::Write as _;
     let a = v.abs();
     // Writing into a String cannot fail.
-    let _ = if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) { write!(out, "{v}") } else { write!(out, "{v:e}") };
+    let _ =
+        if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) { write!(out, "{v}") } else { write!(out, "{v:e}") };
 }
 
 /// A CSV cell: empty for NaN (a quantile off the grid, a variance of fewer
