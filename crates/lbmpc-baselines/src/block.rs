@@ -5,11 +5,11 @@
 use faer::MatRef;
 use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, Solver};
 use lbmpc_plant::matrix::{norm_inf, norm2};
-use lbmpc_plant::{Policy, PolicyError, PolicyStats};
+use lbmpc_plant::{PlantError, Policy, PolicyError, PolicyStats};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
-use crate::error::{BaselineError, Result};
+use crate::error::Result;
 use crate::settings::BaselineSettings;
 use crate::step::Alternation;
 
@@ -79,11 +79,12 @@ impl BlockController {
         let (rls, problem) = match truth {
             Some((a, b)) => {
                 if a.nrows() != n || a.ncols() != n || b.nrows() != n || b.ncols() != m {
-                    return Err(BaselineError::Shape {
-                        what: "true (A, B)",
-                        expected: format!("{n}×{n} and {n}×{m} (as a0, b0)"),
-                        got: format!("{}×{} and {}×{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),
-                    });
+                    return Err(PlantError::shape(
+                        "true (A, B)",
+                        format!("{n}×{n} and {n}×{m} (as a0, b0)"),
+                        format!("{}×{} and {}×{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),
+                    )
+                    .into());
                 }
                 (None, MpcProblem::new(a, b, kappa, cost)?)
             }

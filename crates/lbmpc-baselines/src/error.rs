@@ -44,36 +44,14 @@ pub enum DareError {
 /// Every variant names the offending quantity.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BaselineError {
-    /// A scalar setting is outside its admissible range.
-    #[error("{name} = {value} is invalid: {reason}")]
-    Invalid {
-        /// The setting, e.g. `"c"` or `"lqr_every"`.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        reason: String,
-    },
-    /// A matrix or vector has the wrong shape.
-    #[error("{what} has shape {got}, expected {expected}")]
-    Shape {
-        /// The quantity, e.g. `"lqr_q"` or `"x"`.
-        what: &'static str,
-        /// The required shape.
-        expected: String,
-        /// The given shape.
-        got: String,
-    },
-    /// `input` and `observe` must alternate, starting with `input`.
-    #[error("{call}() called out of order: {reason}")]
-    Order {
-        /// The refused call.
-        call: &'static str,
-        /// What was expected.
-        reason: &'static str,
-    },
-    /// A vector of the wrong length or a non-finite entry (the shared
-    /// checks of `lbmpc-plant`, as in `lbmpc-switch`; `what` names the argument).
+    /// A bad setting, shape, vector or call, as the shared [`PlantError`]
+    /// of `lbmpc-plant`, exactly as in `lbmpc-switch` (its `name`/`what`
+    /// names the setting or argument): a scalar setting out of range, e.g.
+    /// `c` or `lqr_every` ([`PlantError::Invalid`]), a matrix of the wrong
+    /// shape, e.g. `lqr_q` ([`PlantError::Shape`]), a vector of the wrong
+    /// length or a non-finite entry ([`PlantError::Length`],
+    /// [`PlantError::NonFinite`]), or `input` and `observe` out of order —
+    /// they must alternate, starting with `input` ([`PlantError::Order`]).
     #[error(transparent)]
     Plant(#[from] PlantError),
     /// Bad LQR weights (a DARE refusal during a run is counted, not an error).
@@ -89,7 +67,3 @@ pub enum BaselineError {
 
 /// Result with [`BaselineError`].
 pub type Result<T> = std::result::Result<T, BaselineError>;
-
-pub(crate) fn invalid(name: &'static str, value: f64, reason: impl Into<String>) -> BaselineError {
-    BaselineError::Invalid { name, value, reason: reason.into() }
-}

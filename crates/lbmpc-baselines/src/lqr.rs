@@ -2,12 +2,12 @@
 //! `ce_lqr_decaying`.
 
 use faer::{Mat, MatRef};
-use lbmpc_plant::{Policy, PolicyError, PolicyStats};
+use lbmpc_plant::{PlantError, Policy, PolicyError, PolicyStats};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
 use crate::dare::solve_dare;
-use crate::error::{BaselineError, Result};
+use crate::error::Result;
 use crate::settings::{BaselineSettings, Exploration, LqrSettings};
 use crate::step::Alternation;
 
@@ -48,11 +48,12 @@ impl CeLqr {
         let (n, m) = (settings.n(), settings.m());
         for (what, mat, rows) in [("lqr_q", &lqr.q, n), ("lqr_r", &lqr.r, m)] {
             if mat.nrows() != rows || mat.ncols() != rows {
-                return Err(BaselineError::Shape {
+                return Err(PlantError::shape(
                     what,
-                    expected: format!("{rows}×{rows}"),
-                    got: format!("{}×{}", mat.nrows(), mat.ncols()),
-                });
+                    format!("{rows}×{rows}"),
+                    format!("{}×{}", mat.nrows(), mat.ncols()),
+                )
+                .into());
             }
         }
         lqr.validate(n, m)?;

@@ -219,3 +219,63 @@ proptest! {
         }
     }
 }
+
+/// Algorithm 1 (`lbmpc-switch`) and the baselines refuse an out-of-order
+/// call with one and the same [`lbmpc_plant::PlantError::Order`] and message,
+/// typed and through [`Policy`].
+#[test]
+fn an_out_of_order_call_is_the_same_plant_error_in_switch_and_baselines() {
+    use lbmpc_plant::PlantError;
+    use lbmpc_switch::{Controller, ControllerConfig, SwitchError};
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let (x, mut u) = ([1.0, 1.0], [0.0; 2]);
+    let mut algorithm1 = Controller::new(ControllerConfig::paper()).unwrap();
+    // The alternation every baseline runs its calls through.
+    let mut baseline = crate::step::Alternation::new(2, 2);
+
+    let switch = algorithm1.observe(&x).unwrap_err();
+    let base = baseline.observe(&x, None).unwrap_err();
+    let expected = PlantError::order("observe", "input() must come first");
+    assert_eq!(switch, SwitchError::Plant(expected.clone()));
+    assert_eq!(base, BaselineError::Plant(expected));
+    assert_eq!(switch.to_string(), base.to_string());
+    assert_eq!(base.to_string(), "observe() called out of order: input() must come first");
+
+    algorithm1.input(&x, &mut rng, &mut u).unwrap();
+    baseline.check_input(&x, &u).unwrap();
+    baseline.applied(&x, &u);
+    let switch = algorithm1.input(&x, &mut rng, &mut u).unwrap_err();
+    let base = baseline.check_input(&x, &u).unwrap_err();
+    let expected = PlantError::order("input", "observe() must report x_{t+1} first");
+    assert_eq!(switch, SwitchError::Plant(expected.clone()));
+    assert_eq!(base, BaselineError::Plant(expected));
+    assert_eq!(switch.to_string(), base.to_string());
+    assert_eq!(base.to_string(), "input() called out of order: observe() must report x_{t+1} first");
+
+    // Through `Policy` only the policy's name differs.
+    let (a, b) = paper_truth();
+    let mut policies = all(&BaselineSettings::default(), &a, &b, 10);
+    policies.push(Box::new(Controller::new(ControllerConfig::paper()).unwrap()));
+    for p in &mut policies {
+        let e = p.observe(&x).unwrap_err();
+        assert_eq!(e.message, "observe() called out of order: input() must come first", "{}", p.name());
+    }
+}
+
+/// A baseline's out-of-range setting and wrong LQR weight shape are the
+/// shared [`lbmpc_plant::PlantError`] variants naming the setting.
+#[test]
+fn bad_settings_are_plant_errors_naming_the_setting() {
+    use lbmpc_plant::PlantError;
+    let bad_c = BaselineSettings { c: 7.0, ..BaselineSettings::default() };
+    let e = BlockController::deadbeat_only(&bad_c).unwrap_err();
+    assert!(
+        matches!(&e, BaselineError::Plant(PlantError::Invalid { name, value, .. }) if name == "c" && *value == 7.0),
+        "{e}"
+    );
+    assert_eq!(e.to_string(), "c = 7 is invalid: must satisfy 0 < C < u_max = 6");
+    let lqr = LqrSettings { q: Mat::identity(3, 3), ..LqrSettings::identity(2, 2) };
+    let e = CeLqr::new(&BaselineSettings::default(), lqr).unwrap_err();
+    assert!(matches!(&e, BaselineError::Plant(PlantError::Shape { what, .. }) if what == "lqr_q"), "{e}");
+    assert_eq!(e.to_string(), "lqr_q has shape 3×3, expected 2×2");
+}

@@ -1,11 +1,16 @@
 //! Errors of the plant crate.
 
-use alloc::borrow::ToOwned;
 use alloc::string::String;
 
-/// Everything that can be wrong with a plant, a noise model or a lifting request.
+/// Everything that can be wrong with a plant, a noise model or a lifting
+/// request, with a scalar setting or a matrix shape of any lbmpc crate, or
+/// with the order of the calls of the `Policy` protocol.
 ///
 /// Every variant names the offending quantity so a caller can print it as is.
+/// The controllers of `lbmpc-switch` and `lbmpc-baselines` report their
+/// out-of-range settings, wrong shapes and out-of-order calls as these
+/// variants (wrapped in their own `Plant` variant), so one mistake reads the
+/// same whichever controller it was made with.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
     /// A matrix or vector has the wrong shape.
@@ -56,13 +61,37 @@ pub enum PlantError {
         /// Why (the asymmetric pair or the smallest eigenvalue).
         reason: String,
     },
+    /// A call of the `Policy` protocol came out of order: `input` and
+    /// `observe` must alternate, starting with `input` (docs/architecture.md,
+    /// "Data flow of one control step"). The refused call changed nothing.
+    #[error("{call}() called out of order: {reason}")]
+    Order {
+        /// The refused call, `"input"` or `"observe"`.
+        call: &'static str,
+        /// What was expected instead, e.g. `"input() must come first"`.
+        reason: &'static str,
+    },
 }
 
 /// Result with [`PlantError`].
 pub type Result<T> = core::result::Result<T, PlantError>;
 
 impl PlantError {
-    pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {
-        Self::Invalid { name: name.to_owned(), value, reason: reason.to_owned() }
+    /// [`PlantError::Invalid`]: the scalar `name` = `value` does not satisfy
+    /// `reason`, e.g. `invalid("kappa", 0.0, "the lifting horizon κ must be ≥ 1")`.
+    pub fn invalid(name: impl Into<String>, value: f64, reason: impl Into<String>) -> Self {
+        Self::Invalid { name: name.into(), value, reason: reason.into() }
+    }
+
+    /// [`PlantError::Shape`]: `what` has shape `got`, `expected` was required,
+    /// e.g. `shape("b0", "2×m with m ≥ 1", "3×2")`.
+    pub fn shape(what: impl Into<String>, expected: impl Into<String>, got: impl Into<String>) -> Self {
+        Self::Shape { what: what.into(), expected: expected.into(), got: got.into() }
+    }
+
+    /// [`PlantError::Order`]: the `Policy` call `call` was refused; `reason`
+    /// says what was expected instead.
+    pub const fn order(call: &'static str, reason: &'static str) -> Self {
+        Self::Order { call, reason }
     }
 }

@@ -183,12 +183,20 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
     Ok(trace)
 }
 
-/// Whether a controller error is a numerical breakdown of the closed loop
-/// (a non-finite or overflowing estimate, an MPC problem that cannot be
-/// formed), i.e. divergence, rather than a misuse of the controller.
+/// Whether an error of `Controller::input`/`observe` is a numerical
+/// breakdown of the closed loop (a non-finite or overflowing estimate, an MPC
+/// problem that cannot be formed), i.e. divergence, rather than a misuse of
+/// the controller (a wrong length, an out-of-order call).
+///
+/// An out-of-range setting (`PlantError::Invalid`) comes only from the
+/// configuration checks of `Controller::new`, never from `input`/`observe`
+/// (the settings are fixed by then; bad numbers met during a run arrive as
+/// `NonFinite`, `Rls` or `Mpc`), so whether it counts here changes nothing; it
+/// is kept numerical as the former `SwitchError::Invalid` was.
 fn is_numerical(e: &lbmpc_switch::SwitchError) -> bool {
+    use lbmpc_plant::PlantError as P;
     use lbmpc_switch::SwitchError as E;
-    matches!(e, E::Plant(lbmpc_plant::PlantError::NonFinite { .. }) | E::Rls(_) | E::Mpc(_) | E::Invalid { .. })
+    matches!(e, E::Plant(P::NonFinite { .. } | P::Invalid { .. }) | E::Rls(_) | E::Mpc(_))
 }
 
 /// ‖θ̂ − θ*‖₂ every step, cheaply: the square root of the largest
@@ -225,7 +233,8 @@ impl ErrorNorm {
         let d = &self.d;
         for i in 0..n {
             for k in 0..=i {
-                let s: f64 = d[i * cols..(i + 1) * cols].iter().zip(&d[k * cols..(k + 1) * cols]).map(|(a, b)| a * b).sum();
+                let s: f64 =
+                    d[i * cols..(i + 1) * cols].iter().zip(&d[k * cols..(k + 1) * cols]).map(|(a, b)| a * b).sum();
                 self.gram[(i, k)] = s;
                 self.gram[(k, i)] = s;
             }
@@ -270,6 +279,24 @@ mod tests {
         }
         let zero = Mat::<f64>::zeros(2, 4);
         assert!(ErrorNorm::new(2, 4).of(zero.as_ref(), zero.as_ref()) == 0.0);
+    }
+
+    /// Divergence is a non-finite number, an estimator or MPC failure (and an
+    /// out-of-range setting, as before the controller errors were merged
+    /// into `PlantError`); a wrong length or an out-of-order call is a misuse.
+    #[test]
+    fn only_numerical_breakdowns_count_as_divergence() {
+        use lbmpc_plant::PlantError;
+        use lbmpc_switch::SwitchError;
+        let non_finite = PlantError::NonFinite { what: "x".into(), index: "0".into(), value: f64::NAN };
+        assert!(is_numerical(&SwitchError::Plant(non_finite)));
+        assert!(is_numerical(&SwitchError::Plant(PlantError::invalid("c", 7.0, "must be < u_max"))));
+        let mpc = lbmpc_mpc::MpcError::Plant(PlantError::invalid("kappa", 0.0, "must be ≥ 1"));
+        assert!(is_numerical(&SwitchError::Mpc(mpc)));
+        let length = PlantError::Length { what: "x".into(), expected: 2, got: 3 };
+        assert!(!is_numerical(&SwitchError::Plant(length)));
+        assert!(!is_numerical(&SwitchError::Plant(PlantError::order("observe", "input() must come first"))));
+        assert!(!is_numerical(&SwitchError::Plant(PlantError::shape("r", "2×2", "3×3"))));
     }
 
     #[test]

@@ -12,39 +12,16 @@ use lbmpc_rls::RlsError;
 /// an error: it is a fallback recorded in the [`Decision`](crate::Decision).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SwitchError {
-    /// A scalar parameter is outside its admissible range.
-    #[error("{name} = {value} is invalid: {reason}")]
-    Invalid {
-        /// The config key, e.g. `"c_db"`.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        reason: String,
-    },
-    /// A configuration matrix has the wrong shape for the others (e.g. `b0`
-    /// against `a0`, `r` against κm).
-    #[error("{what} has shape {got}, expected {expected}")]
-    Shape {
-        /// The quantity, e.g. `"b0"` or `"x"`.
-        what: &'static str,
-        /// The required shape, e.g. `"2×2"` or `"length 2"`.
-        expected: String,
-        /// The given shape.
-        got: String,
-    },
+    /// A bad setting, shape, vector or call, as the shared
+    /// [`PlantError`] of `lbmpc-plant` (its `name`/`what` names the key or
+    /// argument): a scalar setting out of range
+    /// ([`PlantError::Invalid`]), a configuration matrix of the wrong shape
+    /// for the others, e.g. `b0` against `a0`, `r` against κm
+    /// ([`PlantError::Shape`]), a vector of the wrong length or a non-finite
+    /// entry ([`PlantError::Length`], [`PlantError::NonFinite`]), or
     /// [`Controller::input`](crate::Controller::input) and
-    /// [`Controller::observe`](crate::Controller::observe) must alternate,
-    /// starting with `input`.
-    #[error("{call}() called out of order: {reason}")]
-    Order {
-        /// The call that was refused.
-        call: &'static str,
-        /// What was expected instead.
-        reason: &'static str,
-    },
-    /// A vector of the wrong length or a non-finite entry (the shared
-    /// checks of `lbmpc-plant`; `what` names the argument or key).
+    /// [`Controller::observe`](crate::Controller::observe) out of order —
+    /// they must alternate, starting with `input` ([`PlantError::Order`]).
     #[error(transparent)]
     Plant(#[from] PlantError),
     /// Bad MPC data (R not symmetric positive definite, …) from `lbmpc-mpc`.
@@ -57,7 +34,3 @@ pub enum SwitchError {
 
 /// Result with [`SwitchError`].
 pub type Result<T> = std::result::Result<T, SwitchError>;
-
-pub(crate) fn invalid(name: &'static str, value: f64, reason: impl Into<String>) -> SwitchError {
-    SwitchError::Invalid { name, value, reason: reason.into() }
-}

@@ -3,10 +3,11 @@
 
 use faer::Mat;
 use lbmpc_mpc::{MpcCost, SolverSettings};
+use lbmpc_plant::PlantError;
 use lbmpc_plant::matrix::{check_finite_mat, check_shape};
 use lbmpc_rls::RlsSettings;
 
-use crate::error::{Result, SwitchError, invalid};
+use crate::error::Result;
 
 /// The mode s_τ of eq. `eq:switch`: which nominal law π_s is applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -56,7 +57,7 @@ impl Default for SwitchSettings {
 
 fn positive(name: &'static str, value: f64) -> Result<()> {
     if !(value.is_finite() && value > 0.0) {
-        return Err(invalid(name, value, "must be finite and > 0"));
+        return Err(PlantError::invalid(name, value, "must be finite and > 0").into());
     }
     Ok(())
 }
@@ -68,17 +69,18 @@ impl SwitchSettings {
     pub fn validate(&self) -> Result<()> {
         positive("u_max", self.u_max)?;
         if !(self.c.is_finite() && self.c > 0.0 && self.c < self.u_max) {
-            return Err(invalid(
+            return Err(PlantError::invalid(
                 "c",
                 self.c,
                 format!("the excitation level C must satisfy 0 < C < u_max = {}", self.u_max),
-            ));
+            )
+            .into());
         }
         positive("c_mpc", self.c_mpc)?;
         positive("c_db", self.c_db)?;
         positive("c3", self.c3)?;
         if self.c_mpc - self.c3 < self.c_db {
-            return Err(invalid(
+            return Err(PlantError::invalid(
                 "c_db",
                 self.c_db,
                 format!(
@@ -87,7 +89,8 @@ impl SwitchSettings {
                     self.c3,
                     self.c_mpc - self.c3
                 ),
-            ));
+            )
+            .into());
         }
         Ok(())
     }
@@ -163,33 +166,35 @@ impl ControllerConfig {
     /// Validates and builds the MPC weights.
     pub(crate) fn cost(&self) -> Result<MpcCost> {
         if self.kappa == 0 {
-            return Err(invalid("kappa", 0.0, "the decision period κ must be ≥ 1"));
+            return Err(PlantError::invalid("kappa", 0.0, "the decision period κ must be ≥ 1").into());
         }
         self.switch.validate()?;
         positive("q", self.q)?;
         if self.horizon < 2 {
-            return Err(invalid("horizon", self.horizon as f64, "the MPC horizon N must be ≥ 2"));
+            return Err(PlantError::invalid("horizon", self.horizon as f64, "the MPC horizon N must be ≥ 2").into());
         }
         let (n, m) = (self.n(), self.m());
         if n == 0 {
-            return Err(invalid("n", 0.0, "a0 must have at least one row (state dimension n ≥ 1)"));
+            return Err(PlantError::invalid("n", 0.0, "a0 must have at least one row (state dimension n ≥ 1)").into());
         }
         check_mat("a0", self.a0.as_ref(), n, n)?;
         if m == 0 || self.b0.nrows() != n {
-            return Err(SwitchError::Shape {
-                what: "b0",
-                expected: format!("{n}×m with m ≥ 1 (a0 is {n}×{n})"),
-                got: format!("{}×{}", self.b0.nrows(), self.b0.ncols()),
-            });
+            return Err(PlantError::shape(
+                "b0",
+                format!("{n}×m with m ≥ 1 (a0 is {n}×{n})"),
+                format!("{}×{}", self.b0.nrows(), self.b0.ncols()),
+            )
+            .into());
         }
         check_mat("b0", self.b0.as_ref(), n, m)?;
         let p = self.kappa * m;
         if self.r.nrows() != p || self.r.ncols() != p {
-            return Err(SwitchError::Shape {
-                what: "r",
-                expected: format!("{p}×{p} (κm × κm, it weights the lifted input)"),
-                got: format!("{}×{}", self.r.nrows(), self.r.ncols()),
-            });
+            return Err(PlantError::shape(
+                "r",
+                format!("{p}×{p} (κm × κm, it weights the lifted input)"),
+                format!("{}×{}", self.r.nrows(), self.r.ncols()),
+            )
+            .into());
         }
         check_mat("r", self.r.as_ref(), p, p)?;
         self.rls.validate()?;

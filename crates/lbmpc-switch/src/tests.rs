@@ -588,11 +588,14 @@ fn with_switch(f: impl FnOnce(&mut SwitchSettings)) -> ControllerConfig {
 fn invalid_constants_are_errors_naming_the_key() {
     for c in [0.0, -1.0, 6.0, 7.0, f64::NAN] {
         let e = err_of(with_switch(|s| s.c = c));
-        assert!(matches!(e, SwitchError::Invalid { name: "c", .. }), "C = {c}: {e}");
+        assert!(matches!(&e, SwitchError::Plant(PlantError::Invalid { name, .. }) if name == "c"), "C = {c}: {e}");
         assert!(e.to_string().starts_with(&format!("c = {c}")), "{e}");
     }
     let e = err_of(with_switch(|s| s.c_db = 160.0));
-    assert!(matches!(e, SwitchError::Invalid { name: "c_db", value, .. } if value == 160.0), "{e}");
+    assert!(
+        matches!(&e, SwitchError::Plant(PlantError::Invalid { name, value, .. }) if name == "c_db" && *value == 160.0),
+        "{e}"
+    );
     assert!(e.to_string().contains("c_mpc − c3 ≥ c_db"), "{e}");
     // c_MPC − c₃ = c_DB exactly is allowed.
     assert!(Controller::new(with_switch(|s| s.c3 = 100.0)).is_ok());
@@ -604,7 +607,7 @@ fn invalid_constants_are_errors_naming_the_key() {
         ("c3", Box::new(|s| s.c3 = 0.0)),
     ] {
         let e = err_of(with_switch(f));
-        assert!(matches!(e, SwitchError::Invalid { name, .. } if name == key), "{key}: {e}");
+        assert!(matches!(&e, SwitchError::Plant(PlantError::Invalid { name, .. }) if name == key), "{key}: {e}");
         assert!(e.to_string().starts_with(key), "{e}");
     }
     assert!(SwitchSettings::default().validate().is_ok());
@@ -614,7 +617,6 @@ fn invalid_constants_are_errors_naming_the_key() {
 fn invalid_dimensions_and_weights_are_errors_naming_the_quantity() {
     let paper = ControllerConfig::paper;
     let shape = |e: SwitchError| match e {
-        SwitchError::Shape { what, .. } => what.to_owned(),
         SwitchError::Plant(PlantError::Shape { what, .. }) => what,
         other => panic!("expected a shape error, got {other}"),
     };
@@ -646,7 +648,7 @@ fn calls_are_checked() {
     let mut ctrl = Controller::new(ControllerConfig::paper()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut u = [0.0; 2];
-    assert!(matches!(ctrl.observe(&[0.0, 0.0]), Err(SwitchError::Order { call: "observe", .. })));
+    assert!(matches!(ctrl.observe(&[0.0, 0.0]), Err(SwitchError::Plant(PlantError::Order { call: "observe", .. }))));
     assert!(
         matches!(ctrl.input(&[1.0], &mut rng, &mut u), Err(SwitchError::Plant(PlantError::Length { what, .. })) if what == "x")
     );
@@ -658,7 +660,10 @@ fn calls_are_checked() {
     );
     assert_eq!(ctrl.stats().decisions, 0, "rejected calls change nothing");
     ctrl.input(&[1.0, 1.0], &mut rng, &mut u).unwrap();
-    assert!(matches!(ctrl.input(&[1.0, 1.0], &mut rng, &mut u), Err(SwitchError::Order { call: "input", .. })));
+    assert!(matches!(
+        ctrl.input(&[1.0, 1.0], &mut rng, &mut u),
+        Err(SwitchError::Plant(PlantError::Order { call: "input", .. }))
+    ));
     let e = ctrl.observe(&[f64::INFINITY, 0.0]).unwrap_err();
     assert!(e.to_string().contains("x_next"), "{e}");
     ctrl.observe(&[0.5, 0.5]).unwrap();
