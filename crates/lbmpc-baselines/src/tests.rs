@@ -270,7 +270,7 @@ fn bad_settings_are_plant_errors_naming_the_setting() {
     let bad_c = BaselineSettings { c: 7.0, ..BaselineSettings::default() };
     let e = BlockController::deadbeat_only(&bad_c).unwrap_err();
     assert!(
-        matches!(&e, BaselineError::Plant(PlantError::Invalid { name, value, .. }) if name == "c" && *value == 7.0),
+        matches!(&e, BaselineError::Plant(PlantError::Invalid { name, value, .. }) if name == "c" && value.to_bits() == 7.0_f64.to_bits()),
         "{e}"
     );
     assert_eq!(e.to_string(), "c = 7 is invalid: must satisfy 0 < C < u_max = 6");

@@ -56,11 +56,11 @@ pub enum NoiseModel {
 
 fn check_scales(name: &str, v: &[f64]) -> Result<()> {
     if v.is_empty() {
-        return Err(PlantError::invalid(&format!("{name} (length)"), 0.0, "needs one entry per state component"));
+        return Err(PlantError::invalid(format!("{name} (length)"), 0.0, "needs one entry per state component"));
     }
     for (i, &s) in v.iter().enumerate() {
         if !s.is_finite() || s < 0.0 {
-            return Err(PlantError::invalid(&format!("{name}[{i}]"), s, "must be finite and ≥ 0"));
+            return Err(PlantError::invalid(format!("{name}[{i}]"), s, "must be finite and ≥ 0"));
         }
     }
     Ok(())
