@@ -40,6 +40,20 @@ pub struct PolicyStats {
     pub switches: usize,
 }
 
+impl core::ops::AddAssign<&PolicyStats> for PolicyStats {
+    /// Counter by counter (the totals of several episodes).
+    fn add_assign(&mut self, s: &PolicyStats) {
+        self.steps += s.steps;
+        self.saturated_steps += s.saturated_steps;
+        self.mpc_steps += s.mpc_steps;
+        self.solves += s.solves;
+        self.solver_failures += s.solver_failures;
+        self.gain_updates += s.gain_updates;
+        self.gain_failures += s.gain_failures;
+        self.switches += s.switches;
+    }
+}
+
 /// Why a policy refused a call. Names the policy and what was wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{policy}: {message}")]

@@ -179,3 +179,24 @@ fn lifting_skips_the_identity_products_bit_for_bit() {
         }
     }
 }
+
+/// `+=` adds every counter (a missing field would stay 0 here).
+#[test]
+fn policy_stats_add_every_counter() {
+    use crate::PolicyStats;
+    let s = PolicyStats {
+        steps: 1,
+        saturated_steps: 2,
+        mpc_steps: 3,
+        solves: 4,
+        solver_failures: 5,
+        gain_updates: 6,
+        gain_failures: 7,
+        switches: 8,
+    };
+    let mut total = PolicyStats::default();
+    total += &s;
+    assert_eq!(total, s);
+    total += &s;
+    assert_eq!(total.switches + total.steps, 18);
+}

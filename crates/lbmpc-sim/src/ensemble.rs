@@ -258,24 +258,12 @@ pub(crate) fn run_block(
                 reason: format!("cannot write the shard's partial sums: {e}"),
             })?;
             on_trace(&trace)?;
-            add_stats(&mut stats, &trace.stats);
+            stats += &trace.stats;
             episodes.push(trace.summary);
         }
         next = end;
     }
     Ok(Block { agg, episodes, stats, wall_s: start.elapsed().as_secs_f64() })
-}
-
-/// acc += s, counter by counter.
-pub(crate) fn add_stats(acc: &mut ControllerStats, s: &ControllerStats) {
-    acc.steps += s.steps;
-    acc.decisions += s.decisions;
-    acc.mpc_decisions += s.mpc_decisions;
-    acc.switches += s.switches;
-    acc.solves += s.solves;
-    acc.solver_iterations += s.solver_iterations;
-    acc.solver_failures += s.solver_failures;
-    acc.shortcut_skips += s.shortcut_skips;
 }
 
 #[cfg(test)]

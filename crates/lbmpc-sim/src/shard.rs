@@ -31,7 +31,7 @@ use lbmpc_switch::ControllerStats;
 use serde::{Deserialize, Serialize};
 
 use crate::aggregate::{Aggregator, ChunkSink, Moments, chunk_count, chunk_size, read_f64s, write_f64s};
-use crate::ensemble::{Ensemble, add_stats, run_block};
+use crate::ensemble::{Ensemble, run_block};
 use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
@@ -380,7 +380,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Experiment, Ensemble, Outp
             agg.qvals[at..at + values.len()].copy_from_slice(values);
         }
         episodes.extend_from_slice(&m.per_episode);
-        add_stats(&mut stats, &m.controller.into());
+        stats += &m.controller.into();
         wall_s += m.wall_s;
         threads = threads.max(m.threads);
     }

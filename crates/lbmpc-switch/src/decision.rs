@@ -51,3 +51,17 @@ pub struct ControllerStats {
     /// Decisions s_τ = MPC → DB taken from Qσ(x̄_τ) ≥ c_MPC without a solve.
     pub shortcut_skips: usize,
 }
+
+impl core::ops::AddAssign<&ControllerStats> for ControllerStats {
+    /// Counter by counter (the totals of several episodes).
+    fn add_assign(&mut self, s: &ControllerStats) {
+        self.steps += s.steps;
+        self.decisions += s.decisions;
+        self.mpc_decisions += s.mpc_decisions;
+        self.switches += s.switches;
+        self.solves += s.solves;
+        self.solver_iterations += s.solver_iterations;
+        self.solver_failures += s.solver_failures;
+        self.shortcut_skips += s.shortcut_skips;
+    }
+}

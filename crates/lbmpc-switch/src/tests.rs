@@ -13,7 +13,7 @@ use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::{Controller, ControllerConfig, Decision, Mode, SwitchError, SwitchSettings};
+use crate::{Controller, ControllerConfig, ControllerStats, Decision, Mode, SwitchError, SwitchSettings};
 
 const U_MAX: f64 = 6.0;
 
@@ -721,4 +721,22 @@ fn a_failed_solve_falls_back_to_deadbeat() {
     ctrl.problem().deadbeat().input(&x, &mut pi).unwrap();
     assert!(ctrl.lifted_input().iter().zip(&pi).all(|(ub, p)| (ub - p).abs() <= 3.0 + 1e-12));
     assert!(norm_inf(&u) <= U_MAX);
+}
+
+/// `+=` adds every counter (a missing field would stay 0 here).
+#[test]
+fn controller_stats_add_every_counter() {
+    let s = ControllerStats {
+        steps: 1,
+        decisions: 2,
+        mpc_decisions: 3,
+        switches: 4,
+        solves: 5,
+        solver_iterations: 6,
+        solver_failures: 7,
+        shortcut_skips: 8,
+    };
+    let mut total = ControllerStats::default();
+    total += &s;
+    assert_eq!(total, s);
 }

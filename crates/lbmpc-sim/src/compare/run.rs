@@ -199,15 +199,7 @@ impl Acc {
             series.regret_ell_slog.push(Spread::of_log(&mut self.regret_ell[i]));
         }
         let stats = self.episodes.iter().fold(PolicyStats::default(), |mut a, e| {
-            let s = e.stats;
-            a.steps += s.steps;
-            a.saturated_steps += s.saturated_steps;
-            a.mpc_steps += s.mpc_steps;
-            a.solves += s.solves;
-            a.solver_failures += s.solver_failures;
-            a.gain_updates += s.gain_updates;
-            a.gain_failures += s.gain_failures;
-            a.switches += s.switches;
+            a += &e.stats;
             a
         });
         let diverged = self.episodes.iter().filter(|e| e.divergence_time.is_some()).count();
