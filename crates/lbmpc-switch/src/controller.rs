@@ -35,7 +35,8 @@ const SATURATION_TOL: f64 = 1e-9;
 /// 2n + m + κm doubles of its own, all allocated in [`new`](Self::new),
 /// which also sizes the fast solver's workspace with one solve at x = 0.
 /// After that no step allocates: not the decision (model refresh in place,
-/// Y_DB in reused buffers), not the solve, not the RLS update
+/// Y_DB in the problem's kept buffers, whose rollout the fast solver then
+/// starts from), not the solve, not the RLS update
 /// (`crates/lbmpc-switch/tests/no_alloc.rs` counts it for κ = 1 and 3). The
 /// Clarabel reference solver allocates on every solve.
 #[derive(Debug)]
