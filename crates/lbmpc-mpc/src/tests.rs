@@ -475,3 +475,38 @@ fn stuck_at_the_optimum_is_certified() {
     assert!(info.iterations < 20, "{info:?}");
     assert!((info.log_value - 15.275297064370859).abs() < 1e-12, "{info:?}");
 }
+
+/// Starting from the kept Y_DB rollout changes nothing: warm-started solve
+/// sequences with and without `deadbeat_cost_kept` before each solve give
+/// the same inputs, values and iteration counts bit for bit, Y_DB equals
+/// `deadbeat_cost`, the kept inputs start with π_DB(x), and a new model
+/// (or another state) is never served the old rollout.
+#[test]
+fn the_kept_deadbeat_rollout_changes_no_bit_of_a_solve() {
+    let mut kept = paper_problem(5);
+    let plain = paper_problem(5);
+    let (mut with, mut without) = (FastSolver::default(), FastSolver::default());
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    for k in 0..400 {
+        let scale = [0.3, 2.0, 30.0, 400.0][k % 4];
+        let x: Vec<f64> = (0..2).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+        let y_db = kept.deadbeat_cost_kept(&x).unwrap();
+        assert_eq!(y_db.log_value.to_bits(), plain.deadbeat_cost(&x).unwrap().log_value.to_bits());
+        let mut pi = vec![0.0; 2];
+        kept.deadbeat().input_unchecked(&x, &mut pi);
+        assert_eq!(&kept.kept_deadbeat_inputs(&x).unwrap()[..2], &pi[..]);
+        assert!(kept.kept_deadbeat_inputs(&[x[0], x[1] + 1.0]).is_none());
+        let (a, b) = (with.solve(&kept, &x).unwrap(), without.solve(&plain, &x).unwrap());
+        assert_eq!((a.status, a.iterations), (b.status, b.iterations), "x = {x:?}");
+        assert_eq!(a.log_value.to_bits(), b.log_value.to_bits(), "x = {x:?}");
+        let bits = |s: &FastSolver| s.inputs().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&with), bits(&without), "x = {x:?}");
+    }
+    // A new model drops the kept rollout.
+    let a = kept.lifted().a_pow().to_owned();
+    let b = Mat::from_fn(2, 2, |i, j| if i == j { 2.0 } else { 0.1 });
+    let x = [0.4, -0.2];
+    kept.deadbeat_cost_kept(&x).unwrap();
+    kept.set_model(a.as_ref(), b.as_ref()).unwrap();
+    assert!(kept.kept_deadbeat_inputs(&x).is_none());
+}
