@@ -33,7 +33,8 @@ Tasks:
                         docs/figures/compare/<name>/ (figures, compare.md or
                         c_sweep.*); without CONFIG, configs/paper.toml, the
                         two Dean et al. presets and configs/compare/*.toml
-  test [PYTEST_ARGS…]   every Rust test (`cargo test --workspace`), then the
+  test [PYTEST_ARGS…]   every Rust test (`cargo test --workspace --exclude
+                        lbmpc-py`: the binding has no Rust tests), then the
                         Python package: a venv in target/python-venv, `pip
                         install crates/lbmpc-py[test]` (maturin builds the
                         extension), pytest; ends with `tests: N passed, N

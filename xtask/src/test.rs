@@ -68,8 +68,11 @@ fn venv_python(root: &Path) -> std::path::PathBuf {
 /// `cargo xtask test [-- PYTEST_ARGS…]`.
 pub fn test(args: &[String], root: &Path, cargo: &dyn Fn() -> Command) -> Result<(), String> {
     let mut rust = Counts::default();
-    eprintln!("xtask test: cargo test --workspace");
-    run_counting(cargo().args(["test", "--workspace"]), &mut |l| cargo_counts(l, &mut rust))?;
+    // lbmpc-py has no Rust tests (`test = false`, tested by pytest below);
+    // leaving it out keeps numpy's features off the shared dependencies, so
+    // this build reuses the ones compiled for xtask itself.
+    eprintln!("xtask test: cargo test --workspace --exclude lbmpc-py");
+    run_counting(cargo().args(["test", "--workspace", "--exclude", "lbmpc-py"]), &mut |l| cargo_counts(l, &mut rust))?;
 
     let python = venv_python(root);
     if !python.is_file() {
