@@ -16,7 +16,7 @@ use crate::gain::{GainWorkspace, exponent, pow2};
 /// The result satisfies |sat_r(y)|₂ ≤ r exactly as a floating-point
 /// statement: after scaling, any excess from round-off is removed by one
 /// more (tiny) shrink.
-#[inline]
+#[inline(always)]
 pub fn saturate(y: &mut [f64], r: f64) {
     // Plain sum of squares unless it over/underflows; then the scaled norm.
     let sq: f64 = y.iter().map(|v| v * v).sum();
@@ -149,7 +149,7 @@ impl DeadbeatLaw {
 
     /// [`input`](Self::input) without checks (lengths are debug-asserted).
     /// No allocation.
-    #[inline]
+    #[inline(always)]
     pub fn input_unchecked(&self, x: &[f64], u: &mut [f64]) {
         debug_assert_eq!(x.len(), self.n());
         debug_assert_eq!(u.len(), self.input_dim());

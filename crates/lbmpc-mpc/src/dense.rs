@@ -218,6 +218,7 @@ impl StageVecs {
 /// y = A x, A is `rows × cols` row-major.
 #[inline(always)]
 pub(crate) fn matvec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    let (a, x, y) = (&a[..rows * cols], &x[..cols], &mut y[..rows]);
     for i in 0..rows {
         let row = &a[i * cols..(i + 1) * cols];
         y[i] = row.iter().zip(x).map(|(r, v)| r * v).sum();
@@ -227,53 +228,58 @@ pub(crate) fn matvec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f6
 /// y += A x.
 #[inline(always)]
 pub(crate) fn matvec_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    let (a, x, y) = (&a[..rows * cols], &x[..cols], &mut y[..rows]);
     for i in 0..rows {
         let row = &a[i * cols..(i + 1) * cols];
         y[i] += row.iter().zip(x).map(|(r, v)| r * v).sum::<f64>();
     }
 }
 
-/// y += Aᵀ x, A is `rows × cols` (so x has `rows` entries, y has `cols`).
+/// y += Aᵀ x, A is `rows × cols` (so x has `rows` entries, y has `cols`):
+/// y_j = (…((y_j + a_0j x_0) + a_1j x_1) …), summed in a local.
 #[inline(always)]
 pub(crate) fn matvec_t_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
-    for i in 0..rows {
-        let xi = x[i];
-        let row = &a[i * cols..(i + 1) * cols];
-        for (yj, r) in y.iter_mut().zip(row) {
-            *yj += r * xi;
+    let (a, x, y) = (&a[..rows * cols], &x[..rows], &mut y[..cols]);
+    for (j, yj) in y.iter_mut().enumerate() {
+        let mut s = *yj;
+        for (i, xi) in x.iter().enumerate() {
+            s += a[i * cols + j] * xi;
         }
+        *yj = s;
     }
 }
 
 /// C = Aᵀ B with A `k × m`, B `k × n`, C `m × n`.
+///
+/// Each entry is summed in a local, c_ij = (…((0 + a_0i b_0j) + a_1i b_1j) …),
+/// the order of the row-by-row accumulation, so it stays in a register (for
+/// compile-time sizes the stores to C otherwise follow every addition).
 #[inline(always)]
 pub(crate) fn mat_t_mat(a: &[f64], b: &[f64], k: usize, m: usize, n: usize, c: &mut [f64]) {
-    c[..m * n].fill(0.0);
-    for l in 0..k {
-        let arow = &a[l * m..(l + 1) * m];
-        let brow = &b[l * n..(l + 1) * n];
-        for i in 0..m {
-            let ai = arow[i];
-            let crow = &mut c[i * n..(i + 1) * n];
-            for (cij, bj) in crow.iter_mut().zip(brow) {
-                *cij += ai * bj;
+    let (a, b, c) = (&a[..k * m], &b[..k * n], &mut c[..m * n]);
+    for i in 0..m {
+        for j in 0..n {
+            let mut s = 0.0;
+            for l in 0..k {
+                s += a[l * m + i] * b[l * n + j];
             }
+            c[i * n + j] = s;
         }
     }
 }
 
-/// C = A B with A `m × k`, B `k × n`.
+/// C = A B with A `m × k`, B `k × n`; each entry summed in a local as in
+/// [`mat_t_mat`], c_ij = (…((0 + a_i0 b_0j) + a_i1 b_1j) …).
 #[inline(always)]
 pub(crate) fn mat_mat(a: &[f64], b: &[f64], m: usize, k: usize, n: usize, c: &mut [f64]) {
-    c[..m * n].fill(0.0);
+    let (a, b, c) = (&a[..m * k], &b[..k * n], &mut c[..m * n]);
     for i in 0..m {
-        let crow = &mut c[i * n..(i + 1) * n];
-        for l in 0..k {
-            let ail = a[i * k + l];
-            let brow = &b[l * n..(l + 1) * n];
-            for (cij, bj) in crow.iter_mut().zip(brow) {
-                *cij += ail * bj;
+        for j in 0..n {
+            let mut s = 0.0;
+            for l in 0..k {
+                s += a[i * k + l] * b[l * n + j];
             }
+            c[i * n + j] = s;
         }
     }
 }
@@ -395,6 +401,22 @@ pub(crate) fn spd_apply(m: &[f64], f: usize, factor: SpdFactor, b: &mut [f64], c
     }
 }
 
+/// `x.clamp(lo, hi)` for lo ≤ hi (NaN stays NaN, −0.0 stays −0.0) without
+/// `f64::clamp`'s check of the bounds, which the solver's projections onto
+/// the box pay for every input of every trial point (its bounds are ordered
+/// by construction).
+#[inline(always)]
+pub(crate) fn clamp(mut x: f64, lo: f64, hi: f64) -> f64 {
+    debug_assert!(lo <= hi, "clamp bounds {lo} > {hi}");
+    if x < lo {
+        x = lo;
+    }
+    if x > hi {
+        x = hi;
+    }
+    x
+}
+
 /// Euclidean norm (the states the solver sees are finite; squares of
 /// |x| ≤ 1e150 do not overflow, and larger states overflow σ long before).
 #[inline(always)]
@@ -466,6 +488,16 @@ mod tests {
         for i in 0..2 {
             let r = tiny[2 * i] * x[0] + tiny[2 * i + 1] * x[1] - [1.0e-200, 2.0e-200][i];
             assert!(r.abs() < 1e-12 * 1e-200, "residual {r}");
+        }
+    }
+
+    #[test]
+    fn clamp_is_f64_clamp_bit_for_bit() {
+        let xs = [-0.0, 0.0, -3.0, 3.0, -3.5, 2.5, 1e300, -1e-300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        for (lo, hi) in [(-3.0, 3.0), (0.0, 0.0), (-0.0, 0.0), (-1e300, 1e-300), (f64::NEG_INFINITY, f64::INFINITY)] {
+            for x in xs {
+                assert_eq!(clamp(x, lo, hi).to_bits(), x.clamp(lo, hi).to_bits(), "clamp({x}, {lo}, {hi})");
+            }
         }
     }
 

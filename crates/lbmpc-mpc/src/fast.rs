@@ -68,7 +68,7 @@ mod tolerances;
 use alloc::vec;
 use alloc::vec::Vec;
 
-use crate::dense::{Dims, StageVecs, with_dims};
+use crate::dense::{Dims, StageVecs, clamp, with_dims};
 use crate::error::{Result, invalid};
 use crate::problem::{MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
@@ -210,7 +210,7 @@ impl Iterate {
     #[inline(always)]
     fn on_arc<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], arc: Arc<'_>, scale: Scale) -> f64 {
         for ((t, u), dv) in self.u.iter_mut().zip(arc.base).zip(arc.dir) {
-            *t = (u + arc.alpha * dv).clamp(-arc.bound, arc.bound);
+            *t = clamp(u + arc.alpha * dv, -arc.bound, arc.bound);
         }
         problem.rollout(d, x0, &self.u, &mut self.xs);
         self.cost(problem, d, scale)

@@ -229,6 +229,7 @@ pub fn mat_vec_add(m: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
 }
 
 /// Euclidean norm of a slice, robust to overflow of the squares.
+#[inline]
 pub fn norm2(x: &[f64]) -> f64 {
     let scale = x.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
     if scale == 0.0 || !scale.is_finite() {

@@ -3,7 +3,7 @@
 //! projected gradient.
 
 use super::FastSolver;
-use crate::dense::{Dims, matvec, matvec_t_add};
+use crate::dense::{Dims, clamp, matvec, matvec_t_add};
 use crate::problem::{MpcProblem, Scale};
 
 impl FastSolver {
@@ -82,9 +82,12 @@ impl FastSolver {
     /// where Newton steps would only shuffle them.
     #[inline(always)]
     pub(super) fn gap_and_projected_gradient(&self, b: f64) -> (f64, f64) {
-        self.cur.u.iter().zip(&self.g).fold((0.0, 0.0_f64), |(gap, pg), (u, g)| {
-            (gap + g * u + b * g.abs(), pg.max((u - (u - g).clamp(-b, b)).abs()))
-        })
+        let (mut gap, mut pg) = (0.0, 0.0_f64);
+        for (u, g) in self.cur.u.iter().zip(&self.g) {
+            gap = gap + g * u + b * g.abs();
+            pg = pg.max((u - clamp(u - g, -b, b)).abs());
+        }
+        (gap, pg)
     }
 }
 
@@ -116,7 +119,7 @@ impl FastSolver {
             // t = û_j − v_j ranges over [û_j − b, û_j + b]; the unconstrained
             // maximizer is g/μ (±∞ for μ = 0, clamped to the box).
             let t = if mu > 0.0 {
-                (g / mu).clamp(u - b, u + b)
+                clamp(g / mu, u - b, u + b)
             } else if g > 0.0 {
                 u + b
             } else {

@@ -211,15 +211,19 @@ fn riccati_update(data: &StepData<'_>, st: &mut Stage<'_>, g: &Gains<'_>, wi: &[
     mat_t_mat(data.abar, pa, n, n, n, tmp_nn);
     tmp_n.copy_from_slice(qi);
     matvec_t_add(data.abar, n, n, pv, tmp_n);
-    for j in 0..p {
-        let hrow = &hux[j * n..(j + 1) * n];
-        let kj = &k[j * n..(j + 1) * n];
-        for r in 0..n {
-            let hr = hrow[r];
-            tmp_n[r] += hr * kff[j];
-            for c in 0..n {
-                tmp_nn[r * n + c] += hr * kj[c];
+    // Each entry summed over j in a local (it stays in a register).
+    for r in 0..n {
+        let mut s = tmp_n[r];
+        for j in 0..p {
+            s += hux[j * n + r] * kff[j];
+        }
+        tmp_n[r] = s;
+        for c in 0..n {
+            let mut s = tmp_nn[r * n + c];
+            for j in 0..p {
+                s += hux[j * n + r] * k[j * n + c];
             }
+            tmp_nn[r * n + c] = s;
         }
     }
     for r in 0..n {

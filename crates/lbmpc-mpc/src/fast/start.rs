@@ -7,7 +7,7 @@ use lbmpc_plant::math::Float as _;
 
 use super::tolerances::RESCALE_DRIFT;
 use super::{FastSolver, Progress};
-use crate::dense::{Dims, matvec, matvec_add, norm};
+use crate::dense::{Dims, clamp, matvec, matvec_add, norm};
 use crate::problem::{MpcProblem, Scale, max_stage_norm};
 use crate::solver::{MpcInfo, SolveStatus};
 
@@ -89,7 +89,7 @@ impl FastSolver {
             let ui = &mut u[i * p..(i + 1) * p];
             matvec(&gain[j * p * n..(j + 1) * p * n], p, n, dx, ui);
             for (v, w) in ui.iter_mut().zip(&warm[j * p..(j + 1) * p]) {
-                *v = (*v + w).clamp(-b, b);
+                *v = clamp(*v + w, -b, b);
             }
             let next = &mut tail[..n];
             matvec(abar, n, n, xi, next);
