@@ -250,36 +250,32 @@ pub(crate) fn matvec_t_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &m
 }
 
 /// C = Aᵀ B with A `k × m`, B `k × n`, C `m × n`.
-///
-/// Each entry is summed in a local, c_ij = (…((0 + a_0i b_0j) + a_1i b_1j) …),
-/// the order of the row-by-row accumulation, so it stays in a register (for
-/// compile-time sizes the stores to C otherwise follow every addition).
 #[inline(always)]
 pub(crate) fn mat_t_mat(a: &[f64], b: &[f64], k: usize, m: usize, n: usize, c: &mut [f64]) {
-    let (a, b, c) = (&a[..k * m], &b[..k * n], &mut c[..m * n]);
-    for i in 0..m {
-        for j in 0..n {
-            let mut s = 0.0;
-            for l in 0..k {
-                s += a[l * m + i] * b[l * n + j];
-            }
-            c[i * n + j] = s;
-        }
-    }
+    product(&a[..k * m], (1, m), b, m, k, n, c);
 }
 
-/// C = A B with A `m × k`, B `k × n`; each entry summed in a local as in
-/// [`mat_t_mat`], c_ij = (…((0 + a_i0 b_0j) + a_i1 b_1j) …).
+/// C = A B with A `m × k`, B `k × n`.
 #[inline(always)]
 pub(crate) fn mat_mat(a: &[f64], b: &[f64], m: usize, k: usize, n: usize, c: &mut [f64]) {
-    let (a, b, c) = (&a[..m * k], &b[..k * n], &mut c[..m * n]);
+    product(&a[..m * k], (k, 1), b, m, k, n, c);
+}
+
+/// C = Op(A) B, `m × k` times `k × n`, where Op(A)'s entry (i, l) is
+/// `a[i·s.0 + l·s.1]` (strides (k, 1): A itself; (1, m): Aᵀ of a `k × m` A).
+/// Each entry is summed in a local, c_ij = (…((0 + a_i0 b_0j) + a_i1 b_1j) …),
+/// so it stays in a register (with compile-time sizes the stores to C
+/// otherwise follow every addition).
+#[inline(always)]
+fn product(a: &[f64], s: (usize, usize), b: &[f64], m: usize, k: usize, n: usize, c: &mut [f64]) {
+    let (b, c) = (&b[..k * n], &mut c[..m * n]);
     for i in 0..m {
         for j in 0..n {
-            let mut s = 0.0;
+            let mut sum = 0.0;
             for l in 0..k {
-                s += a[i * k + l] * b[l * n + j];
+                sum += a[i * s.0 + l * s.1] * b[l * n + j];
             }
-            c[i * n + j] = s;
+            c[i * n + j] = sum;
         }
     }
 }
