@@ -68,8 +68,13 @@ pub(crate) fn ln_expm1(r: f64) -> f64 {
 /// e^r alone overflows. One `exp_m1` per call.
 #[inline]
 pub(crate) fn scaled_exp(r: f64, h: f64, eh: f64) -> (f64, f64) {
+    scaled_exp_with(r, if r < 700.0 { r.exp_m1() } else { f64::NAN }, h, eh)
+}
+
+/// [`scaled_exp`] with `em1` = e^r − 1 given (used only for r < 700).
+#[inline(always)]
+pub(crate) fn scaled_exp_with(r: f64, em1: f64, h: f64, eh: f64) -> (f64, f64) {
     if r < 700.0 {
-        let em1 = r.exp_m1();
         (em1 * eh, (em1 + 1.0) * eh)
     } else {
         let e = (r - h).exp();

@@ -4,28 +4,35 @@
 //! library's dispatch costs more than the arithmetic; these loops allocate
 //! nothing. [`Dims`] lets the solver be monomorphized for the common small
 //! sizes: with compile-time n and κm the loops below unroll completely and
-//! most bounds checks vanish (about 3× faster for the paper problem).
+//! most bounds checks vanish (about 3× faster for the paper problem); with
+//! the horizon N = 5 of the shipped configs at compile time as well, the loops over the
+//! stages have fixed trip counts and every per-stage slice a known length
+//! (13 % fewer instructions a solve, docs/performance.md).
 
 use alloc::vec;
 use alloc::vec::Vec;
 #[cfg(not(feature = "std"))]
 use lbmpc_plant::math::Float as _;
 
-/// Problem dimensions n (states) and p = κm (lifted inputs), either known at
-/// compile time ([`Fixed`]) or at run time ([`Dynamic`]).
+/// Problem dimensions n (states), p = κm (lifted inputs) and the horizon N,
+/// either known at compile time ([`Fixed`]) or at run time ([`Dynamic`]).
 pub(crate) trait Dims: Copy {
     /// Where the per-stage matrices of the Riccati step live: stack arrays
     /// for compile-time dimensions, the solver's workspace otherwise.
     type Stage: StageStorage;
     fn n(self) -> usize;
     fn p(self) -> usize;
+    fn horizon(self) -> usize;
 }
 
-/// Compile-time dimensions.
+/// Compile-time n and p, and a compile-time horizon `H` unless `H` = 0
+/// (then the run-time `horizon`).
 #[derive(Clone, Copy)]
-pub(crate) struct Fixed<const N: usize, const P: usize>;
+pub(crate) struct Fixed<const N: usize, const P: usize, const H: usize> {
+    pub(crate) horizon: usize,
+}
 
-impl<const N: usize, const P: usize> Dims for Fixed<N, P> {
+impl<const N: usize, const P: usize, const H: usize> Dims for Fixed<N, P, H> {
     type Stage = StageArrays<N, P>;
     #[inline(always)]
     fn n(self) -> usize {
@@ -35,29 +42,42 @@ impl<const N: usize, const P: usize> Dims for Fixed<N, P> {
     fn p(self) -> usize {
         P
     }
+    #[inline(always)]
+    fn horizon(self) -> usize {
+        if H > 0 { H } else { self.horizon }
+    }
 }
 
-/// Evaluates `$body` with `$d` bound to the dimensions (n, p) = (`$n`,
-/// `$p`): a compile-time [`Fixed`] for the common small sizes, `$dynamic`
-/// (a [`Dynamic`]) for any other. The solver and the Y_DB rollout are
-/// monomorphized this way; the arithmetic is the same in either case (the
-/// same operations in the same order), only faster.
+/// Evaluates `$body` with `$d` bound to the dimensions `$dynamic` (a
+/// [`Dynamic`]): a compile-time [`Fixed`] n and p for the common small
+/// sizes, and a compile-time horizon too for the (n, p, N) of the shipped
+/// configs — the paper's (2, 2, 5), (3, 3, 5) and (1, 1, 5); the run-time
+/// [`Dynamic`] for any other. The solver and the
+/// Y_DB rollout are monomorphized this way; the arithmetic is the same in
+/// either case (the same operations in the same order), only faster.
 macro_rules! with_dims {
-    ($n:expr, $p:expr, $dynamic:expr, |$d:ident| $body:expr) => {
-        with_dims!(@arms ($n, $p), $dynamic, $d, $body, (1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2))
+    ($dynamic:expr, |$d:ident| $body:expr) => {
+        with_dims!(@arms $dynamic, $d, $body, [(2, 2, 5), (3, 3, 5), (1, 1, 5)],
+            [(1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2)])
     };
-    (@arms $dims:expr, $dynamic:expr, $d:ident, $body:expr, $(($fn:literal, $fp:literal)),*) => {
-        match $dims {
-            $(($fn, $fp) => {
-                let $d = $crate::dense::Fixed::<$fn, $fp>;
+    (@arms $dynamic:expr, $d:ident, $body:expr, [$(($hn:literal, $hp:literal, $hh:literal)),*],
+        [$(($fn:literal, $fp:literal)),*]) => {{
+        let dynamic: $crate::dense::Dynamic = $dynamic;
+        match (dynamic.n, dynamic.p, dynamic.horizon) {
+            $(($hn, $hp, $hh) => {
+                let $d = $crate::dense::Fixed::<$hn, $hp, $hh> { horizon: $hh };
+                $body
+            })*
+            $(($fn, $fp, _) => {
+                let $d = $crate::dense::Fixed::<$fn, $fp, 0> { horizon: dynamic.horizon };
                 $body
             })*
             _ => {
-                let $d = $dynamic;
+                let $d = dynamic;
                 $body
             }
         }
-    };
+    }};
 }
 pub(crate) use with_dims;
 
@@ -66,6 +86,7 @@ pub(crate) use with_dims;
 pub(crate) struct Dynamic {
     pub(crate) n: usize,
     pub(crate) p: usize,
+    pub(crate) horizon: usize,
 }
 
 impl Dims for Dynamic {
@@ -77,6 +98,10 @@ impl Dims for Dynamic {
     #[inline(always)]
     fn p(self) -> usize {
         self.p
+    }
+    #[inline(always)]
+    fn horizon(self) -> usize {
+        self.horizon
     }
 }
 

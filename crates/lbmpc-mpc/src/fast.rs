@@ -70,7 +70,7 @@ use alloc::vec::Vec;
 
 use crate::dense::{Dims, StageVecs, clamp, with_dims};
 use crate::error::{Result, invalid};
-use crate::problem::{MpcProblem, Scale};
+use crate::problem::{FirstStage, MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 use start::Start;
 use tolerances::{DECREASE_TOL, DECREMENT_TOL, GAP_TOL, KKT_TOL, VALUE_RANGE};
@@ -181,6 +181,8 @@ pub struct FastSolver {
     /// Whether `kgain` holds the gains of a successful Newton step of the
     /// current solve.
     gains_valid: bool,
+    /// |x̂_0| and e^{|x̂_0|} − 1 of the current solve.
+    first: FirstStage,
 }
 
 /// An input sequence with its rollout and the stage cache of its cost.
@@ -199,21 +201,30 @@ impl Iterate {
         Self { u: vec![0.0; horizon * p], xs: vec![0.0; (horizon + 1) * n], sc: vec![0.0; 3 * (horizon + 1)] }
     }
 
-    /// e^{−2h}J of `u` along the trajectory in `xs`, filling the stage cache.
+    /// e^{−2h}J of `u` along the trajectory in `xs` (from x̂_0 = x, whose
+    /// stage-0 quantities are `first`), filling the stage cache.
     #[inline(always)]
-    fn cost<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale) -> f64 {
-        problem.scaled_cost_cached(d, &self.xs, &self.u, scale, Some(&mut self.sc))
+    fn cost<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale, first: FirstStage) -> f64 {
+        problem.scaled_cost_cached(d, &self.xs, &self.u, scale, first, Some(&mut self.sc))
     }
 
     /// Moves to P(base + α·dir), the projection onto the box, rolls it out
     /// from `x0` and returns its scaled cost.
     #[inline(always)]
-    fn on_arc<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], arc: Arc<'_>, scale: Scale) -> f64 {
+    fn on_arc<D: Dims>(
+        &mut self,
+        problem: &MpcProblem,
+        d: D,
+        x0: &[f64],
+        arc: Arc<'_>,
+        scale: Scale,
+        first: FirstStage,
+    ) -> f64 {
         for ((t, u), dv) in self.u.iter_mut().zip(arc.base).zip(arc.dir) {
             *t = clamp(u + arc.alpha * dv, -arc.bound, arc.bound);
         }
         problem.rollout(d, x0, &self.u, &mut self.xs);
-        self.cost(problem, d, scale)
+        self.cost(problem, d, scale, first)
     }
 }
 
@@ -323,9 +334,9 @@ impl FastSolver {
     pub fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
         problem.check_state(x0)?;
         self.ensure(problem);
-        // Monomorphized for common small sizes (n, κm); any other size runs
-        // the same code with run-time dimensions.
-        Ok(with_dims!(problem.n(), problem.input_dim(), problem.dims(), |d| self.solve_with(problem, x0, d)))
+        // Monomorphized for common small sizes (n, κm, N); any other size
+        // runs the same code with run-time dimensions.
+        Ok(with_dims!(problem.dims(), |d| self.solve_with(problem, x0, d)))
     }
 
     /// The projected-Newton iteration, as the named steps of the module
@@ -338,7 +349,7 @@ impl FastSolver {
             Start::Overflow => {
                 return MpcInfo { status: SolveStatus::NumericalError, iterations: 0, log_value: f64::INFINITY };
             }
-            Start::Origin(scale) => return self.finish(SolveStatus::Solved, 0, 0.0, scale),
+            Start::Origin(scale) => return self.finish(d, SolveStatus::Solved, 0, 0.0, scale),
             Start::Point(scale, jt) => (scale, jt),
         };
         let mut it = Progress { scale, jt, prev_step: f64::INFINITY, prev_full: false, last_dir: 0.0, stuck: false };
@@ -410,7 +421,7 @@ impl FastSolver {
             // value is that of the returned inputs at their own scale.
             self.recenter_exact(problem, d, &mut it);
         }
-        self.finish(status, iterations, it.jt, it.scale)
+        self.finish(d, status, iterations, it.jt, it.scale)
     }
 }
 
@@ -434,6 +445,14 @@ impl FastSolver {
         self.stage_gradients(d, it.scale);
         self.gradient(problem, d, it.scale);
         self.certify_here(problem, it.jt, it.scale, b) == SolveStatus::Solved
+    }
+
+    /// [`solve`](Self::solve) through the given dimensions (to compare the
+    /// monomorphizations).
+    #[cfg(test)]
+    pub(crate) fn solve_as<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
+        self.ensure(problem);
+        self.solve_with(problem, x0, d)
     }
 
     /// The number of doubles the workspace holds (for the documented size).

@@ -10,7 +10,7 @@ use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, mat_from_slice};
 use lbmpc_plant::{Lifted, RowMajor};
 
-use crate::cost::{CostValue, MpcCost, scaled_exp};
+use crate::cost::{CostValue, MpcCost, scaled_exp, scaled_exp_with};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm, with_dims};
 use crate::error::{MpcError, Result};
 
@@ -52,6 +52,24 @@ impl Scale {
         } else {
             f64::NEG_INFINITY
         }
+    }
+}
+
+/// |x̂_0| and e^{|x̂_0|} − 1 (for |x̂_0| < 700, where [`scaled_exp`] uses
+/// it): x̂_0 = x is the same in every cost evaluation of one solve, so the
+/// solver computes these once. The stage-0 term from them has the same bits
+/// as from [`scaled_exp`].
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct FirstStage {
+    pub(crate) r: f64,
+    em1: f64,
+}
+
+impl FirstStage {
+    #[inline(always)]
+    pub(crate) fn of(x0: &[f64]) -> Self {
+        let r = norm(x0);
+        Self { r, em1: if r < 700.0 { r.exp_m1() } else { f64::NAN } }
     }
 }
 
@@ -244,7 +262,7 @@ impl MpcProblem {
 
     /// The run-time dimensions of this problem.
     pub(crate) fn dims(&self) -> Dynamic {
-        Dynamic { n: self.n, p: self.p }
+        Dynamic { n: self.n, p: self.p, horizon: self.horizon() }
     }
 
     pub(crate) fn check_state(&self, x0: &[f64]) -> Result<()> {
@@ -268,7 +286,7 @@ impl MpcProblem {
         let (n, p) = (d.n(), d.p());
         xs[..n].copy_from_slice(x0);
         let mut r_max = norm(x0);
-        for i in 0..self.horizon() {
+        for i in 0..d.horizon() {
             let (head, tail) = xs.split_at_mut((i + 1) * n);
             let next = &mut tail[..n];
             matvec(&self.a_bar, n, n, &head[i * n..], next);
@@ -282,11 +300,12 @@ impl MpcProblem {
     /// so that it is O(1) when h ≈ max|x̂_i| (see [`Scale`]).
     #[inline(always)]
     pub(crate) fn scaled_cost<D: Dims>(&self, d: D, xs: &[f64], u: &[f64], scale: Scale) -> f64 {
-        self.scaled_cost_cached(d, xs, u, scale, None)
+        self.scaled_cost_cached(d, xs, u, scale, FirstStage::of(&xs[..d.n()]), None)
     }
 
-    /// [`scaled_cost`](Self::scaled_cost) that also stores, per stage i,
-    /// (|x̂_i|, (e^{|x̂_i|} − 1)e^{−h}, e^{|x̂_i|}e^{−h}) in `cache`
+    /// [`scaled_cost`](Self::scaled_cost) with the stage-0 quantities
+    /// `first` of x̂_0 = `xs[..n]` already computed, that also stores, per
+    /// stage i, (|x̂_i|, (e^{|x̂_i|} − 1)e^{−h}, e^{|x̂_i|}e^{−h}) in `cache`
     /// (3(N+1) entries) for the solver's derivatives.
     #[inline(always)]
     pub(crate) fn scaled_cost_cached<D: Dims>(
@@ -295,12 +314,18 @@ impl MpcProblem {
         xs: &[f64],
         u: &[f64],
         scale: Scale,
+        first: FirstStage,
         mut cache: Option<&mut [f64]>,
     ) -> f64 {
-        let (n, p, nh) = (d.n(), d.p(), self.horizon());
-        let (xs, u, r_w) = (&xs[..(nh + 1) * n], &u[..nh * p], &self.r_w[..p * p]);
-        let mut state = 0.0;
-        for (i, x) in xs.chunks_exact(n).enumerate() {
+        let (n, p, nh) = (d.n(), d.p(), d.horizon());
+        let (xs, u, r_w) = (&xs[n..(nh + 1) * n], &u[..nh * p], &self.r_w[..p * p]);
+        let (a, b) = scaled_exp_with(first.r, first.em1, scale.h, scale.eh);
+        if let Some(c) = cache.as_deref_mut() {
+            c[..3].copy_from_slice(&[first.r, a, b]);
+        }
+        // 0 + a² = a² (a² ≥ 0): the sum of the stages in order, as ever.
+        let mut state = a * a;
+        for (i, x) in (1..).zip(xs.chunks_exact(n)) {
             let r = norm(x);
             let (a, b) = scaled_exp(r, scale.h, scale.eh);
             if let Some(c) = cache.as_deref_mut() {
@@ -342,7 +367,7 @@ impl MpcProblem {
     pub(crate) fn deadbeat_rollout<D: Dims>(&self, d: D, x0: &[f64], u: &mut [f64], xs: &mut [f64]) {
         let (n, p) = (d.n(), d.p());
         xs[..n].copy_from_slice(x0);
-        for i in 0..self.horizon() {
+        for i in 0..d.horizon() {
             let (head, tail) = xs.split_at_mut((i + 1) * n);
             let xi = &head[i * n..];
             let ui = &mut u[i * p..(i + 1) * p];
@@ -416,7 +441,7 @@ impl MpcProblem {
     /// The deadbeat rollout from `x0` (finite, of length n) into `out`, with
     /// its scale and scaled cost and the cost's stage cache.
     fn deadbeat_into(&self, x0: &[f64], out: &mut DeadbeatRollout) {
-        with_dims!(self.n, self.p, self.dims(), |d| self.deadbeat_into_dims(d, x0, out));
+        with_dims!(self.dims(), |d| self.deadbeat_into_dims(d, x0, out));
     }
 
     #[inline(always)]
@@ -426,7 +451,8 @@ impl MpcProblem {
         out.x0.copy_from_slice(x0);
         self.deadbeat_rollout(d, x0, &mut out.u, &mut out.xs);
         out.h = max_stage_norm(&out.xs, n);
-        out.jt = self.scaled_cost_cached(d, &out.xs, &out.u, Scale::new(out.h, &self.cost), Some(&mut out.sc));
+        let (scale, first) = (Scale::new(out.h, &self.cost), FirstStage::of(x0));
+        out.jt = self.scaled_cost_cached(d, &out.xs, &out.u, scale, first, Some(&mut out.sc));
         out.valid = true;
     }
 }

@@ -510,3 +510,52 @@ fn the_kept_deadbeat_rollout_changes_no_bit_of_a_solve() {
     kept.set_model(a.as_ref(), b.as_ref()).unwrap();
     assert!(kept.kept_deadbeat_inputs(&x).is_none());
 }
+
+/// The compile-time sizes change no bit: warm-started sequences of solves
+/// through a compile-time (n, κm, N), through compile-time (n, κm) with the
+/// run-time horizon, and with run-time dimensions give the same inputs,
+/// values and iteration counts, bit for bit, from small states to states
+/// where the box binds and J overflows — for the paper problem (2, 2, 5)
+/// and a three-state one (3, 3, 5).
+#[test]
+fn every_monomorphization_gives_the_same_bits() {
+    let a3 = Mat::from_fn(3, 3, |i, j| {
+        if i == j {
+            1.01
+        } else if i.abs_diff(j) == 1 {
+            0.01
+        } else {
+            0.0
+        }
+    });
+    let b3 = Mat::from_fn(3, 3, |i, j| if i == j { 1.0 } else { 0.1 * (i as f64 - j as f64) });
+    let r3 = Mat::from_fn(3, 3, |i, j| if i == j { 0.1 } else { 0.0 });
+    let three =
+        MpcProblem::new(a3.as_ref(), b3.as_ref(), 1, MpcCost::builder(r3).horizon(5).bound(3.0).build().unwrap())
+            .unwrap();
+    same_bits::<2, 2, 5>(&paper_problem(5));
+    same_bits::<3, 3, 5>(&three);
+}
+
+fn same_bits<const N: usize, const P: usize, const H: usize>(problem: &MpcProblem) {
+    use crate::dense::{Dims, Fixed};
+    let mut solvers = [FastSolver::default(), FastSolver::default(), FastSolver::default()];
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let bits = |s: &FastSolver| s.inputs().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    for k in 0..600 {
+        let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
+        let x: Vec<f64> = (0..N).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+        let [s0, s1, s2] = &mut solvers;
+        let a = s0.solve_as(problem, &x, Fixed::<N, P, H> { horizon: H });
+        let b = s1.solve_as(problem, &x, Fixed::<N, P, 0> { horizon: H });
+        let dynamic = problem.dims();
+        assert_eq!((dynamic.n(), dynamic.p(), dynamic.horizon()), (N, P, H));
+        let c = s2.solve_as(problem, &x, dynamic);
+        for (other, name) in [(&b, "compile-time n, p"), (&c, "run-time")] {
+            assert_eq!((a.status, a.iterations), (other.status, other.iterations), "{name}, x = {x:?}");
+            assert_eq!(a.log_value.to_bits(), other.log_value.to_bits(), "{name}, x = {x:?}");
+        }
+        assert_eq!(bits(s0), bits(s1), "x = {x:?}");
+        assert_eq!(bits(s0), bits(s2), "x = {x:?}");
+    }
+}

@@ -12,7 +12,7 @@ impl FastSolver {
     #[inline(always)]
     pub(super) fn stage_derivatives<D: Dims>(&mut self, d: D, scale: Scale) {
         let n = d.n();
-        for i in 1..=self.horizon {
+        for i in 1..=d.horizon() {
             let x = &self.cur.xs[i * n..(i + 1) * n];
             let (r, c1, c2) = self.stage_curvature(i, scale);
             let qx = &mut self.qx[i * n..(i + 1) * n];
@@ -34,7 +34,7 @@ impl FastSolver {
     #[inline(always)]
     pub(super) fn stage_gradients<D: Dims>(&mut self, d: D, scale: Scale) {
         let n = d.n();
-        for i in 1..=self.horizon {
+        for i in 1..=d.horizon() {
             let c1 = self.stage_curvature(i, scale).1;
             let x = &self.cur.xs[i * n..(i + 1) * n];
             for (o, xv) in self.qx[i * n..(i + 1) * n].iter_mut().zip(x) {
@@ -56,7 +56,7 @@ impl FastSolver {
     /// ∇J̃(û) by the adjoint recursion.
     #[inline(always)]
     pub(super) fn gradient<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale) {
-        let (n, p, nh) = (d.n(), d.p(), self.horizon);
+        let (n, p, nh) = (d.n(), d.p(), d.horizon());
         let two_e = 2.0 * scale.e2h;
         let (lam, tmp) = (&mut self.vec_n[..n], &mut self.vec_n2[..n]);
         lam.copy_from_slice(&self.qx[nh * n..]);

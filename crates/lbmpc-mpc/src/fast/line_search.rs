@@ -21,12 +21,12 @@ impl FastSolver {
         let (scale, jt) = (it.scale, it.jt);
         // The relative rounding error of a cost evaluation, a sum of N + 1
         // stage terms.
-        let noise = ROUND_OFF_PER_TERM * (self.horizon + 1) as f64;
+        let noise = ROUND_OFF_PER_TERM * (d.horizon() + 1) as f64;
         let mut arc = Arc { base: &self.cur.u, dir: &self.d, alpha: 1.0, bound: b };
         let mut full = true;
         let mut accepted = None;
         for _ in 0..MAX_HALVINGS {
-            let jt_try = self.trial.on_arc(problem, d, x0, arc, scale);
+            let jt_try = self.trial.on_arc(problem, d, x0, arc, scale, self.first);
             let pred: f64 =
                 self.g.iter().zip(self.trial.u.iter().zip(&self.cur.u)).map(|(g, (t, u))| g * (t - u)).sum();
             // At round-off level (judged on the full step only) the Armijo
@@ -68,7 +68,7 @@ impl FastSolver {
         let mut alpha = 2.0;
         for _ in 0..MAX_DOUBLINGS {
             let arc = Arc { base: &self.cur.u, dir: &self.d, alpha, bound: b };
-            let jt_ext = self.probe.on_arc(problem, d, x0, arc, it.scale);
+            let jt_ext = self.probe.on_arc(problem, d, x0, arc, it.scale, self.first);
             if jt_ext.is_nan() || jt_ext >= acc.jt {
                 break;
             }

@@ -58,7 +58,7 @@ impl FastSolver {
     /// even after regularization.
     #[inline(always)]
     fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, scale: Scale, b: f64, damping: f64) -> bool {
-        let (n, p, nh) = (dims.n(), dims.p(), self.horizon);
+        let (n, p, nh) = (dims.n(), dims.p(), dims.horizon());
         // The per-stage matrices: on the stack for compile-time dimensions,
         // in the workspace otherwise.
         let mut arrays = D::Stage::new();

@@ -8,7 +8,7 @@ use lbmpc_plant::math::Float as _;
 use super::tolerances::RESCALE_DRIFT;
 use super::{FastSolver, Progress};
 use crate::dense::{Dims, clamp, matvec, matvec_add, norm};
-use crate::problem::{MpcProblem, Scale, max_stage_norm};
+use crate::problem::{FirstStage, MpcProblem, Scale, max_stage_norm};
 use crate::solver::{MpcInfo, SolveStatus};
 
 /// Where the iteration starts.
@@ -28,8 +28,9 @@ impl FastSolver {
     /// the first iteration.
     #[inline(always)]
     pub(super) fn start<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> Start {
-        let (n, nh) = (d.n(), self.horizon);
+        let (n, nh) = (d.n(), d.horizon());
         self.gains_valid = false;
+        self.first = FirstStage::of(x0);
         let (mut scale, mut jt) = if let Some(kept) = problem.kept_at(x0) {
             // Y_DB's rollout at this x0 (`MpcProblem::deadbeat_cost_kept`):
             // the numbers the lines below would compute.
@@ -40,12 +41,12 @@ impl FastSolver {
         } else {
             problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
             let scale = Scale::new(max_stage_norm(&self.cur.xs[..(nh + 1) * n], n), problem.cost());
-            (scale, self.cur.cost(problem, d, scale))
+            (scale, self.cur.cost(problem, d, scale, self.first))
         };
         let mut log_j = scale.log_of(jt);
         if self.settings.warm_start && self.has_warm {
             let scale_w = Scale::new(self.warm_candidate(problem, d, x0, b), problem.cost());
-            let jt_w = self.trial.cost(problem, d, scale_w);
+            let jt_w = self.trial.cost(problem, d, scale_w, self.first);
             let log_w = scale_w.log_of(jt_w);
             if log_w < log_j {
                 core::mem::swap(&mut self.cur, &mut self.trial);
@@ -71,14 +72,14 @@ impl FastSolver {
     /// û'_i = clamp(û_j + K_j(x̂'_i − x̂_j)), j = min(i + 1, N − 1).
     #[inline(always)]
     fn warm_candidate<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> f64 {
-        let (n, p, nh) = (d.n(), d.p(), self.horizon);
+        let (n, p, nh) = (d.n(), d.p(), d.horizon());
         let (u, xs) = (&mut self.trial.u[..nh * p], &mut self.trial.xs[..(nh + 1) * n]);
         let (warm, warm_xs, gain) =
             (&self.warm[..nh * p], &self.warm_xs[..(nh + 1) * n], &self.warm_gain[..nh * p * n]);
         let (abar, rbar) = (&problem.a_bar[..n * n], &problem.r_bar[..n * p]);
         let dx = &mut self.vec_n[..n];
         xs[..n].copy_from_slice(x0);
-        let mut r_max = norm(x0);
+        let mut r_max = self.first.r;
         for i in 0..nh {
             let j = (i + 1).min(nh - 1);
             let (head, tail) = xs.split_at_mut((i + 1) * n);
@@ -105,11 +106,11 @@ impl FastSolver {
     /// the tests stay O(1)-scaled. |x̂_i| of the current iterate is cached.
     #[inline(always)]
     pub(super) fn recenter<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress) {
-        let nh = self.horizon;
+        let nh = d.horizon();
         let h_now = self.cur.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
         if (h_now - it.scale.h).abs() > RESCALE_DRIFT {
             it.scale = Scale::new(h_now, problem.cost());
-            it.jt = self.cur.cost(problem, d, it.scale);
+            it.jt = self.cur.cost(problem, d, it.scale, self.first);
             it.prev_full = false;
         }
     }
@@ -117,21 +118,31 @@ impl FastSolver {
     /// Re-centers the scale on the current iterate unconditionally (for the
     /// reported value: J̃ of `cur` at its own scale).
     pub(super) fn recenter_exact<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress) {
-        let nh = self.horizon;
+        let nh = d.horizon();
         let h_now = self.cur.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
         it.scale = Scale::new(h_now, problem.cost());
-        it.jt = self.cur.cost(problem, d, it.scale);
+        it.jt = self.cur.cost(problem, d, it.scale, self.first);
     }
 
     /// Stores the warm start and reports; `jt` is the scaled cost of `cur`.
-    pub(super) fn finish(&mut self, status: SolveStatus, iterations: usize, jt: f64, scale: Scale) -> MpcInfo {
+    #[inline(always)]
+    pub(super) fn finish<D: Dims>(
+        &mut self,
+        d: D,
+        status: SolveStatus,
+        iterations: usize,
+        jt: f64,
+        scale: Scale,
+    ) -> MpcInfo {
         let log_value = scale.log_of(jt);
-        self.warm.copy_from_slice(&self.cur.u);
-        self.warm_xs.copy_from_slice(&self.cur.xs);
+        let (n, p, nh) = (d.n(), d.p(), d.horizon());
+        self.warm[..nh * p].copy_from_slice(&self.cur.u[..nh * p]);
+        self.warm_xs[..(nh + 1) * n].copy_from_slice(&self.cur.xs[..(nh + 1) * n]);
+        let gains = &mut self.warm_gain[..nh * p * n];
         if self.gains_valid {
-            self.warm_gain.copy_from_slice(&self.kgain);
+            gains.copy_from_slice(&self.kgain[..nh * p * n]);
         } else {
-            self.warm_gain.fill(0.0);
+            gains.fill(0.0);
         }
         self.has_warm = true;
         let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
