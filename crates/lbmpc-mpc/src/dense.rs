@@ -266,33 +266,72 @@ pub(crate) fn matvec_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut
 pub(crate) fn matvec_t_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     let (a, x, y) = (&a[..rows * cols], &x[..rows], &mut y[..cols]);
     for (j, yj) in y.iter_mut().enumerate() {
-        let mut s = *yj;
-        for (i, xi) in x.iter().enumerate() {
-            s += a[i * cols + j] * xi;
-        }
-        *yj = s;
+        *yj = col_dot(a, cols, j, x, *yj);
     }
+}
+
+/// rowᵀx, the sum of [`matvec`]'s rows (the same bits).
+#[inline(always)]
+pub(crate) fn row_dot(row: &[f64], x: &[f64]) -> f64 {
+    row.iter().zip(x).map(|(r, v)| r * v).sum()
+}
+
+/// `init` + (column j of the `x.len() × cols` A)ᵀx, summed in order as
+/// [`matvec_t_add`] sums y_j: (…((init + a_0j x_0) + a_1j x_1) …).
+///
+/// The fused forms below compute in registers what a chain of the kernels
+/// above computes through the output buffer, with the same operations in the
+/// same order: a store followed by a wider load of the same bytes (a vector
+/// copy of entries just stored one by one) cannot be forwarded and stalls
+/// the serial Riccati and adjoint recursions.
+#[inline(always)]
+pub(crate) fn col_dot(a: &[f64], cols: usize, j: usize, x: &[f64], init: f64) -> f64 {
+    let mut s = init;
+    for (i, xi) in x.iter().enumerate() {
+        s += a[i * cols + j] * xi;
+    }
+    s
 }
 
 /// C = Aᵀ B with A `k × m`, B `k × n`, C `m × n`.
 #[inline(always)]
 pub(crate) fn mat_t_mat(a: &[f64], b: &[f64], k: usize, m: usize, n: usize, c: &mut [f64]) {
-    product(&a[..k * m], (1, m), b, m, k, n, c);
+    product(&a[..k * m], (1, m), b, (m, k, n), c, |_, _, sum| sum);
+}
+
+/// [`mat_t_mat`] with each entry finished as `then(i, j, c_ij)` before it
+/// is stored (an update of C fused into the product).
+#[inline(always)]
+pub(crate) fn mat_t_mat_then(
+    a: &[f64],
+    b: &[f64],
+    (k, m, n): (usize, usize, usize),
+    c: &mut [f64],
+    then: impl Fn(usize, usize, f64) -> f64,
+) {
+    product(&a[..k * m], (1, m), b, (m, k, n), c, then);
 }
 
 /// C = A B with A `m × k`, B `k × n`.
 #[inline(always)]
 pub(crate) fn mat_mat(a: &[f64], b: &[f64], m: usize, k: usize, n: usize, c: &mut [f64]) {
-    product(&a[..m * k], (k, 1), b, m, k, n, c);
+    product(&a[..m * k], (k, 1), b, (m, k, n), c, |_, _, sum| sum);
 }
 
 /// C = Op(A) B, `m × k` times `k × n`, where Op(A)'s entry (i, l) is
 /// `a[i·s.0 + l·s.1]` (strides (k, 1): A itself; (1, m): Aᵀ of a `k × m` A).
 /// Each entry is summed in a local, c_ij = (…((0 + a_i0 b_0j) + a_i1 b_1j) …),
 /// so it stays in a register (with compile-time sizes the stores to C
-/// otherwise follow every addition).
+/// otherwise follow every addition), and stored as `then(i, j, c_ij)`.
 #[inline(always)]
-fn product(a: &[f64], s: (usize, usize), b: &[f64], m: usize, k: usize, n: usize, c: &mut [f64]) {
+fn product(
+    a: &[f64],
+    s: (usize, usize),
+    b: &[f64],
+    (m, k, n): (usize, usize, usize),
+    c: &mut [f64],
+    then: impl Fn(usize, usize, f64) -> f64,
+) {
     let (b, c) = (&b[..k * n], &mut c[..m * n]);
     for i in 0..m {
         for j in 0..n {
@@ -300,7 +339,7 @@ fn product(a: &[f64], s: (usize, usize), b: &[f64], m: usize, k: usize, n: usize
             for l in 0..k {
                 sum += a[i * s.0 + l * s.1] * b[l * n + j];
             }
-            c[i * n + j] = sum;
+            c[i * n + j] = then(i, j, sum);
         }
     }
 }
@@ -400,6 +439,54 @@ pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> Option<SpdFactor> {
             }
         }
         _ => cholesky(m, f).then_some(SpdFactor::Cholesky),
+    }
+}
+
+/// [`spd_factor`] of `src` into `dst` (`src` unchanged): the same bits as
+/// copying `src` to `dst` and factoring that.
+#[inline(always)]
+pub(crate) fn spd_factor_into(src: &[f64], dst: &mut [f64], f: usize) -> Option<SpdFactor> {
+    match f {
+        2 => {
+            let (a, c, d) = (src[0], 0.5 * (src[1] + src[2]), src[3]);
+            let det = a * d - c * c;
+            if a > 0.0 && det >= f64::MIN_POSITIVE && det.is_finite() {
+                let inv = 1.0 / det;
+                dst[..4].copy_from_slice(&[d * inv, -c * inv, -c * inv, a * inv]);
+                Some(SpdFactor::Inverse)
+            } else {
+                dst[..4].copy_from_slice(&src[..4]);
+                cholesky(dst, 2).then_some(SpdFactor::Cholesky)
+            }
+        }
+        _ => {
+            dst[..f * f].copy_from_slice(&src[..f * f]);
+            spd_factor(dst, f)
+        }
+    }
+}
+
+/// `dst` ← −M⁻¹`src` for the `cols` columns of the row-major `f × cols`
+/// `src`, M factored by [`spd_factor`]: the same bits as [`spd_apply`] on a
+/// copy of `src` followed by a negation (−x is exact).
+#[inline(always)]
+pub(crate) fn spd_solve_neg(m: &[f64], f: usize, factor: SpdFactor, src: &[f64], dst: &mut [f64], cols: usize) {
+    match (f, factor) {
+        (2, SpdFactor::Inverse) => {
+            let (s0, s1) = src[..2 * cols].split_at(cols);
+            let (d0, d1) = dst[..2 * cols].split_at_mut(cols);
+            for c in 0..cols {
+                let (r0, r1) = (s0[c], s1[c]);
+                d0[c] = -(m[0] * r0 + m[1] * r1);
+                d1[c] = -(m[2] * r0 + m[3] * r1);
+            }
+        }
+        _ => {
+            let dst = &mut dst[..f * cols];
+            dst.copy_from_slice(&src[..f * cols]);
+            spd_apply(m, f, factor, dst, cols);
+            dst.iter_mut().for_each(|v| *v = -*v);
+        }
     }
 }
 

@@ -3,7 +3,7 @@
 //! projected gradient.
 
 use super::FastSolver;
-use crate::dense::{Dims, clamp, matvec, matvec_t_add};
+use crate::dense::{Dims, clamp, col_dot, row_dot};
 use crate::problem::{MpcProblem, Scale};
 
 impl FastSolver {
@@ -58,17 +58,21 @@ impl FastSolver {
     pub(super) fn gradient<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale) {
         let (n, p, nh) = (d.n(), d.p(), d.horizon());
         let two_e = 2.0 * scale.e2h;
-        let (lam, tmp) = (&mut self.vec_n[..n], &mut self.vec_n2[..n]);
-        lam.copy_from_slice(&self.qx[nh * n..]);
+        let (mut lam, mut tmp) = (&mut self.vec_n[..n], &mut self.vec_n2[..n]);
+        let (r_w, r_bar, a_bar) = (&problem.r_w[..p * p], &problem.r_bar[..n * p], &problem.a_bar[..n * n]);
+        lam.copy_from_slice(&self.qx[nh * n..(nh + 1) * n]);
+        // Each entry finished in a register (see `dense::col_dot`):
+        // g_i = 2e^{−2h}Rû_i + R̄ᵀλ, λ ← q_i + Āᵀλ.
         for i in (0..nh).rev() {
-            let gi = &mut self.g[i * p..(i + 1) * p];
-            matvec(&problem.r_w, p, p, &self.cur.u[i * p..(i + 1) * p], gi);
-            gi.iter_mut().for_each(|v| *v *= two_e);
-            matvec_t_add(&problem.r_bar, n, p, lam, gi);
+            let ui = &self.cur.u[i * p..(i + 1) * p];
+            for (j, gj) in self.g[i * p..(i + 1) * p].iter_mut().enumerate() {
+                *gj = col_dot(r_bar, p, j, lam, row_dot(&r_w[j * p..(j + 1) * p], ui) * two_e);
+            }
             if i > 0 {
-                tmp.copy_from_slice(&self.qx[i * n..(i + 1) * n]);
-                matvec_t_add(&problem.a_bar, n, n, lam, tmp);
-                lam.copy_from_slice(tmp);
+                for (r, t) in tmp.iter_mut().enumerate() {
+                    *t = col_dot(a_bar, n, r, lam, self.qx[i * n + r]);
+                }
+                core::mem::swap(&mut lam, &mut tmp);
             }
         }
     }

@@ -10,7 +10,8 @@
 use super::tolerances::DAMPING_SCHEDULE;
 use super::{FastSolver, damp};
 use crate::dense::{
-    Dims, Stage, StageStorage, mat_mat, mat_t_mat, matvec, matvec_add, matvec_t_add, spd_apply, spd_factor,
+    Dims, Stage, StageStorage, col_dot, mat_mat, mat_t_mat, mat_t_mat_then, matvec, matvec_t_add, row_dot, spd_apply,
+    spd_factor, spd_factor_into, spd_solve_neg,
 };
 use crate::problem::{MpcProblem, Scale};
 
@@ -110,28 +111,27 @@ impl FastSolver {
             if (0..n).any(|r| st.pm[r * n + r].is_nan() || st.pm[r * n + r] < 0.0) {
                 return false;
             }
-            st.pv.copy_from_slice(st.tmp_n);
+            // p ← the update in `tmp_n` (the old p's buffer becomes scratch).
+            core::mem::swap(&mut st.pv, &mut st.tmp_n);
         }
         forward_pass(&data, &mut st, kgain, kff_all, dir)
     }
 }
 
 /// The Hessian blocks of stage i given the cost-to-go (P, p) of stage i + 1:
-/// PĀ, PR̄, H_uu = R̄ᵀPR̄ + 2e^{−2h}R, H_ux = R̄ᵀPĀ, h_u = 2e^{−2h}Rû_i + R̄ᵀp.
+/// PĀ, PR̄, H_uu = R̄ᵀPR̄ + 2e^{−2h}R, H_ux = R̄ᵀPĀ, h_u = 2e^{−2h}Rû_i + R̄ᵀp
+/// (each entry finished in a register, see [`col_dot`]).
 #[inline(always)]
 fn stage_hessian(data: &StepData<'_>, st: &mut Stage<'_>, ui: &[f64]) {
-    let (n, p) = (data.n, data.p);
+    let (n, p, two_e, r_w) = (data.n, data.p, data.two_e, data.r_w);
     let Stage { pm, pv, pa, pb, huu, hux, hu, .. } = st;
     mat_mat(pm, data.abar, n, n, n, pa);
     mat_mat(pm, data.rbar, n, n, p, pb);
-    mat_t_mat(data.rbar, pb, n, p, p, huu);
-    for (hv, rv) in huu.iter_mut().zip(data.r_w) {
-        *hv += data.two_e * rv;
-    }
+    mat_t_mat_then(data.rbar, pb, (n, p, p), huu, |i, j, s| s + two_e * r_w[i * p + j]);
     mat_t_mat(data.rbar, pa, n, p, n, hux);
-    matvec(data.r_w, p, p, ui, hu);
-    hu.iter_mut().for_each(|v| *v *= data.two_e);
-    matvec_t_add(data.rbar, n, p, pv, hu);
+    for (j, h) in hu[..p].iter_mut().enumerate() {
+        *h = col_dot(data.rbar, p, j, pv, row_dot(&r_w[j * p..(j + 1) * p], ui) * two_e);
+    }
 }
 
 /// All inputs free (the common case): K = −H_uu⁻¹H_ux, k = −H_uu⁻¹h_u; with
@@ -139,16 +139,18 @@ fn stage_hessian(data: &StepData<'_>, st: &mut Stage<'_>, ui: &[f64]) {
 #[inline(always)]
 fn free_gains(data: &StepData<'_>, st: &mut Stage<'_>, g: &mut Gains<'_>) -> bool {
     let (n, p) = (data.n, data.p);
-    st.mred.copy_from_slice(st.huu);
-    damp(st.mred, p, data.damping);
-    let Some(factor) = spd_factor(st.mred, p) else {
+    let factor = if data.damping > 0.0 {
+        st.mred.copy_from_slice(st.huu);
+        damp(st.mred, p, data.damping);
+        spd_factor(st.mred, p)
+    } else {
+        spd_factor_into(st.huu, st.mred, p)
+    };
+    let Some(factor) = factor else {
         return false;
     };
-    g.k.copy_from_slice(st.hux);
-    spd_apply(st.mred, p, factor, g.k, n);
-    g.kff.copy_from_slice(st.hu);
-    spd_apply(st.mred, p, factor, g.kff, 1);
-    g.k.iter_mut().chain(g.kff.iter_mut()).for_each(|v| *v = -*v);
+    spd_solve_neg(st.mred, p, factor, st.hux, g.k, n);
+    spd_solve_neg(st.mred, p, factor, st.hu, g.kff, 1);
     true
 }
 
@@ -208,23 +210,21 @@ fn constrained_gains(
 fn riccati_update(data: &StepData<'_>, st: &mut Stage<'_>, g: &Gains<'_>, wi: &[f64], qi: &[f64]) {
     let (n, p, k, kff) = (data.n, data.p, &*g.k, &*g.kff);
     let Stage { pm, pv, pa, tmp_nn, tmp_n, hux, .. } = st;
-    mat_t_mat(data.abar, pa, n, n, n, tmp_nn);
-    tmp_n.copy_from_slice(qi);
-    matvec_t_add(data.abar, n, n, pv, tmp_n);
-    // Each entry summed over j in a local (it stays in a register).
-    for r in 0..n {
-        let mut s = tmp_n[r];
+    // Each entry finished in a register: ĀᵀPĀ + Hux_Fᵀ K_F and
+    // q_i + Āᵀp + Hux_Fᵀ k_F, summed over j after the product.
+    let hux = &**hux;
+    mat_t_mat_then(data.abar, pa, (n, n, n), tmp_nn, |r, c, mut s| {
+        for j in 0..p {
+            s += hux[j * n + r] * k[j * n + c];
+        }
+        s
+    });
+    for (r, t) in tmp_n[..n].iter_mut().enumerate() {
+        let mut s = col_dot(data.abar, n, r, pv, qi[r]);
         for j in 0..p {
             s += hux[j * n + r] * kff[j];
         }
-        tmp_n[r] = s;
-        for c in 0..n {
-            let mut s = tmp_nn[r * n + c];
-            for j in 0..p {
-                s += hux[j * n + r] * k[j * n + c];
-            }
-            tmp_nn[r * n + c] = s;
-        }
+        *t = s;
     }
     for r in 0..n {
         for c in 0..n {
@@ -287,13 +287,14 @@ fn forward_pass(data: &StepData<'_>, st: &mut Stage<'_>, kgain: &[f64], kff: &[f
     let (mut dx, mut dx_next) = (&mut *st.dx, &mut *st.dx_next);
     dx.fill(0.0);
     for i in 0..data.horizon {
-        let di = &mut dir[i * p..(i + 1) * p];
-        matvec(&kgain[i * p * n..(i + 1) * p * n], p, n, dx, di);
-        for (dv, kv) in di.iter_mut().zip(&kff[i * p..(i + 1) * p]) {
-            *dv += kv;
+        let (di, gain, ff) =
+            (&mut dir[i * p..(i + 1) * p], &kgain[i * p * n..(i + 1) * p * n], &kff[i * p..(i + 1) * p]);
+        for (j, dv) in di.iter_mut().enumerate() {
+            *dv = row_dot(&gain[j * n..(j + 1) * n], dx) + ff[j];
         }
-        matvec(data.abar, n, n, dx, dx_next);
-        matvec_add(data.rbar, n, p, di, dx_next);
+        for (r, next) in dx_next[..n].iter_mut().enumerate() {
+            *next = row_dot(&data.abar[r * n..(r + 1) * n], dx) + row_dot(&data.rbar[r * p..(r + 1) * p], di);
+        }
         core::mem::swap(&mut dx, &mut dx_next);
     }
     dir.iter().all(|v| v.is_finite())
