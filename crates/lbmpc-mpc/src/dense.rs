@@ -397,72 +397,97 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64], cols: usize) {
     }
 }
 
-/// How [`spd_factor`] left M.
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+/// How [`spd_factor`] factored M.
+#[derive(Clone, Copy, PartialEq, Debug)]
 pub(crate) enum SpdFactor {
-    /// M holds M⁻¹.
-    Inverse,
-    /// The lower triangle holds the Cholesky factor L.
+    /// M⁻¹ of a 1×1 or 2×2 M, row-major (the first f² entries), by value:
+    /// it stays in registers for [`spd_apply`] (a store of it and a wider
+    /// reload would stall the Riccati recursion).
+    Inverse([f64; 4]),
+    /// The lower triangle of M holds the Cholesky factor L.
     Cholesky,
 }
 
-/// Factors an `f × f` symmetric positive definite M (row-major) in place
-/// for [`spd_apply`]; `None` if M is not (numerically) positive definite.
-/// Sizes 1 and 2 store the explicit inverse — one division and no square
-/// root, a much shorter dependency chain than a Cholesky factorization for
-/// the tiny systems of the Riccati step. A 2×2 whose determinant leaves the
-/// normal range of f64 (entries ≲ 1e-154, as in the far tail of a horizon at
-/// |x| ≈ 1000) goes to [`cholesky`], which works on square roots and
-/// handles such scales; so does every larger size.
+/// The explicit inverse of a 1×1 or 2×2 SPD M (row-major, `f` = 1 or 2):
+/// one division and no square root, a much shorter dependency chain than a
+/// Cholesky factorization for the tiny systems of the Riccati step. `None`
+/// if M is not positive definite, or for a 2×2 whose determinant leaves the
+/// normal range of f64 (entries ≲ 1e-154, as in the far tail of a horizon
+/// at |x| ≈ 1000).
 #[inline(always)]
-pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> Option<SpdFactor> {
+fn explicit_inverse(m: &[f64], f: usize) -> Option<[f64; 4]> {
     match f {
-        0 => Some(SpdFactor::Inverse),
         1 => {
             let a = m[0];
-            if a <= 0.0 || !a.is_finite() {
-                return None;
-            }
-            m[0] = 1.0 / a;
-            Some(SpdFactor::Inverse)
+            (a > 0.0 && a.is_finite()).then(|| [1.0 / a, 0.0, 0.0, 0.0])
         }
         2 => {
             let (a, c, d) = (m[0], 0.5 * (m[1] + m[2]), m[3]);
             let det = a * d - c * c;
             // a > 0 and det > 0 is positive definiteness of a 2×2 matrix.
-            if a > 0.0 && det >= f64::MIN_POSITIVE && det.is_finite() {
+            (a > 0.0 && det >= f64::MIN_POSITIVE && det.is_finite()).then(|| {
                 let inv = 1.0 / det;
-                m[..4].copy_from_slice(&[d * inv, -c * inv, -c * inv, a * inv]);
-                Some(SpdFactor::Inverse)
-            } else {
-                cholesky(m, 2).then_some(SpdFactor::Cholesky)
-            }
+                [d * inv, -c * inv, -c * inv, a * inv]
+            })
         }
+        _ => None,
+    }
+}
+
+/// Factors an `f × f` symmetric positive definite M (row-major) for
+/// [`spd_apply`]; `None` if M is not (numerically) positive definite. Sizes
+/// 1 and 2 keep the [`explicit_inverse`] (M is left as it is); a 2×2 whose
+/// determinant leaves the normal range goes to [`cholesky`], which works on
+/// square roots and handles such scales; so does every larger size (L
+/// overwrites M's lower triangle).
+#[inline(always)]
+pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> Option<SpdFactor> {
+    match f {
+        0 => Some(SpdFactor::Inverse([0.0; 4])),
+        1 => explicit_inverse(m, 1).map(SpdFactor::Inverse),
+        2 => match explicit_inverse(m, 2) {
+            Some(inv) => Some(SpdFactor::Inverse(inv)),
+            None => cholesky(m, 2).then_some(SpdFactor::Cholesky),
+        },
         _ => cholesky(m, f).then_some(SpdFactor::Cholesky),
     }
 }
 
-/// [`spd_factor`] of `src` into `dst` (`src` unchanged): the same bits as
-/// copying `src` to `dst` and factoring that.
+/// [`spd_factor`] of `src`, with `dst` as the workspace of a Cholesky
+/// factor (`src` unchanged): the same bits as copying `src` to `dst` and
+/// factoring that, without the copy when the explicit inverse serves.
 #[inline(always)]
 pub(crate) fn spd_factor_into(src: &[f64], dst: &mut [f64], f: usize) -> Option<SpdFactor> {
-    match f {
-        2 => {
-            let (a, c, d) = (src[0], 0.5 * (src[1] + src[2]), src[3]);
-            let det = a * d - c * c;
-            if a > 0.0 && det >= f64::MIN_POSITIVE && det.is_finite() {
-                let inv = 1.0 / det;
-                dst[..4].copy_from_slice(&[d * inv, -c * inv, -c * inv, a * inv]);
-                Some(SpdFactor::Inverse)
-            } else {
-                dst[..4].copy_from_slice(&src[..4]);
-                cholesky(dst, 2).then_some(SpdFactor::Cholesky)
+    let inverse = match f {
+        0 => Some([0.0; 4]),
+        _ => explicit_inverse(src, f),
+    };
+    if let Some(inv) = inverse {
+        return Some(SpdFactor::Inverse(inv));
+    }
+    if f == 1 {
+        return None; // not positive definite
+    }
+    dst[..f * f].copy_from_slice(&src[..f * f]);
+    cholesky(dst, f).then_some(SpdFactor::Cholesky)
+}
+
+/// B ← M⁻¹B for the `cols` columns of the row-major `f × cols` matrix B,
+/// with M factored by [`spd_factor`] (`m` as it left it).
+#[inline(always)]
+pub(crate) fn spd_apply(m: &[f64], f: usize, factor: SpdFactor, b: &mut [f64], cols: usize) {
+    match (f, factor) {
+        (0, _) => {}
+        (1, SpdFactor::Inverse(inv)) => b[..cols].iter_mut().for_each(|v| *v *= inv[0]),
+        (2, SpdFactor::Inverse(inv)) => {
+            let (b0, b1) = b[..2 * cols].split_at_mut(cols);
+            for (x0, x1) in b0.iter_mut().zip(b1.iter_mut()) {
+                let (r0, r1) = (*x0, *x1);
+                *x0 = inv[0] * r0 + inv[1] * r1;
+                *x1 = inv[2] * r0 + inv[3] * r1;
             }
         }
-        _ => {
-            dst[..f * f].copy_from_slice(&src[..f * f]);
-            spd_factor(dst, f)
-        }
+        _ => cholesky_solve(m, f, b, cols),
     }
 }
 
@@ -472,13 +497,13 @@ pub(crate) fn spd_factor_into(src: &[f64], dst: &mut [f64], f: usize) -> Option<
 #[inline(always)]
 pub(crate) fn spd_solve_neg(m: &[f64], f: usize, factor: SpdFactor, src: &[f64], dst: &mut [f64], cols: usize) {
     match (f, factor) {
-        (2, SpdFactor::Inverse) => {
+        (2, SpdFactor::Inverse(inv)) => {
             let (s0, s1) = src[..2 * cols].split_at(cols);
             let (d0, d1) = dst[..2 * cols].split_at_mut(cols);
             for c in 0..cols {
                 let (r0, r1) = (s0[c], s1[c]);
-                d0[c] = -(m[0] * r0 + m[1] * r1);
-                d1[c] = -(m[2] * r0 + m[3] * r1);
+                d0[c] = -(inv[0] * r0 + inv[1] * r1);
+                d1[c] = -(inv[2] * r0 + inv[3] * r1);
             }
         }
         _ => {
@@ -487,25 +512,6 @@ pub(crate) fn spd_solve_neg(m: &[f64], f: usize, factor: SpdFactor, src: &[f64],
             spd_apply(m, f, factor, dst, cols);
             dst.iter_mut().for_each(|v| *v = -*v);
         }
-    }
-}
-
-/// B ← M⁻¹B for the `cols` columns of the row-major `f × cols` matrix B,
-/// with M factored by [`spd_factor`].
-#[inline(always)]
-pub(crate) fn spd_apply(m: &[f64], f: usize, factor: SpdFactor, b: &mut [f64], cols: usize) {
-    match (f, factor) {
-        (0, _) => {}
-        (1, SpdFactor::Inverse) => b[..cols].iter_mut().for_each(|v| *v *= m[0]),
-        (2, SpdFactor::Inverse) => {
-            let (b0, b1) = b[..2 * cols].split_at_mut(cols);
-            for (x0, x1) in b0.iter_mut().zip(b1.iter_mut()) {
-                let (r0, r1) = (*x0, *x1);
-                *x0 = m[0] * r0 + m[1] * r1;
-                *x1 = m[2] * r0 + m[3] * r1;
-            }
-        }
-        _ => cholesky_solve(m, f, b, cols),
     }
 }
 

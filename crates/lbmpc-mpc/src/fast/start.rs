@@ -89,8 +89,14 @@ impl FastSolver {
             }
             let ui = &mut u[i * p..(i + 1) * p];
             matvec(&gain[j * p * n..(j + 1) * p * n], p, n, dx, ui);
+            // Added, then clamped, in two loops: both vectorize, so û'_i is
+            // stored as wide as the rollout below reloads it (a reload wider
+            // than the stores of the entries stalls).
             for (v, w) in ui.iter_mut().zip(&warm[j * p..(j + 1) * p]) {
-                *v = clamp(*v + w, -b, b);
+                *v += w;
+            }
+            for v in ui.iter_mut() {
+                *v = clamp(*v, -b, b);
             }
             let next = &mut tail[..n];
             matvec(abar, n, n, xi, next);
