@@ -434,6 +434,26 @@ fn explicit_inverse(m: &[f64], f: usize) -> Option<[f64; 4]> {
     }
 }
 
+/// What [`explicit_inverse`] decides for an `f × f` M, before a Cholesky
+/// factorization.
+enum Small {
+    /// The factorization's result: the inverse (f ≤ 2), or `None` for a
+    /// 1×1 that is not positive.
+    Done(Option<SpdFactor>),
+    /// A 2×2 whose determinant left the normal range, or f > 2.
+    Cholesky,
+}
+
+#[inline(always)]
+fn small_factor(m: &[f64], f: usize) -> Small {
+    match f {
+        0 => Small::Done(Some(SpdFactor::Inverse([0.0; 4]))),
+        1 => Small::Done(explicit_inverse(m, 1).map(SpdFactor::Inverse)),
+        2 => explicit_inverse(m, 2).map_or(Small::Cholesky, |inv| Small::Done(Some(SpdFactor::Inverse(inv)))),
+        _ => Small::Cholesky,
+    }
+}
+
 /// Factors an `f × f` symmetric positive definite M (row-major) for
 /// [`spd_apply`]; `None` if M is not (numerically) positive definite. Sizes
 /// 1 and 2 keep the [`explicit_inverse`] (M is left as it is); a 2×2 whose
@@ -442,14 +462,9 @@ fn explicit_inverse(m: &[f64], f: usize) -> Option<[f64; 4]> {
 /// overwrites M's lower triangle).
 #[inline(always)]
 pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> Option<SpdFactor> {
-    match f {
-        0 => Some(SpdFactor::Inverse([0.0; 4])),
-        1 => explicit_inverse(m, 1).map(SpdFactor::Inverse),
-        2 => match explicit_inverse(m, 2) {
-            Some(inv) => Some(SpdFactor::Inverse(inv)),
-            None => cholesky(m, 2).then_some(SpdFactor::Cholesky),
-        },
-        _ => cholesky(m, f).then_some(SpdFactor::Cholesky),
+    match small_factor(m, f) {
+        Small::Done(factor) => factor,
+        Small::Cholesky => cholesky(m, f).then_some(SpdFactor::Cholesky),
     }
 }
 
@@ -458,18 +473,13 @@ pub(crate) fn spd_factor(m: &mut [f64], f: usize) -> Option<SpdFactor> {
 /// factoring that, without the copy when the explicit inverse serves.
 #[inline(always)]
 pub(crate) fn spd_factor_into(src: &[f64], dst: &mut [f64], f: usize) -> Option<SpdFactor> {
-    let inverse = match f {
-        0 => Some([0.0; 4]),
-        _ => explicit_inverse(src, f),
-    };
-    if let Some(inv) = inverse {
-        return Some(SpdFactor::Inverse(inv));
+    match small_factor(src, f) {
+        Small::Done(factor) => factor,
+        Small::Cholesky => {
+            dst[..f * f].copy_from_slice(&src[..f * f]);
+            cholesky(dst, f).then_some(SpdFactor::Cholesky)
+        }
     }
-    if f == 1 {
-        return None; // not positive definite
-    }
-    dst[..f * f].copy_from_slice(&src[..f * f]);
-    cholesky(dst, f).then_some(SpdFactor::Cholesky)
 }
 
 /// B ← M⁻¹B for the `cols` columns of the row-major `f × cols` matrix B,

@@ -122,6 +122,8 @@ pub(crate) struct DeadbeatRollout {
     /// h = max_i |x̂_i| and the scaled cost J̃ = e^{−2h}J/Q at that scale.
     pub(crate) h: f64,
     pub(crate) jt: f64,
+    /// |x̂_0| and e^{|x̂_0|} − 1 (the solver at the same x̄ reuses them).
+    pub(crate) first: FirstStage,
     /// Whether the fields describe the current model.
     pub(crate) valid: bool,
 }
@@ -451,8 +453,9 @@ impl MpcProblem {
         out.x0.copy_from_slice(x0);
         self.deadbeat_rollout(d, x0, &mut out.u, &mut out.xs);
         out.h = max_stage_norm(&out.xs, n);
-        let (scale, first) = (Scale::new(out.h, &self.cost), FirstStage::of(x0));
-        out.jt = self.scaled_cost_cached(d, &out.xs, &out.u, scale, first, Some(&mut out.sc));
+        out.first = FirstStage::of(x0);
+        out.jt =
+            self.scaled_cost_cached(d, &out.xs, &out.u, Scale::new(out.h, &self.cost), out.first, Some(&mut out.sc));
         out.valid = true;
     }
 }

@@ -30,15 +30,16 @@ impl FastSolver {
     pub(super) fn start<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> Start {
         let (n, nh) = (d.n(), d.horizon());
         self.gains_valid = false;
-        self.first = FirstStage::of(x0);
         let (mut scale, mut jt) = if let Some(kept) = problem.kept_at(x0) {
             // Y_DB's rollout at this x0 (`MpcProblem::deadbeat_cost_kept`):
             // the numbers the lines below would compute.
             self.cur.u.copy_from_slice(&kept.u);
             self.cur.xs.copy_from_slice(&kept.xs);
             self.cur.sc.copy_from_slice(&kept.sc);
+            self.first = kept.first;
             (Scale::new(kept.h, problem.cost()), kept.jt)
         } else {
+            self.first = FirstStage::of(x0);
             problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
             let scale = Scale::new(max_stage_norm(&self.cur.xs[..(nh + 1) * n], n), problem.cost());
             (scale, self.cur.cost(problem, d, scale, self.first))
