@@ -7,6 +7,8 @@
 //! Layout: every matrix is a row-major slice (`m[r * cols + c]`), every
 //! per-stage block of a sequence stage-major, as in [`crate::dense`].
 
+mod by_value;
+
 use super::tolerances::DAMPING_SCHEDULE;
 use super::{FastSolver, damp};
 use crate::dense::{
@@ -14,6 +16,7 @@ use crate::dense::{
     spd_factor, spd_factor_into, spd_solve_neg,
 };
 use crate::problem::{MpcProblem, Scale};
+use by_value::ByValue;
 
 /// What the recursion reads at every stage: the lifted model, R, and the
 /// constants of this pass (all slices of exact length).
@@ -60,14 +63,7 @@ impl FastSolver {
     #[inline(always)]
     fn newton_direction<D: Dims>(&mut self, problem: &MpcProblem, dims: D, scale: Scale, b: f64, damping: f64) -> bool {
         let (n, p, nh) = (dims.n(), dims.p(), dims.horizon());
-        // The per-stage matrices: on the stack for compile-time dimensions,
-        // in the workspace otherwise.
-        let mut arrays = D::Stage::new();
         let Self { stage, kff: kff_all, kgain, idx, w, qx, cur, active, d: dir, .. } = self;
-        let mut st = match arrays.stage() {
-            Some(on_stack) => on_stack,
-            None => stage.stage(),
-        };
         let idx = &mut idx[..p];
         let (w, qx, u, active) = (&w[..(nh + 1) * n * n], &qx[..(nh + 1) * n], &cur.u[..nh * p], &active[..nh * p]);
         let (kff_all, kgain, dir) = (&mut kff_all[..nh * p], &mut kgain[..nh * p * n], &mut dir[..nh * p]);
@@ -81,6 +77,19 @@ impl FastSolver {
             two_e: 2.0 * scale.e2h,
             bound: b,
             damping,
+        };
+        if damping == 0.0 {
+            let by_value = ByValue { data: &data, w, qx, u, active, idx, kgain, kff: kff_all, dir };
+            if let Some(found) = dims.visit(by_value) {
+                return found;
+            }
+        }
+        // The per-stage matrices: on the stack for compile-time dimensions,
+        // in the workspace otherwise.
+        let mut arrays = D::Stage::new();
+        let mut st = match arrays.stage() {
+            Some(on_stack) => on_stack,
+            None => stage.stage(),
         };
         st.pm.copy_from_slice(&w[nh * n * n..]);
         st.pv.copy_from_slice(&qx[nh * n..]);
