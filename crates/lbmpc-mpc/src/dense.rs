@@ -152,9 +152,11 @@ pub(crate) trait StageStorage {
     fn stage(&mut self) -> Option<Stage<'_>>;
 }
 
-/// A [`Stage`] as separate stack arrays: with compile-time sizes the
-/// optimizer keeps most of them in registers (≈ 30 % fewer instructions in
-/// the Riccati step than with heap buffers for n = κm = 2).
+/// A [`Stage`] as separate stack arrays, for compile-time sizes: ≈ 30 %
+/// fewer instructions in the Riccati step than heap buffers for
+/// n = κm = 2. (The undamped pass, the common one, keeps its matrices as
+/// array values instead, `fast/riccati/by_value.rs`; these arrays serve
+/// the damped retries and a stage with held inputs.)
 pub(crate) struct StageArrays<const N: usize, const P: usize> {
     pm: [[f64; N]; N],
     pv: [f64; N],

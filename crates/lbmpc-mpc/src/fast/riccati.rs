@@ -5,7 +5,9 @@
 //! forward pass. O(N(n³ + n²κm + (κm)³)); no condensed Hessian is formed.
 //!
 //! Layout: every matrix is a row-major slice (`m[r * cols + c]`), every
-//! per-stage block of a sequence stage-major, as in [`crate::dense`].
+//! per-stage block of a sequence stage-major, as in [`crate::dense`]. For
+//! compile-time n and κm the undamped pass runs in `by_value` instead, the
+//! same arithmetic on array values that stay in registers.
 
 mod by_value;
 
