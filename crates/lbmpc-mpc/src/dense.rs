@@ -197,7 +197,15 @@ impl<const N: usize, const P: usize> StageStorage for StageArrays<N, P> {
 
     #[inline(always)]
     fn stage(&mut self) -> Option<Stage<'_>> {
-        Some(Stage {
+        Some(self.as_stage())
+    }
+}
+
+impl<const N: usize, const P: usize> StageArrays<N, P> {
+    /// The arrays as a [`Stage`].
+    #[inline(always)]
+    pub(crate) fn as_stage(&mut self) -> Stage<'_> {
+        Stage {
             pm: self.pm.as_flattened_mut(),
             pv: &mut self.pv,
             pa: self.pa.as_flattened_mut(),
@@ -212,7 +220,7 @@ impl<const N: usize, const P: usize> StageStorage for StageArrays<N, P> {
             rf: &mut self.rf,
             dx: &mut self.dx,
             dx_next: &mut self.dx_next,
-        })
+        }
     }
 }
 

@@ -125,7 +125,7 @@ fn direction<const N: usize, const P: usize>(v: ByValue<'_, '_>) -> bool {
             (k, kf)
         } else {
             let mut arrays = StageArrays::<N, P>::new();
-            let Some(mut st) = arrays.stage() else { unreachable!("stack storage for compile-time sizes") };
+            let mut st = arrays.as_stage();
             st.huu.copy_from_slice(huu.as_flattened());
             st.hux.copy_from_slice(hux.as_flattened());
             st.hu.copy_from_slice(&hu);
