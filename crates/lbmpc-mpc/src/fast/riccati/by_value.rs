@@ -24,6 +24,8 @@ fn load_vec<const R: usize>(s: &[f64]) -> [f64; R] {
 }
 
 /// A B, summed as [`crate::dense::mat_mat`]: (…((0 + a_i0 b_0j) + a_i1 b_1j) …).
+/// (The slice kernels on flattened arrays give the same bits but cost 2 %
+/// more instructions a paper solve, so the products have array forms here.)
 #[inline(always)]
 fn mat_mat<const M: usize, const K: usize, const C: usize>(a: &[[f64; K]; M], b: &[[f64; C]; K]) -> [[f64; C]; M] {
     core::array::from_fn(|i| {
