@@ -90,84 +90,143 @@ impl SizeVisitor for ByValue<'_, '_> {
     }
 }
 
+/// The model of a pass as array values: Ā (n × n), R̄ (n × κm), R (κm × κm)
+/// and 2e^{−2h}.
+struct Model<const N: usize, const P: usize> {
+    abar: [[f64; N]; N],
+    rbar: [[f64; P]; N],
+    r_w: [[f64; P]; P],
+    two_e: f64,
+}
+
+/// One stage's Hessian blocks: PĀ, H_uu, H_ux, h_u.
+struct Blocks<const N: usize, const P: usize> {
+    pa: [[f64; N]; N],
+    huu: [[f64; P]; P],
+    hux: [[f64; N]; P],
+    hu: [f64; P],
+}
+
 /// The backward recursion and the forward pass of `newton_direction` with
 /// damping 0.
 #[inline(always)]
 fn direction<const N: usize, const P: usize>(v: ByValue<'_, '_>) -> bool {
     let ByValue { data, w, qx, u, active, idx, kgain, kff, dir } = v;
     let nh = data.horizon;
-    let two_e = data.two_e;
-    let abar: [[f64; N]; N] = load(data.abar);
-    let rbar: [[f64; P]; N] = load(data.rbar);
-    let r_w: [[f64; P]; P] = load(data.r_w);
+    let model = Model::<N, P> { abar: load(data.abar), rbar: load(data.rbar), r_w: load(data.r_w), two_e: data.two_e };
     let mut pm: [[f64; N]; N] = load(&w[nh * N * N..]);
     let mut pv: [f64; N] = load_vec(&qx[nh * N..]);
     for i in (0..nh).rev() {
         let ui: [f64; P] = load_vec(&u[i * P..]);
         let act = &active[i * P..(i + 1) * P];
-        // The Hessian blocks (`stage_hessian`).
-        let pa = mat_mat(&pm, &abar);
-        let pb = mat_mat(&pm, &rbar);
-        let huu: [[f64; P]; P] = mat_t_mat_then(&rbar, &pb, |r, c, s| s + two_e * r_w[r][c]);
-        let hux: [[f64; N]; P] = mat_t_mat_then(&rbar, &pa, |_, _, s| s);
-        let hu: [f64; P] =
-            core::array::from_fn(|j| col_dot(rbar.as_flattened(), P, j, &pv, row_dot(&r_w[j], &ui) * two_e));
-        // The gains (`free_gains`, or `constrained_gains` through buffers).
+        let blocks = stage_hessian(&model, &pm, &pv, &ui);
         let (ki, kfi) = (&mut kgain[i * P * N..(i + 1) * P * N], &mut kff[i * P..(i + 1) * P]);
-        let (k, kf): ([[f64; N]; P], [f64; P]) = if act.iter().all(|&a| a == 0) {
-            let mut mred = [[0.0; P]; P];
-            let Some(factor) = spd_factor_into(huu.as_flattened(), mred.as_flattened_mut(), P) else {
-                return false;
-            };
-            let (mut k, mut kf) = ([[0.0; N]; P], [0.0; P]);
-            spd_solve_neg(mred.as_flattened(), P, factor, hux.as_flattened(), k.as_flattened_mut(), N);
-            spd_solve_neg(mred.as_flattened(), P, factor, &hu, &mut kf, 1);
-            ki.copy_from_slice(k.as_flattened());
-            kfi.copy_from_slice(&kf);
-            (k, kf)
-        } else {
-            let mut arrays = StageArrays::<N, P>::new();
-            let mut st = arrays.as_stage();
-            st.huu.copy_from_slice(huu.as_flattened());
-            st.hux.copy_from_slice(hux.as_flattened());
-            st.hu.copy_from_slice(&hu);
-            if !constrained_gains(data, &mut st, &ui, act, idx, &mut Gains { k: ki, kff: kfi }) {
-                return false;
-            }
-            (load(ki), load_vec(kfi))
+        let Some((k, kf)) = gains(data, &blocks, &ui, act, idx, Gains { k: ki, kff: kfi }) else {
+            return false;
         };
         if i == 0 {
             break; // x̂_0 is fixed: P_0 is not needed.
         }
-        // The cost-to-go (`riccati_update`).
-        let wi: [[f64; N]; N] = load(&w[i * N * N..]);
-        let qi = &qx[i * N..(i + 1) * N];
-        let t: [[f64; N]; N] = mat_t_mat_then(&abar, &pa, |r, c, mut s| {
-            for j in 0..P {
-                s += hux[j][r] * k[j][c];
-            }
-            s
-        });
-        pv = core::array::from_fn(|r| {
-            let mut s = col_dot(abar.as_flattened(), N, r, &pv, qi[r]);
-            for j in 0..P {
-                s += hux[j][r] * kf[j];
-            }
-            s
-        });
-        pm = core::array::from_fn(|r| core::array::from_fn(|c| wi[r][c] + 0.5 * (t[r][c] + t[c][r])));
+        (pm, pv) = riccati_update(&model, &blocks, (&k, &kf), &pv, (load(&w[i * N * N..]), &qx[i * N..(i + 1) * N]));
         if (0..N).any(|r| pm[r][r].is_nan() || pm[r][r] < 0.0) {
             return false;
         }
     }
-    // The forward pass (`forward_pass`).
+    forward_pass(&model, nh, kgain, kff, dir)
+}
+
+/// `stage_hessian`: PĀ, PR̄, H_uu = R̄ᵀPR̄ + 2e^{−2h}R, H_ux = R̄ᵀPĀ,
+/// h_u = 2e^{−2h}Rû_i + R̄ᵀp.
+#[inline(always)]
+fn stage_hessian<const N: usize, const P: usize>(
+    m: &Model<N, P>,
+    pm: &[[f64; N]; N],
+    pv: &[f64; N],
+    ui: &[f64; P],
+) -> Blocks<N, P> {
+    let pa = mat_mat(pm, &m.abar);
+    let pb = mat_mat(pm, &m.rbar);
+    let huu = mat_t_mat_then(&m.rbar, &pb, |r, c, s| s + m.two_e * m.r_w[r][c]);
+    let hux = mat_t_mat_then(&m.rbar, &pa, |_, _, s| s);
+    let hu = core::array::from_fn(|j| col_dot(m.rbar.as_flattened(), P, j, pv, row_dot(&m.r_w[j], ui) * m.two_e));
+    Blocks { pa, huu, hux, hu }
+}
+
+/// The gains K and k, stored into `out` and returned: `free_gains`, or
+/// `constrained_gains` through the stack arrays when inputs are held.
+/// `None` if the (reduced) H_uu is not definite.
+#[inline(always)]
+fn gains<const N: usize, const P: usize>(
+    data: &StepData<'_>,
+    b: &Blocks<N, P>,
+    ui: &[f64; P],
+    act: &[i8],
+    idx: &mut [usize],
+    out: Gains<'_>,
+) -> Option<([[f64; N]; P], [f64; P])> {
+    if act.iter().all(|&a| a == 0) {
+        let mut mred = [[0.0; P]; P];
+        let factor = spd_factor_into(b.huu.as_flattened(), mred.as_flattened_mut(), P)?;
+        let (mut k, mut kf) = ([[0.0; N]; P], [0.0; P]);
+        spd_solve_neg(mred.as_flattened(), P, factor, b.hux.as_flattened(), k.as_flattened_mut(), N);
+        spd_solve_neg(mred.as_flattened(), P, factor, &b.hu, &mut kf, 1);
+        out.k.copy_from_slice(k.as_flattened());
+        out.kff.copy_from_slice(&kf);
+        Some((k, kf))
+    } else {
+        let mut arrays = StageArrays::<N, P>::new();
+        let mut st = arrays.as_stage();
+        st.huu.copy_from_slice(b.huu.as_flattened());
+        st.hux.copy_from_slice(b.hux.as_flattened());
+        st.hu.copy_from_slice(&b.hu);
+        let mut out = out;
+        constrained_gains(data, &mut st, ui, act, idx, &mut out).then(|| (load(out.k), load_vec(out.kff)))
+    }
+}
+
+/// `riccati_update`: the next (P, p) = (W_i + ½(T + Tᵀ), q_i + Āᵀp +
+/// Hux_Fᵀk_F) with T = ĀᵀPĀ + Hux_FᵀK_F.
+#[inline(always)]
+fn riccati_update<const N: usize, const P: usize>(
+    m: &Model<N, P>,
+    b: &Blocks<N, P>,
+    (k, kf): (&[[f64; N]; P], &[f64; P]),
+    pv: &[f64; N],
+    (wi, qi): ([[f64; N]; N], &[f64]),
+) -> ([[f64; N]; N], [f64; N]) {
+    let t: [[f64; N]; N] = mat_t_mat_then(&m.abar, &b.pa, |r, c, mut s| {
+        for j in 0..P {
+            s += b.hux[j][r] * k[j][c];
+        }
+        s
+    });
+    let pv = core::array::from_fn(|r| {
+        let mut s = col_dot(m.abar.as_flattened(), N, r, pv, qi[r]);
+        for j in 0..P {
+            s += b.hux[j][r] * kf[j];
+        }
+        s
+    });
+    (core::array::from_fn(|r| core::array::from_fn(|c| wi[r][c] + 0.5 * (t[r][c] + t[c][r]))), pv)
+}
+
+/// `forward_pass`: d_i = K_i dx_i + k_i, dx_{i+1} = Ā dx_i + R̄ d_i, dx_0 = 0.
+/// False if the direction is not finite.
+#[inline(always)]
+fn forward_pass<const N: usize, const P: usize>(
+    m: &Model<N, P>,
+    nh: usize,
+    kgain: &[f64],
+    kff: &[f64],
+    dir: &mut [f64],
+) -> bool {
     let mut dx = [0.0; N];
     for i in 0..nh {
         let gain: [[f64; N]; P] = load(&kgain[i * P * N..]);
         let ff = &kff[i * P..(i + 1) * P];
         let di: [f64; P] = core::array::from_fn(|j| row_dot(&gain[j], &dx) + ff[j]);
         dir[i * P..(i + 1) * P].copy_from_slice(&di);
-        dx = core::array::from_fn(|r| row_dot(&abar[r], &dx) + row_dot(&rbar[r], &di));
+        dx = core::array::from_fn(|r| row_dot(&m.abar[r], &dx) + row_dot(&m.rbar[r], &di));
     }
     dir[..nh * P].iter().all(|v| v.is_finite())
 }
