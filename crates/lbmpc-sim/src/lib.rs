@@ -63,6 +63,7 @@ pub mod fuzzing;
 pub mod load;
 pub mod outdir;
 mod output;
+pub mod platform;
 pub mod plot;
 mod progress;
 pub mod resources;

@@ -267,6 +267,11 @@ enum Command {
         /// No summary line; only the output paths.
         #[arg(long)]
         quiet: bool,
+        /// Merge the shards of a run even if they ran on different
+        /// platforms (CPU SIMD level or math library): the statistics are
+        /// as valid, but their last bits match no single machine's run.
+        #[arg(long)]
+        allow_mixed_platforms: bool,
     },
 }
 
@@ -412,19 +417,32 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             print!("{}", lbmpc_sim::compare::run_cli(&exp, &dir, threads.get(), quiet)?);
             Ok(())
         }
-        Command::Merge { dirs, out, metric, quiet } => {
+        Command::Merge { dirs, out, metric, quiet, allow_mixed_platforms } => {
             if dirs.first().is_some_and(|d| lbmpc_sim::shard::is_shard_dir(d)) {
                 let out = match out {
                     Some(out) => out,
                     None => lbmpc_sim::shard::default_merge_dir(&dirs)?,
                 };
-                let (exp, ens, outputs) = lbmpc_sim::shard::merge(&dirs, &out)?;
+                let mixed = if allow_mixed_platforms {
+                    lbmpc_sim::shard::MixedPlatforms::Allow
+                } else {
+                    lbmpc_sim::shard::MixedPlatforms::Refuse
+                };
+                let merged = lbmpc_sim::shard::merge(&dirs, &out, mixed)?;
+                if merged.platforms.len() > 1 {
+                    eprintln!(
+                        "warning: the shards ran on {} platforms ({}); the outputs are not byte-identical to a \
+                         run on one machine",
+                        merged.platforms.len(),
+                        merged.platforms.join("; ")
+                    );
+                }
                 if !quiet {
                     println!("merged {} shards", dirs.len());
-                    print_run(&exp, &ens);
+                    print_run(&merged.experiment, &merged.ensemble);
                 }
-                println!("outputs in {}/", outputs.dir.display());
-                for f in &outputs.files {
+                println!("outputs in {}/", merged.outputs.dir.display());
+                for f in &merged.outputs.files {
                     println!("  {}", f.display());
                 }
                 return Ok(());

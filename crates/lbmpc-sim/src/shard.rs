@@ -9,7 +9,8 @@
 //! min(E, 1024). A shard folder (format [`FORMAT`]) holds:
 //!
 //! - `shard.json`: the manifest — format, code version (package version
-//!   and a digest of the executable), the effective config, `i/K`, the
+//!   and a digest of the executable), the platform it ran on
+//!   ([`crate::platform::platform`]), the effective config, `i/K`, the
 //!   episode range, the per-episode numbers and the controller counters;
 //! - `moments.bin`: the chunks' moments, chunk after chunk, each the
 //!   (T+1) counts of episodes recorded at t (u64), then the (T+1)·(n+2)
@@ -20,7 +21,10 @@
 //!
 //! `merge` refuses shards of different configs (seed, sizes included),
 //! code versions or formats (format 1, before the variances, had no M2),
-//! repeated shards, and names the missing ones.
+//! repeated shards, and names the missing ones. It also refuses shards that
+//! ran on different platforms (their last bits can differ, so the merged
+//! outputs would match no single machine's run) unless told
+//! [`MixedPlatforms::Allow`].
 
 use std::io::{BufReader, BufWriter, Write};
 use std::ops::Range;
@@ -124,6 +128,10 @@ impl From<Counters> for ControllerStats {
 struct Manifest {
     format: u32,
     code_version: String,
+    /// [`crate::platform::platform`] where the shard ran (empty in shards
+    /// written before it was recorded).
+    #[serde(default)]
+    platform: String,
     /// The config file the shard was run from (for messages).
     file: PathBuf,
     name: String,
@@ -192,6 +200,7 @@ pub fn run_shard(
     let manifest = Manifest {
         format: FORMAT,
         code_version: code_version().to_owned(),
+        platform: crate::platform::platform().to_owned(),
         file: exp.file.clone(),
         name: exp.name.clone(),
         shard: shard.to_string(),
@@ -276,9 +285,21 @@ fn read_manifest(dir: &Path) -> Result<Manifest> {
     serde_json::from_str(&text).map_err(not_a_manifest)
 }
 
+/// Whether [`merge`] combines shards that ran on different platforms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MixedPlatforms {
+    /// Refuse them, naming both platforms (the default): the merged
+    /// outputs would not be byte-identical to a run on one machine.
+    #[default]
+    Refuse,
+    /// Merge them: the statistics are as valid, but their last bits match
+    /// no single machine's run (`lbmpc merge --allow-mixed-platforms`).
+    Allow,
+}
+
 /// Checks that `dirs` are the K shards of one run, and returns their
 /// manifests in shard order.
-fn collect(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Manifest)>> {
+fn collect(dirs: &[PathBuf], mixed: MixedPlatforms) -> Result<Vec<(PathBuf, Manifest)>> {
     let mut shards: Vec<(PathBuf, Manifest)> = Vec::new();
     for dir in dirs {
         let m = read_manifest(dir)?;
@@ -297,6 +318,20 @@ fn collect(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Manifest)>> {
             }
             if m.count != first.count {
                 return Err(differs(&format!("shard count ({} vs {})", m.shard, first.shard)));
+            }
+            if m.platform != first.platform && mixed == MixedPlatforms::Refuse {
+                return Err(bad(
+                    dir,
+                    format!(
+                        "ran on platform `{}`, but {} on `{}`: merged, the outputs would not be \
+                         byte-identical to a run on one machine (docs/architecture.md, \"Reproducibility \
+                         across machines\"); run every shard on one node type (one Slurm partition or \
+                         `--constraint`), or merge anyway with --allow-mixed-platforms",
+                        m.platform,
+                        first_dir.display(),
+                        first.platform
+                    ),
+                ));
             }
         }
         if let Some((other, _)) = shards.iter().find(|(_, o)| o.index == m.index) {
@@ -333,10 +368,30 @@ fn check_len(path: &Path, expected: usize) -> Result<()> {
     Ok(())
 }
 
+/// What [`merge`] wrote.
+#[derive(Debug)]
+pub struct Merged {
+    /// The run's experiment (from the shards' config).
+    pub experiment: Experiment,
+    /// The whole run's ensemble.
+    pub ensemble: Ensemble,
+    /// The files written.
+    pub outputs: Outputs,
+    /// The platforms the shards ran on, each once, in shard order (more
+    /// than one only with [`MixedPlatforms::Allow`]).
+    pub platforms: Vec<String>,
+}
+
 /// Merges the shard folders `dirs` into the outputs of the whole run in
 /// `out` (written like `lbmpc run`'s: staged, then put in place whole).
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Experiment, Ensemble, Outputs)> {
-    let shards = collect(dirs)?;
+pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms) -> Result<Merged> {
+    let shards = collect(dirs, mixed)?;
+    let mut platforms: Vec<String> = Vec::new();
+    for (_, m) in &shards {
+        if !platforms.contains(&m.platform) {
+            platforms.push(m.platform.clone());
+        }
+    }
     let (first_dir, first) = &shards[0];
     let config: crate::config::Config = serde_json::from_value(first.config.clone())
         .map_err(|e| bad(first_dir, format!("the manifest's config does not load: {e}")))?;
@@ -387,7 +442,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Experiment, Ensemble, Outp
     agg.folded = total;
     let ens = Ensemble { series: agg.series(), episodes, stats, steps, wall_s, threads };
     let outputs = write_outputs(&exp, &ens, out)?;
-    Ok((exp, ens, outputs))
+    Ok(Merged { experiment: exp, ensemble: ens, outputs, platforms })
 }
 
 #[cfg(test)]

@@ -123,6 +123,43 @@ fn merge_refuses_missing_mixed_and_repeated_shards() {
 }
 
 #[test]
+fn merge_refuses_shards_of_different_platforms_unless_allowed() {
+    let dir = scratch_in("platforms");
+    let config = paper_config();
+    let whole = dir.join("whole");
+    ok(&["run", &config, "--quiet", "--episodes", "4", "--steps", "20", "--out", whole.to_str().unwrap()]);
+    let shards: Vec<String> = (0..2)
+        .map(|i| {
+            let d = dir.join(format!("s{i}"));
+            let spec = format!("{i}/2");
+            let args = ["run", &config, "--quiet", "--episodes", "4", "--steps", "20", "--shard", &spec, "--out"];
+            let mut args = args.to_vec();
+            args.push(d.to_str().unwrap());
+            ok(&args);
+            d.display().to_string()
+        })
+        .collect();
+    // Shard 1 as if it had run on a machine whose math differs.
+    let manifest = Path::new(&shards[1]).join("shard.json");
+    let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    let here = m["platform"].as_str().expect("the manifest records the platform").to_owned();
+    assert!(here.contains(" math "), "{here}");
+    m["platform"] = serde_json::Value::from("x86_64-linux scalar math 0123456789abcdef");
+    std::fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let out = dir.join("m");
+    let err = fails(&["merge", "--out", out.to_str().unwrap(), &shards[0], &shards[1]]);
+    assert!(err.contains("ran on platform `x86_64-linux scalar math 0123456789abcdef`"), "{err}");
+    assert!(err.contains(&format!("on `{here}`")) && err.contains("--allow-mixed-platforms"), "{err}");
+    assert!(!out.exists());
+    let merged =
+        lbmpc(&["merge", "--allow-mixed-platforms", "--quiet", "--out", out.to_str().unwrap(), &shards[0], &shards[1]]);
+    assert!(merged.status.success(), "{}", stderr(&merged));
+    assert!(stderr(&merged).contains("warning: the shards ran on 2 platforms"), "{}", stderr(&merged));
+    // The data are this machine's, so the outputs are still the unsharded run's.
+    assert_same_outputs(&whole, &out);
+}
+
+#[test]
 fn a_diverging_closed_loop_is_counted_and_the_other_episodes_complete() {
     let dir = scratch_in("diverge");
     // An integrator under unit noise with a threshold inside its normal
