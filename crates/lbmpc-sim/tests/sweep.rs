@@ -140,6 +140,22 @@ fn three_shards_in_separate_processes_merge_to_the_unsharded_bytes() {
     let o = lbmpc(&["merge", s(&shards[0]), s(&shards[1]), s(&shards[2]), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(read(&whole.join("sweep.csv")) == read(&shards[0].join("sweep.csv")));
+    assert!(!stdout(&o).contains("warning"), "{}", stdout(&o));
+    // A combination that ran on another platform (here: marked as such; the
+    // first shard's directory now holds them all, so merge copies from it)
+    // is merged, with a warning naming both platforms.
+    let result = shards[0].join("runs/2/result.json");
+    let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
+    let here = r["platform"].as_str().expect("result.json records the platform").to_owned();
+    r["platform"] = serde_json::Value::from("x86_64-linux scalar math 0123456789abcdef");
+    std::fs::write(&result, serde_json::to_string_pretty(&r).unwrap()).unwrap();
+    let mixed = dir.join("mixed");
+    let o = lbmpc(&["merge", s(&shards[0]), s(&shards[1]), s(&shards[2]), "--out", s(&mixed), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("warning: the combinations ran on 2 platforms"), "{text}");
+    assert!(text.contains(&here) && text.contains("scalar math 0123456789abcdef"), "{text}");
+    assert!(read(&whole.join("sweep.csv")) == read(&mixed.join("sweep.csv")));
     // The comparison can fail: another seed gives other bytes.
     let other = sweep_config(&dir, "other.toml", 60, GRID);
     let text = std::fs::read_to_string(&other).unwrap().replace("seed = 1", "seed = 2");

@@ -18,6 +18,10 @@ pub enum Completion {
     Complete {
         /// The files.
         files: Vec<PathBuf>,
+        /// The platforms the combinations ran on, each once, in index order
+        /// (more than one: the table is not byte-identical to a sweep on one
+        /// machine, and [`Completion::text`] says so).
+        platforms: Vec<String>,
     },
     /// Some are missing (e.g. another shard's); nothing was written.
     Incomplete {
@@ -32,8 +36,18 @@ impl Completion {
     /// The files written, or a line saying what is missing in `dir`.
     pub fn text(&self, dir: &Path, combinations: usize) -> String {
         match self {
-            Completion::Complete { files } => {
-                let mut out = format!("outputs in {}/\n", dir.display());
+            Completion::Complete { files, platforms } => {
+                let mut out = String::new();
+                if platforms.len() > 1 {
+                    out.push_str(&format!(
+                        "warning: the combinations ran on {} platforms ({}): each sweep.csv row is its machine's, \
+                         so the table is not byte-identical to a sweep on one machine (docs/architecture.md, \
+                         \"Reproducibility across machines\")\n",
+                        platforms.len(),
+                        platforms.join("; ")
+                    ));
+                }
+                out.push_str(&format!("outputs in {}/\n", dir.display()));
                 for f in files {
                     out.push_str(&format!("  {}\n", f.display()));
                 }
@@ -77,7 +91,13 @@ pub fn finish(dir: &Path, metric: Metric) -> Result<Completion> {
         write_shared(&path, text.as_bytes())?;
         files.push(path);
     }
-    Ok(Completion::Complete { files })
+    let mut platforms: Vec<String> = Vec::new();
+    for r in &results {
+        if !platforms.contains(&r.platform) {
+            platforms.push(r.platform.clone());
+        }
+    }
+    Ok(Completion::Complete { files, platforms })
 }
 
 /// `2, 5–7, 9`: sorted indices as ranges (the first 20 ranges).
@@ -108,6 +128,8 @@ pub struct MergeReport {
     pub copied: usize,
     /// The files written (`sweep.csv`, `timing.csv`, figures).
     pub files: Vec<PathBuf>,
+    /// The platforms the combinations ran on ([`Completion::Complete`]).
+    pub platforms: Vec<String>,
 }
 
 impl MergeReport {
@@ -122,7 +144,8 @@ impl MergeReport {
                 self.copied
             ));
         }
-        out.push_str(&Completion::Complete { files: self.files.clone() }.text(&self.out, self.combinations));
+        let completion = Completion::Complete { files: self.files.clone(), platforms: self.platforms.clone() };
+        out.push_str(&completion.text(&self.out, self.combinations));
         out
     }
 }
@@ -159,8 +182,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, metric: Metric) -> Result<MergeReport
         }
     }
     match finish(out, metric)? {
-        Completion::Complete { files } => {
-            Ok(MergeReport { out: out.to_owned(), combinations: manifest.combinations, copied, files })
+        Completion::Complete { files, platforms } => {
+            Ok(MergeReport { out: out.to_owned(), combinations: manifest.combinations, copied, files, platforms })
         }
         Completion::Incomplete { complete, missing } => Err(SimError::SweepDir {
             dir: out.to_owned(),

@@ -293,6 +293,11 @@ pub struct CombinationResult {
     /// Worker threads of the process that ran it (shared between the
     /// combinations running at the same time).
     pub threads: usize,
+    /// [`crate::platform::platform`] where it ran (empty in results written
+    /// before it was recorded): rows of different platforms can differ in
+    /// their last digits from a sweep on one machine.
+    #[serde(default)]
+    pub platform: String,
     /// The full report of lbmpc-bounds (`theorem_report`).
     pub theorem: serde_json::Value,
 }

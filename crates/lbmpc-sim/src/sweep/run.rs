@@ -290,6 +290,7 @@ fn run_combination(grid: &SweepGrid, p: &Prepared, dir: &Path, threads: usize, p
         verdicts: p.verdicts.clone(),
         wall_s: ens.wall_s,
         threads,
+        platform: crate::platform::platform().to_owned(),
         theorem: p.theorem.clone(),
     };
     let path = result_path(dir, p.index);
