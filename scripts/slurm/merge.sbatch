@@ -4,7 +4,9 @@
 #   sbatch --dependency=afterok:JOB scripts/slurm/merge.sbatch ROOT K [lbmpc merge flags…]
 # Merges ROOT/shard-0 … ROOT/shard-(K-1) into ROOT/merged/; `lbmpc merge`
 # names any shard that is missing and refuses shards of different configs,
-# seeds or builds.
+# seeds, builds or platforms (CPU SIMD level, math library: keep the array
+# on one node type with SBATCH_ARGS="--partition=…" or "--constraint=…", or
+# pass --allow-mixed-platforms).
 #SBATCH --job-name=lbmpc-merge
 #SBATCH --cpus-per-task=1
 set -euo pipefail

@@ -269,7 +269,9 @@ enum Command {
         quiet: bool,
         /// Merge the shards of a run even if they ran on different
         /// platforms (CPU SIMD level or math library): the statistics are
-        /// as valid, but their last bits match no single machine's run.
+        /// as valid, but their last bits match no single machine's run. (A
+        /// sweep's combinations of different platforms always merge, with a
+        /// warning.)
         #[arg(long)]
         allow_mixed_platforms: bool,
     },
