@@ -89,20 +89,27 @@ fn math_digest() -> u64 {
             (0..d).for_each(|i| h.add(s.S()[i].to_bits()));
         }
     }
-    h.0
+    h.finish()
 }
 
-/// The 64-bit FNV-1a hash.
-struct Fnv(u64);
+/// The 64-bit FNV-1a hash (of this module's probe and of the executable in
+/// [`crate::shard::code_version`]).
+pub(crate) struct Fnv(u64);
 
 impl Fnv {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self(0xcbf2_9ce4_8422_2325)
     }
-    fn add(&mut self, word: u64) {
-        for b in word.to_le_bytes() {
+    pub(crate) fn bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
             self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
         }
+    }
+    fn add(&mut self, word: u64) {
+        self.bytes(&word.to_le_bytes());
+    }
+    pub(crate) fn finish(&self) -> u64 {
+        self.0
     }
 }
 

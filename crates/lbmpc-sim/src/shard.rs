@@ -54,7 +54,9 @@ pub fn code_version() -> &'static str {
     static VERSION: OnceLock<String> = OnceLock::new();
     VERSION.get_or_init(|| {
         let digest = std::env::current_exe().ok().and_then(|p| std::fs::read(p).ok()).map(|bytes| {
-            bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+            let mut h = crate::platform::Fnv::new();
+            h.bytes(&bytes);
+            h.finish()
         });
         match digest {
             Some(d) => format!("{}+exe.{d:016x}", env!("CARGO_PKG_VERSION")),
