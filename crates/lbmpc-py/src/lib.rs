@@ -46,5 +46,6 @@ fn _lbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::check, m)?)?;
     m.add_function(wrap_pyfunction!(runs::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::platform, m)?)?;
     Ok(())
 }

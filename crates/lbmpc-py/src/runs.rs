@@ -84,6 +84,16 @@ fn json_text(value: &impl serde::Serialize) -> PyResult<String> {
     Ok(text)
 }
 
+/// This machine's platform, as `lbmpc platform` prints it and shards and
+/// sweep results record it: the architecture, the OS, the SIMD features of
+/// the run-time dispatch and a digest of the math results they give here.
+/// Machines with the same string give the same bytes for the same build,
+/// config and seed (docs/architecture.md, "Reproducibility across machines").
+#[pyfunction]
+pub fn platform() -> &'static str {
+    lbmpc_sim::platform::platform()
+}
+
 /// Validates a config; returns the effective config as JSON (what
 /// `summary.json` echoes) and the experiment's name.
 #[pyfunction]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import threading
 import time
 
@@ -133,6 +134,11 @@ def test_sweep_writes_what_the_cli_writes(cli, tmp_path) -> None:
     assert [row["controller.horizon"] for row in py.table] == [2.0, 5.0]
     from_dict = lbmpc.sweep(config, tmp_path / "dict", episodes=2, steps=100)
     assert from_dict.complete and len(from_dict.table) == 2
+    # Each combination records the platform it ran on, the one
+    # `lbmpc.platform()` and `lbmpc platform` name.
+    result = json.loads((tmp_path / "py" / "runs" / "0" / "result.json").read_text())
+    assert result["platform"] == lbmpc.platform() == cli("platform").strip()
+    assert re.fullmatch(r"\S+-\S+ \S+ math [0-9a-f]{16}", lbmpc.platform()), lbmpc.platform()
     # Half a grid is reported as incomplete.
     half = lbmpc.sweep(path, tmp_path / "half", shard="0/2", episodes=2, steps=100)
     assert not half.complete and half.table == []

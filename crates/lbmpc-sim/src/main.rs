@@ -116,6 +116,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print this machine's platform: what, besides the binary, decides the
+    /// last bits of a run.
+    ///
+    /// The line names the architecture, the OS, the SIMD features that
+    /// libm's and faer's run-time dispatch look at, and a digest of the math
+    /// results they give here. Machines that print the same line give the
+    /// same bytes for the same binary, config and seed (in all likelihood:
+    /// the digest probes a sample of inputs); `merge` refuses shards of
+    /// different platforms (docs/architecture.md, "Reproducibility across
+    /// machines"). Check a cluster's node types with e.g.
+    /// `srun -p PARTITION lbmpc platform`.
+    Platform,
     /// The paper's theorem constants for the config's true θ* (docs/spec.md §6):
     /// σ_min, p, γ, m₂², q₂, q₃, the horizon condition, condition_ISS as
     /// stated and with Ē_w (Monte Carlo: [bounds] ew_samples, seed), the
@@ -496,6 +508,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 print!("{}", tube.text(&exp.name));
             }
             println!("  {}\n  {}\n  {}", csv.display(), json.display(), svg.display());
+            Ok(())
+        }
+        Command::Platform => {
+            println!("{}", lbmpc_sim::platform::platform());
             Ok(())
         }
         Command::Evaluate { config, state, solver, json } => {

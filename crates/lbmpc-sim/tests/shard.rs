@@ -144,6 +144,7 @@ fn merge_refuses_shards_of_different_platforms_unless_allowed() {
     let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
     let here = m["platform"].as_str().expect("the manifest records the platform").to_owned();
     assert!(here.contains(" math "), "{here}");
+    assert_eq!(ok(&["platform"]).trim_end(), here, "`lbmpc platform` prints what the manifest records");
     m["platform"] = serde_json::Value::from("x86_64-linux scalar math 0123456789abcdef");
     std::fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
     let out = dir.join("m");

@@ -16,6 +16,9 @@ Algorithm 1 step by step
 Experiments (the ``lbmpc`` CLI's commands, GIL released)
     :func:`run`, :func:`bounds`, :func:`check`, :func:`evaluate`,
     :func:`sweep`; configs are TOML paths or dicts (:func:`paper_config`).
+Reproducibility
+    :func:`platform` names what, besides the build, decides the last bits of
+    a run on this machine (the string shards and sweep results record).
 Interop
     a plant may be a python-control ``StateSpace`` (discrete time);
     :mod:`lbmpc.gym` has a Gymnasium environment (extra ``[gym]``).
@@ -45,7 +48,7 @@ import numpy as np
 from . import _lbmpc
 from ._config import ConfigLike, paper_config
 from ._interop import system_matrices
-from ._lbmpc import ConfigError, Controller, Deadbeat, Mpc, MpcSolution, Noise, Plant, Rls
+from ._lbmpc import ConfigError, Controller, Deadbeat, Mpc, MpcSolution, Noise, Plant, Rls, platform
 
 __version__: str = _lbmpc.__version__
 
@@ -65,6 +68,7 @@ __all__ = [
     "evaluate",
     "load_config",
     "paper_config",
+    "platform",
     "run",
     "sweep",
     "system_matrices",
