@@ -34,6 +34,19 @@ pub fn platform() -> &'static str {
     })
 }
 
+/// The distinct platforms among `recorded`, each once, in their order (what
+/// a merge reports: more than one means the outputs match no single
+/// machine's run).
+pub(crate) fn distinct<'a>(recorded: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    let mut seen: Vec<String> = Vec::new();
+    for p in recorded {
+        if !seen.iter().any(|s| s == p) {
+            seen.push(p.to_owned());
+        }
+    }
+    seen
+}
+
 /// The features that glibc's and faer's run-time dispatch choose by.
 #[allow(unused_mut)] // empty outside x86
 fn simd_features() -> Vec<&'static str> {

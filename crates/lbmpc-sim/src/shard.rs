@@ -388,12 +388,7 @@ pub struct Merged {
 /// `out` (written like `lbmpc run`'s: staged, then put in place whole).
 pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms) -> Result<Merged> {
     let shards = collect(dirs, mixed)?;
-    let mut platforms: Vec<String> = Vec::new();
-    for (_, m) in &shards {
-        if !platforms.contains(&m.platform) {
-            platforms.push(m.platform.clone());
-        }
-    }
+    let platforms = crate::platform::distinct(shards.iter().map(|(_, m)| m.platform.as_str()));
     let (first_dir, first) = &shards[0];
     let config: crate::config::Config = serde_json::from_value(first.config.clone())
         .map_err(|e| bad(first_dir, format!("the manifest's config does not load: {e}")))?;

@@ -91,12 +91,7 @@ pub fn finish(dir: &Path, metric: Metric) -> Result<Completion> {
         write_shared(&path, text.as_bytes())?;
         files.push(path);
     }
-    let mut platforms: Vec<String> = Vec::new();
-    for r in &results {
-        if !platforms.contains(&r.platform) {
-            platforms.push(r.platform.clone());
-        }
-    }
+    let platforms = crate::platform::distinct(results.iter().map(|r| r.platform.as_str()));
     Ok(Completion::Complete { files, platforms })
 }
 
