@@ -24,7 +24,7 @@ use faer::Mat;
 /// `x86_64-linux avx2,fma math 1a2b3c4d5e6f7a8b`. Two machines with the
 /// same string give the same bits to the executable (up to inputs the probe
 /// does not try: a digest that agrees makes it very likely, not certain);
-/// computed once per process (about a millisecond).
+/// computed once per process (one to two milliseconds).
 pub fn platform() -> &'static str {
     static PLATFORM: OnceLock<String> = OnceLock::new();
     PLATFORM.get_or_init(|| {
