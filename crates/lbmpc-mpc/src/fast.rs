@@ -70,6 +70,7 @@ use alloc::vec::Vec;
 
 use crate::dense::{Dims, StageVecs, clamp, with_dims};
 use crate::error::{Result, invalid};
+use crate::isa::Isa;
 use crate::problem::{FirstStage, MpcProblem, Scale};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 use start::Start;
@@ -334,9 +335,31 @@ impl FastSolver {
     pub fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
         problem.check_state(x0)?;
         self.ensure(problem);
-        // Monomorphized for common small sizes (n, κm, N); any other size
-        // runs the same code with run-time dimensions.
-        Ok(with_dims!(problem.dims(), |d| self.solve_with(problem, x0, d)))
+        Ok(self.solve_on(problem, x0, Isa::detect()))
+    }
+
+    /// The solve compiled for `isa` (the same bits on each, see
+    /// [`crate::isa`]), monomorphized for common small sizes (n, κm, N); any
+    /// other size runs the same code with run-time dimensions.
+    #[inline(always)]
+    fn solve_on(&mut self, problem: &MpcProblem, x0: &[f64], isa: Isa) -> MpcInfo {
+        match isa {
+            Isa::Baseline => with_dims!(problem.dims(), |d| self.solve_with(problem, x0, d)),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            // SAFETY: an `Isa::Avx2` holds the proof (made only by
+            // `Isa::detect`) that this CPU has AVX2.
+            #[allow(unsafe_code)]
+            Isa::Avx2(_) => with_dims!(problem.dims(), |d| unsafe { self.solve_with_avx2(problem, x0, d) }),
+        }
+    }
+
+    /// [`solve_with`](Self::solve_with) compiled with AVX2 enabled (and
+    /// what it inlines; a closure it calls, such as the Riccati step's in
+    /// `damped_direction`, is compiled on its own for the baseline).
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[target_feature(enable = "avx2")]
+    fn solve_with_avx2<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
+        self.solve_with(problem, x0, d)
     }
 
     /// The projected-Newton iteration, as the named steps of the module
@@ -450,9 +473,15 @@ impl FastSolver {
     /// [`solve`](Self::solve) through the given dimensions (to compare the
     /// monomorphizations).
     #[cfg(test)]
-    pub(crate) fn solve_as<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
+    pub(crate) fn solve_as<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D, isa: Isa) -> MpcInfo {
         self.ensure(problem);
-        self.solve_with(problem, x0, d)
+        match isa {
+            Isa::Baseline => self.solve_with(problem, x0, d),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            // SAFETY: an `Isa::Avx2` holds the proof that this CPU has AVX2.
+            #[allow(unsafe_code)]
+            Isa::Avx2(_) => unsafe { self.solve_with_avx2(problem, x0, d) },
+        }
     }
 
     /// The number of doubles the workspace holds (for the documented size).

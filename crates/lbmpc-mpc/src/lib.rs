@@ -64,6 +64,7 @@ mod cost;
 mod dense;
 mod error;
 mod fast;
+mod isa;
 mod problem;
 mod solver;
 

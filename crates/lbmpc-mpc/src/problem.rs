@@ -13,6 +13,7 @@ use lbmpc_plant::{Lifted, RowMajor};
 use crate::cost::{CostValue, MpcCost, scaled_exp, scaled_exp_with};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm, with_dims};
 use crate::error::{MpcError, Result};
+use crate::isa::Isa;
 
 /// The scale e^{−2h}/Q of the solver's objective J̃ = e^{−2h}·J/Q, with
 /// h ≈ max|x̂_i| so that the scaled objective is O(1) even when J overflows
@@ -443,7 +444,29 @@ impl MpcProblem {
     /// The deadbeat rollout from `x0` (finite, of length n) into `out`, with
     /// its scale and scaled cost and the cost's stage cache.
     fn deadbeat_into(&self, x0: &[f64], out: &mut DeadbeatRollout) {
-        with_dims!(self.dims(), |d| self.deadbeat_into_dims(d, x0, out));
+        self.deadbeat_into_on(x0, out, Isa::detect());
+    }
+
+    /// [`deadbeat_into`](Self::deadbeat_into) compiled for `isa` (the same
+    /// bits on each, see [`crate::isa`]).
+    #[inline(always)]
+    pub(crate) fn deadbeat_into_on(&self, x0: &[f64], out: &mut DeadbeatRollout, isa: Isa) {
+        match isa {
+            Isa::Baseline => with_dims!(self.dims(), |d| self.deadbeat_into_dims(d, x0, out)),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            // SAFETY: an `Isa::Avx2` holds the proof (made only by
+            // `Isa::detect`) that this CPU has AVX2.
+            #[allow(unsafe_code)]
+            Isa::Avx2(_) => with_dims!(self.dims(), |d| unsafe { self.deadbeat_into_avx2(d, x0, out) }),
+        }
+    }
+
+    /// [`deadbeat_into_dims`](Self::deadbeat_into_dims) compiled with AVX2
+    /// enabled.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[target_feature(enable = "avx2")]
+    fn deadbeat_into_avx2<D: Dims>(&self, d: D, x0: &[f64], out: &mut DeadbeatRollout) {
+        self.deadbeat_into_dims(d, x0, out);
     }
 
     #[inline(always)]

@@ -7,6 +7,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::isa::Isa;
 use crate::{ClarabelSettings, ClarabelSolver, FastSolver, MpcCost, MpcError, MpcProblem, MpcSolver, SolveStatus};
 
 pub(crate) fn paper_problem(horizon: usize) -> MpcProblem {
@@ -516,7 +517,8 @@ fn the_kept_deadbeat_rollout_changes_no_bit_of_a_solve() {
 /// run-time horizon, and with run-time dimensions give the same inputs,
 /// values and iteration counts, bit for bit, from small states to states
 /// where the box binds and J overflows — for the paper problem (2, 2, 5)
-/// and a three-state one (3, 3, 5).
+/// and a three-state one (3, 3, 5); and so do the baseline and the AVX2
+/// code (`crate::isa`) where this CPU runs both.
 #[test]
 fn every_monomorphization_gives_the_same_bits() {
     let a3 = Mat::from_fn(3, 3, |i, j| {
@@ -537,25 +539,71 @@ fn every_monomorphization_gives_the_same_bits() {
     same_bits::<3, 3, 5>(&three);
 }
 
+/// Compares, on every instruction set this CPU runs (`Isa::available`: the
+/// baseline, and AVX2 where the CPU has it), the three monomorphizations
+/// with the compile-time one on the baseline.
 fn same_bits<const N: usize, const P: usize, const H: usize>(problem: &MpcProblem) {
     use crate::dense::{Dims, Fixed};
-    let mut solvers = [FastSolver::default(), FastSolver::default(), FastSolver::default()];
+    let isas = Isa::available();
+    let mut solvers: Vec<[FastSolver; 3]> = isas.iter().map(|_| Default::default()).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(23);
     let bits = |s: &FastSolver| s.inputs().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     for k in 0..600 {
         let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
         let x: Vec<f64> = (0..N).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
-        let [s0, s1, s2] = &mut solvers;
-        let a = s0.solve_as(problem, &x, Fixed::<N, P, H> { horizon: H });
-        let b = s1.solve_as(problem, &x, Fixed::<N, P, 0> { horizon: H });
         let dynamic = problem.dims();
         assert_eq!((dynamic.n(), dynamic.p(), dynamic.horizon()), (N, P, H));
-        let c = s2.solve_as(problem, &x, dynamic);
-        for (other, name) in [(&b, "compile-time n, p"), (&c, "run-time")] {
-            assert_eq!((a.status, a.iterations), (other.status, other.iterations), "{name}, x = {x:?}");
-            assert_eq!(a.log_value.to_bits(), other.log_value.to_bits(), "{name}, x = {x:?}");
+        let mut results = Vec::new();
+        for (&isa, [s0, s1, s2]) in isas.iter().zip(&mut solvers) {
+            results.push((
+                s0.solve_as(problem, &x, Fixed::<N, P, H> { horizon: H }, isa),
+                bits(s0),
+                (isa, "compile-time n, p, N"),
+            ));
+            results.push((
+                s1.solve_as(problem, &x, Fixed::<N, P, 0> { horizon: H }, isa),
+                bits(s1),
+                (isa, "compile-time n, p"),
+            ));
+            results.push((s2.solve_as(problem, &x, dynamic, isa), bits(s2), (isa, "run-time")));
         }
-        assert_eq!(bits(s0), bits(s1), "x = {x:?}");
-        assert_eq!(bits(s0), bits(s2), "x = {x:?}");
+        let (a, a_bits, _) = &results[0];
+        for (other, other_bits, name) in &results[1..] {
+            assert_eq!((a.status, a.iterations), (other.status, other.iterations), "{name:?}, x = {x:?}");
+            assert_eq!(a.log_value.to_bits(), other.log_value.to_bits(), "{name:?}, x = {x:?}");
+            assert_eq!(a_bits, other_bits, "{name:?}, x = {x:?}");
+        }
+    }
+}
+
+/// The deadbeat rollout of Y_DB gives the same bits on every instruction set
+/// this CPU runs (see `same_bits`).
+#[test]
+fn deadbeat_rollout_gives_the_same_bits_on_every_instruction_set() {
+    use crate::problem::DeadbeatRollout;
+    let problem = paper_problem(5);
+    let isas = Isa::available();
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for k in 0..600 {
+        let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
+        let x: Vec<f64> = (0..2).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+        let rollouts: Vec<DeadbeatRollout> = isas
+            .iter()
+            .map(|&isa| {
+                let mut out = DeadbeatRollout::default();
+                problem.deadbeat_into_on(&x, &mut out, isa);
+                out
+            })
+            .collect();
+        let a = &rollouts[0];
+        for (b, isa) in rollouts.iter().zip(&isas).skip(1) {
+            assert_eq!(
+                (bits(&a.u), bits(&a.xs), bits(&a.sc)),
+                (bits(&b.u), bits(&b.xs), bits(&b.sc)),
+                "{isa:?}, x = {x:?}"
+            );
+            assert_eq!((a.h.to_bits(), a.jt.to_bits()), (b.h.to_bits(), b.jt.to_bits()), "{isa:?}, x = {x:?}");
+        }
     }
 }
