@@ -335,21 +335,23 @@ impl FastSolver {
     pub fn solve(&mut self, problem: &MpcProblem, x0: &[f64]) -> Result<MpcInfo> {
         problem.check_state(x0)?;
         self.ensure(problem);
-        Ok(self.solve_on(problem, x0, Isa::detect()))
+        let isa = Isa::detect();
+        // Monomorphized for common small sizes (n, κm, N); any other size
+        // runs the same code with run-time dimensions.
+        Ok(with_dims!(problem.dims(), |d| self.solve_on(problem, x0, d, isa)))
     }
 
-    /// The solve compiled for `isa` (the same bits on each, see
-    /// [`crate::isa`]), monomorphized for common small sizes (n, κm, N); any
-    /// other size runs the same code with run-time dimensions.
+    /// [`solve_with`](Self::solve_with) compiled for `isa` (the same bits
+    /// on each, see [`crate::isa`]).
     #[inline(always)]
-    fn solve_on(&mut self, problem: &MpcProblem, x0: &[f64], isa: Isa) -> MpcInfo {
+    fn solve_on<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D, isa: Isa) -> MpcInfo {
         match isa {
-            Isa::Baseline => with_dims!(problem.dims(), |d| self.solve_with(problem, x0, d)),
+            Isa::Baseline => self.solve_with(problem, x0, d),
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             // SAFETY: an `Isa::Avx2` holds the proof (made only by
             // `Isa::detect`) that this CPU has AVX2.
             #[allow(unsafe_code)]
-            Isa::Avx2(_) => with_dims!(problem.dims(), |d| unsafe { self.solve_with_avx2(problem, x0, d) }),
+            Isa::Avx2(_) => unsafe { self.solve_with_avx2(problem, x0, d) },
         }
     }
 
@@ -470,18 +472,12 @@ impl FastSolver {
         self.certify_here(problem, it.jt, it.scale, b) == SolveStatus::Solved
     }
 
-    /// [`solve`](Self::solve) through the given dimensions (to compare the
-    /// monomorphizations).
+    /// [`solve`](Self::solve) through the given dimensions and instruction
+    /// set (to compare the monomorphizations).
     #[cfg(test)]
     pub(crate) fn solve_as<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D, isa: Isa) -> MpcInfo {
         self.ensure(problem);
-        match isa {
-            Isa::Baseline => self.solve_with(problem, x0, d),
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
-            // SAFETY: an `Isa::Avx2` holds the proof that this CPU has AVX2.
-            #[allow(unsafe_code)]
-            Isa::Avx2(_) => unsafe { self.solve_with_avx2(problem, x0, d) },
-        }
+        self.solve_on(problem, x0, d, isa)
     }
 
     /// The number of doubles the workspace holds (for the documented size).
