@@ -577,17 +577,31 @@ fn same_bits<const N: usize, const P: usize, const H: usize>(problem: &MpcProble
 }
 
 /// The deadbeat rollout of Y_DB gives the same bits on every instruction set
-/// this CPU runs (see `same_bits`).
+/// this CPU runs (see `same_bits`), through each kind of monomorphization:
+/// the paper problem at N = 5 (compile-time n, κm, N), at N = 7
+/// (compile-time n, κm) and a five-state one (run-time sizes).
 #[test]
 fn deadbeat_rollout_gives_the_same_bits_on_every_instruction_set() {
+    let a5 = Mat::from_fn(5, 5, |i, j| if i == j { 1.01 } else { 0.01 * (i as f64 - j as f64) });
+    let b5 = Mat::from_fn(5, 5, |i, j| if i == j { 1.0 } else { 0.1 * (i as f64 - j as f64) });
+    let r5 = Mat::from_fn(5, 5, |i, j| if i == j { 0.1 } else { 0.0 });
+    let five =
+        MpcProblem::new(a5.as_ref(), b5.as_ref(), 1, MpcCost::builder(r5).horizon(5).bound(3.0).build().unwrap())
+            .unwrap();
+    for problem in [paper_problem(5), paper_problem(7), five] {
+        rollouts_same_bits(&problem);
+    }
+}
+
+fn rollouts_same_bits(problem: &MpcProblem) {
     use crate::problem::DeadbeatRollout;
-    let problem = paper_problem(5);
     let isas = Isa::available();
     let mut rng = ChaCha8Rng::seed_from_u64(29);
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     for k in 0..600 {
         let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
-        let x: Vec<f64> = (0..2).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+        let x: Vec<f64> =
+            (0..problem.n()).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
         let rollouts: Vec<DeadbeatRollout> = isas
             .iter()
             .map(|&isa| {
