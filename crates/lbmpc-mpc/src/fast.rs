@@ -346,7 +346,7 @@ impl FastSolver {
     #[inline(always)]
     fn solve_on<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D, isa: Isa) -> MpcInfo {
         match isa {
-            Isa::Baseline => self.solve_with(problem, x0, d),
+            Isa::Baseline => self.solve_with::<D, false>(problem, x0, d),
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             // SAFETY: an `Isa::Avx2` holds the proof (made only by
             // `Isa::detect`) that this CPU has AVX2.
@@ -355,20 +355,21 @@ impl FastSolver {
         }
     }
 
-    /// [`solve_with`](Self::solve_with) compiled with AVX2 enabled (and
-    /// what it inlines; a closure it calls, such as the Riccati step's in
-    /// `damped_direction`, is compiled on its own for the baseline).
+    /// [`solve_with`](Self::solve_with) compiled with AVX2 enabled, with
+    /// the Riccati step inlined (a closure it called would be compiled on
+    /// its own, for the baseline).
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
     #[target_feature(enable = "avx2")]
     fn solve_with_avx2<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
-        self.solve_with(problem, x0, d)
+        self.solve_with::<D, true>(problem, x0, d)
     }
 
     /// The projected-Newton iteration, as the named steps of the module
     /// docs: start, derivatives, optimality test, direction (active set and
-    /// Riccati step), line search, certification.
+    /// Riccati step), line search, certification. `INLINE_RICCATI` chooses
+    /// only the shape of the code (see `damped_direction`).
     #[inline(always)]
-    fn solve_with<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
+    fn solve_with<D: Dims, const INLINE_RICCATI: bool>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
         let b = problem.cost().bound();
         let (scale, jt) = match self.start(problem, d, x0, b) {
             Start::Overflow => {
@@ -398,7 +399,7 @@ impl FastSolver {
                 status = SolveStatus::Solved;
                 break;
             }
-            let dir = match self.direction(problem, d, it.scale, b, pg.max(it.last_dir)) {
+            let dir = match self.direction::<D, INLINE_RICCATI>(problem, d, it.scale, b, pg.max(it.last_dir)) {
                 Ok(dir) => dir,
                 Err(NoDirection::Singular) => {
                     status = SolveStatus::NumericalError;

@@ -48,15 +48,31 @@ impl FastSolver {
     /// cost-to-go loses definiteness — only for wild estimates, e.g.
     /// rank-deficient B̂ with states ≫ 1 — retry with growing damping.
     /// Returns the damping used, `None` if every attempt failed.
+    ///
+    /// `INLINE` only chooses the code's shape, not its arithmetic: the
+    /// attempts in a loop, inlined into the caller, or in a closure compiled
+    /// on its own. The AVX2 copy of the solver inlines them (a closure would
+    /// be compiled for the baseline: 7 % more instructions); the baseline
+    /// keeps the closure, where inlining costs it 6 % more
+    /// (docs/performance.md, "The paper solve, seventh pass").
     #[inline(always)]
-    pub(super) fn damped_direction<D: Dims>(
+    pub(super) fn damped_direction<D: Dims, const INLINE: bool>(
         &mut self,
         problem: &MpcProblem,
         d: D,
         scale: Scale,
         b: f64,
     ) -> Option<f64> {
-        DAMPING_SCHEDULE.into_iter().find(|&mu| self.newton_direction(problem, d, scale, b, mu))
+        if INLINE {
+            for mu in DAMPING_SCHEDULE {
+                if self.newton_direction(problem, d, scale, b, mu) {
+                    return Some(mu);
+                }
+            }
+            None
+        } else {
+            DAMPING_SCHEDULE.into_iter().find(|&mu| self.newton_direction(problem, d, scale, b, mu))
+        }
     }
 
     /// The projected-Newton direction into `d`, the gains into `kgain` and
