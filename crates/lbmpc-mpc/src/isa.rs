@@ -7,9 +7,10 @@
 //! bits: rustc never contracts `a * b + c` into a fused multiply-add, the
 //! vectorizer does not reorder floating-point sums, and the crate calls no
 //! `mul_add`; the libm calls (`exp`, `exp_m1`, `ln`) are the same functions
-//! either way. A paper solve on the AVX2 code executes 9 % fewer
-//! instructions (VEX three-operand forms, wider moves) and takes ≈ 0.92–0.94×
-//! the time (docs/performance.md, "The paper solve, sixth pass"). Tests
+//! either way. A paper solve on the AVX2 code executes 15 % fewer
+//! instructions (VEX three-operand forms, wider moves, and the Riccati step
+//! inlined into it) and takes ≈ 0.9× the time (docs/performance.md, "The
+//! paper solve, sixth pass" and "seventh pass"). Tests
 //! solve and roll out the same sequences on both and compare every bit
 //! (`tests::every_monomorphization_gives_the_same_bits`,
 //! `tests::deadbeat_rollout_gives_the_same_bits_on_every_instruction_set`).
