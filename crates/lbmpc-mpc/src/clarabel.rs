@@ -21,6 +21,7 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 use crate::clarabel_settings::ClarabelSettings;
 use crate::error::Result;
 use crate::problem::MpcProblem;
+use crate::cost::CostValue;
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 
 /// How Clarabel's last attempt ended: its own `SolverStatus`, or a setup
@@ -229,7 +230,7 @@ impl ClarabelSolver {
             self.u = problem.deadbeat_sequence(x0)?;
         }
         let log_value = problem.cost_of(x0, &self.u)?.log_value;
-        let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
+        let status = if status == SolveStatus::Solved && !(CostValue { log_value }).is_representable() {
             SolveStatus::ValueOverflow
         } else {
             status

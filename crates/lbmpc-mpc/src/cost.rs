@@ -31,9 +31,11 @@ impl CostValue {
         self.log_value.exp()
     }
 
-    /// Whether f64 can hold Y.
+    /// Whether f64 can hold Y (without computing Y when ln Y ≤ 709, where
+    /// e^{709} ≈ 8.2·10³⁰⁷ is always finite).
+    #[inline]
     pub fn is_representable(self) -> bool {
-        self.value().is_finite()
+        self.log_value <= 709.0 || self.value().is_finite()
     }
 
     /// Y < threshold, exact even when Y overflows f64.
@@ -221,6 +223,33 @@ mod tests {
         assert!(big.ge(200.0) && !big.lt(1e300) && !big.is_representable());
         assert!(CostValue::ZERO.lt(1e-300));
         assert!(CostValue { log_value: 100f64.ln() }.lt(100.0 + 1e-12));
+    }
+
+    /// The short cut at ln Y ≤ 709 answers as e^{ln Y} would, on both sides
+    /// of f64's limit ln(f64::MAX) ≈ 709.78 and for the special values.
+    #[test]
+    fn representable_is_exactly_where_the_value_is_finite() {
+        let limit = f64::MAX.ln();
+        let mut logs = vec![f64::NEG_INFINITY, -745.2, 0.0, 708.999, 709.0, 709.5, limit, 710.0, 1e300];
+        logs.extend([f64::INFINITY, f64::NAN]);
+        let mut x = limit;
+        for _ in 0..4 {
+            x = f64::from_bits(x.to_bits() - 1); // just below the limit
+            logs.push(x);
+        }
+        x = limit;
+        for _ in 0..4 {
+            x = f64::from_bits(x.to_bits() + 1); // just above it
+            logs.push(x);
+        }
+        logs.extend((0..2000).map(|k| 700.0 + 0.01 * k as f64));
+        for log_value in logs {
+            let y = CostValue { log_value };
+            assert_eq!(y.is_representable(), log_value.exp().is_finite(), "ln Y = {log_value:e}");
+        }
+        assert!(CostValue { log_value: limit - 1e-9 }.is_representable());
+        assert!(!CostValue { log_value: 710.0 }.is_representable());
+        assert!(!CostValue { log_value: f64::NAN }.is_representable());
     }
 
     #[test]

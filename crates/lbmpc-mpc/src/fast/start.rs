@@ -2,11 +2,9 @@
 //! whichever is cheaper; the scale of the objective; and, at the end of a
 //! solve, storing the warm start for the next one.
 
-#[cfg(not(feature = "std"))]
-use lbmpc_plant::math::Float as _;
-
 use super::tolerances::RESCALE_DRIFT;
 use super::{FastSolver, Progress};
+use crate::cost::CostValue;
 use crate::dense::{Dims, clamp, matvec, matvec_add, norm};
 use crate::problem::{FirstStage, MpcProblem, Scale, max_stage_norm};
 use crate::solver::{MpcInfo, SolveStatus};
@@ -152,7 +150,7 @@ impl FastSolver {
             gains.fill(0.0);
         }
         self.has_warm = true;
-        let status = if status == SolveStatus::Solved && !log_value.exp().is_finite() {
+        let status = if status == SolveStatus::Solved && !(CostValue { log_value }).is_representable() {
             SolveStatus::ValueOverflow
         } else {
             status
