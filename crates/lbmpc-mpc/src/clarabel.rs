@@ -19,9 +19,9 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
 use crate::clarabel_settings::ClarabelSettings;
+use crate::cost::CostValue;
 use crate::error::Result;
 use crate::problem::MpcProblem;
-use crate::cost::CostValue;
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 
 /// How Clarabel's last attempt ended: its own `SolverStatus`, or a setup
