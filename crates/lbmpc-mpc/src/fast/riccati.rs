@@ -49,21 +49,21 @@ impl FastSolver {
     /// rank-deficient B̂ with states ≫ 1 — retry with growing damping.
     /// Returns the damping used, `None` if every attempt failed.
     ///
-    /// `INLINE` only chooses the code's shape, not its arithmetic: the
+    /// `INLINE_RICCATI` only chooses the code's shape, not its arithmetic: the
     /// attempts in a loop, inlined into the caller, or in a closure compiled
     /// on its own. The AVX2 copy of the solver inlines them (a closure would
     /// be compiled for the baseline: 7 % more instructions); the baseline
     /// keeps the closure, where inlining costs it 6 % more
     /// (docs/performance.md, "The paper solve, seventh pass").
     #[inline(always)]
-    pub(super) fn damped_direction<D: Dims, const INLINE: bool>(
+    pub(super) fn damped_direction<D: Dims, const INLINE_RICCATI: bool>(
         &mut self,
         problem: &MpcProblem,
         d: D,
         scale: Scale,
         b: f64,
     ) -> Option<f64> {
-        if INLINE {
+        if INLINE_RICCATI {
             for mu in DAMPING_SCHEDULE {
                 if self.newton_direction(problem, d, scale, b, mu) {
                     return Some(mu);
