@@ -232,16 +232,8 @@ mod tests {
         let limit = f64::MAX.ln();
         let mut logs = vec![f64::NEG_INFINITY, -745.2, 0.0, 708.999, 709.0, 709.5, limit, 710.0, 1e300];
         logs.extend([f64::INFINITY, f64::NAN]);
-        let mut x = limit;
-        for _ in 0..4 {
-            x = f64::from_bits(x.to_bits() - 1); // just below the limit
-            logs.push(x);
-        }
-        x = limit;
-        for _ in 0..4 {
-            x = f64::from_bits(x.to_bits() + 1); // just above it
-            logs.push(x);
-        }
+        // The four doubles on either side of the limit, and a grid across it.
+        logs.extend((1..=4).flat_map(|k| [limit.to_bits() - k, limit.to_bits() + k]).map(f64::from_bits));
         logs.extend((0..2000).map(|k| 700.0 + 0.01 * k as f64));
         for log_value in logs {
             let y = CostValue { log_value };
