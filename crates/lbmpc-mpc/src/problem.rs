@@ -72,6 +72,25 @@ impl FirstStage {
         let r = norm(x0);
         Self { r, em1: if r < 700.0 { r.exp_m1() } else { f64::NAN } }
     }
+
+    /// σ(x̂_0) = (e^{|x̂_0|} − 1)² (NaN for |x̂_0| ≥ 700).
+    #[inline(always)]
+    pub(crate) fn sigma(self) -> f64 {
+        self.em1 * self.em1
+    }
+}
+
+/// Σ_i û_iᵀRû_i over the stage-major sequence `u` (κm = `p` inputs a stage),
+/// R row-major: the input part of J, summed in the order the cost sums it.
+#[inline(always)]
+pub(crate) fn input_sum(p: usize, u: &[f64], r_w: &[f64]) -> f64 {
+    let mut input = 0.0;
+    for ui in u.chunks_exact(p) {
+        for (uj, row) in ui.iter().zip(r_w.chunks_exact(p)) {
+            input += uj * row.iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
+        }
+    }
+    input
 }
 
 /// P_N(x, Â, B̂) of eq. `MPCProblem` (docs/spec.md §4) without its initial state:
@@ -338,13 +357,7 @@ impl MpcProblem {
             }
             state += a * a;
         }
-        let mut input = 0.0;
-        for ui in u.chunks_exact(p) {
-            for (uj, row) in ui.iter().zip(r_w.chunks_exact(p)) {
-                input += uj * row.iter().zip(ui).map(|(r, v)| r * v).sum::<f64>();
-            }
-        }
-        state + scale.e2h * input
+        state + scale.e2h * input_sum(p, u, r_w)
     }
 
     /// ln J(u) with the trajectory in `xs` (+∞ if the rollout overflows).

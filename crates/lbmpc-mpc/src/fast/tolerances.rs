@@ -48,6 +48,12 @@ pub(super) const MAX_DOUBLINGS: usize = 30;
 /// terms (e^r − 1, its square and the sum each round once or twice).
 pub(super) const ROUND_OFF_PER_TERM: f64 = 4.0 * f64::EPSILON;
 
+/// Margin, relative to 1 + |ln L|, by which the exponential-free lower bound
+/// ln L of the deadbeat sequence's ln J is lowered before it decides the
+/// starting point (`deadbeat_log_floor`): L and the cost evaluation each
+/// round by a few units of 1e-16 per term, seven orders below it.
+pub(super) const FLOOR_MARGIN: f64 = 1e-9;
+
 /// Change of h = max_i |x̂_i| that re-centers the scale e^{−2h}: it keeps J̃
 /// within e^{±2} of O(1) when the iterates move far from the start.
 pub(super) const RESCALE_DRIFT: f64 = 1.0;
