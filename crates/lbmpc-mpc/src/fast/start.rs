@@ -2,6 +2,9 @@
 //! whichever is cheaper; the scale of the objective; and, at the end of a
 //! solve, storing the warm start for the next one.
 
+#[cfg(not(feature = "std"))]
+use lbmpc_plant::math::Float as _;
+
 use super::tolerances::{FLOOR_MARGIN, RESCALE_DRIFT};
 use super::{FastSolver, Progress};
 use crate::cost::CostValue;
@@ -245,7 +248,7 @@ mod tests {
                 usable += 1;
                 assert!(floor < log_j, "floor {floor:e} ≥ ln J {log_j:e} at x = {x:?}");
             } else {
-                assert_eq!(floor, f64::NEG_INFINITY, "x = {x:?}");
+                assert!(floor.is_infinite() && floor < 0.0, "floor {floor:e} at x = {x:?}");
             }
         }
         assert!(usable * 10 >= cases * 6, "floor usable in {usable} of {cases} cases");
