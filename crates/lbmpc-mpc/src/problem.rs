@@ -381,21 +381,28 @@ impl MpcProblem {
     /// model, written into `u` (N·κm), the trajectory into `xs` ((N+1)·n).
     #[inline(always)]
     pub(crate) fn deadbeat_rollout<D: Dims>(&self, d: D, x0: &[f64], u: &mut [f64], xs: &mut [f64]) {
-        let (n, p) = (d.n(), d.p());
-        xs[..n].copy_from_slice(x0);
+        xs[..d.n()].copy_from_slice(x0);
         for i in 0..d.horizon() {
-            let (head, tail) = xs.split_at_mut((i + 1) * n);
-            let xi = &head[i * n..];
-            let ui = &mut u[i * p..(i + 1) * p];
-            self.deadbeat.input_unchecked(xi, ui);
-            if ui.iter().any(|v| !v.is_finite()) {
-                // The predicted state overflowed (a wildly wrong estimate):
-                // keep the sequence feasible; the cost is then +∞.
-                ui.fill(0.0);
-            }
-            matvec(&self.a_bar, n, n, xi, &mut tail[..n]);
-            matvec_add(&self.r_bar, n, p, ui, &mut tail[..n]);
+            self.deadbeat_stage(d, i, u, xs);
         }
+    }
+
+    /// Stage i of [`deadbeat_rollout`](Self::deadbeat_rollout): û_i = π_DB(x̂_i)
+    /// and x̂_{i+1} = Āx̂_i + R̄û_i, from x̂_i in `xs`.
+    #[inline(always)]
+    pub(crate) fn deadbeat_stage<D: Dims>(&self, d: D, i: usize, u: &mut [f64], xs: &mut [f64]) {
+        let (n, p) = (d.n(), d.p());
+        let (head, tail) = xs.split_at_mut((i + 1) * n);
+        let xi = &head[i * n..];
+        let ui = &mut u[i * p..(i + 1) * p];
+        self.deadbeat.input_unchecked(xi, ui);
+        if ui.iter().any(|v| !v.is_finite()) {
+            // The predicted state overflowed (a wildly wrong estimate):
+            // keep the sequence feasible; the cost is then +∞.
+            ui.fill(0.0);
+        }
+        matvec(&self.a_bar, n, n, xi, &mut tail[..n]);
+        matvec_add(&self.r_bar, n, p, ui, &mut tail[..n]);
     }
 
     /// The deadbeat input sequence from `x0` (N·κm, stage-major).

@@ -30,45 +30,45 @@ impl FastSolver {
     #[inline(always)]
     pub(super) fn start<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> Start {
         self.gains_valid = false;
-        // The deadbeat sequence into `cur`, with its scale and scaled cost if
+        // The deadbeat sequence into `cur` with its scale and scaled cost, if
         // Y_DB computed them at this x0 (`MpcProblem::deadbeat_cost_kept`:
         // the numbers `deadbeat_point` would compute).
-        let kept = if let Some(kept) = problem.kept_at(x0) {
+        let kept = problem.kept_at(x0).map(|kept| {
             self.cur.u.copy_from_slice(&kept.u);
             self.cur.xs.copy_from_slice(&kept.xs);
             self.cur.sc.copy_from_slice(&kept.sc);
             self.first = kept.first;
-            let scale = Scale::new(kept.h, problem.cost());
-            Some((scale, kept.jt, scale.log_of(kept.jt)))
-        } else {
+            (Scale::new(kept.h, problem.cost()), kept.jt)
+        });
+        if kept.is_none() {
             self.first = FirstStage::of(x0);
-            problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
-            None
-        };
+        }
         let warm = (self.settings.warm_start && self.has_warm).then(|| {
             let scale = Scale::new(self.warm_candidate(problem, d, x0, b), problem.cost());
-            let jt = self.trial.cost(problem, d, scale, self.first);
-            (scale, jt, scale.log_of(jt))
+            (scale, self.trial.cost(problem, d, scale, self.first))
         });
-        let (scale, jt, log_j) = match warm {
-            // Cheaper than the deadbeat sequence whatever the rounding of
-            // either cost: the deadbeat's exponentials are not needed (the
-            // choice is the one the comparison below would make).
-            Some(w) if kept.is_none() && w.2 < self.deadbeat_log_floor(problem, d) => {
+        match (kept, warm) {
+            // The comparison below would choose the warm start: the
+            // deadbeat's cost evaluation (and the rest of its rollout) is
+            // not needed.
+            (None, Some((scale, jt))) if self.deadbeat_costs_more(problem, d, x0, scale, jt) => {
                 core::mem::swap(&mut self.cur, &mut self.trial);
-                w
+                return Start::Point(scale, jt);
             }
-            Some(w) => {
-                let db = kept.unwrap_or_else(|| self.deadbeat_point(problem, d));
-                if w.2 < db.2 {
-                    core::mem::swap(&mut self.cur, &mut self.trial);
-                    w
-                } else {
-                    db
-                }
+            // `deadbeat_costs_more` left the whole rollout in `cur`.
+            (None, Some(_)) => {}
+            (None, None) => problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs),
+            (Some(_), _) => {}
+        }
+        let (mut scale, mut jt) = kept.unwrap_or_else(|| self.deadbeat_point(problem, d));
+        let mut log_j = scale.log_of(jt);
+        if let Some((scale_w, jt_w)) = warm {
+            let log_w = scale_w.log_of(jt_w);
+            if log_w < log_j {
+                core::mem::swap(&mut self.cur, &mut self.trial);
+                (scale, jt, log_j) = (scale_w, jt_w, log_w);
             }
-            None => kept.unwrap_or_else(|| self.deadbeat_point(problem, d)),
-        };
+        }
         if log_j == f64::INFINITY {
             problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs);
             self.has_warm = false;
@@ -80,35 +80,50 @@ impl FastSolver {
         }
     }
 
-    /// The scale, scaled cost J̃ and ln J of the deadbeat sequence rolled out
-    /// in `cur` (filling its stage cache).
+    /// The scale and scaled cost J̃ of the deadbeat sequence rolled out in
+    /// `cur` (filling its stage cache).
     #[inline(always)]
-    fn deadbeat_point<D: Dims>(&mut self, problem: &MpcProblem, d: D) -> (Scale, f64, f64) {
+    fn deadbeat_point<D: Dims>(&mut self, problem: &MpcProblem, d: D) -> (Scale, f64) {
         let (n, nh) = (d.n(), d.horizon());
         let scale = Scale::new(max_stage_norm(&self.cur.xs[..(nh + 1) * n], n), problem.cost());
-        let jt = self.cur.cost(problem, d, scale, self.first);
-        (scale, jt, scale.log_of(jt))
+        (scale, self.cur.cost(problem, d, scale, self.first))
     }
 
-    /// A lower bound of ln J for the deadbeat sequence rolled out in `cur`
-    /// that needs no exponential: σ(x) = (e^{|x|} − 1)² ≥ |x|², so
-    /// J ≥ L = Qσ(x̂_0) + QΣ_{i≥1}|x̂_i|² + Σ_i û_iᵀRû_i (σ(x̂_0) is
-    /// computed once a solve). ln L is lowered by [`FLOOR_MARGIN`], more than
-    /// the rounding of L and of the cost evaluation, so it lies below ln J
-    /// as `deadbeat_point` computes it. −∞ (no bound) unless L is finite and
-    /// positive and its input sum is ≥ 0.
+    /// Whether the deadbeat sequence from `x0` costs more than the warm start
+    /// (`scale`, scaled cost `jt`) — so that `start`'s comparison of the two
+    /// values, however they round, would choose the warm start — judged
+    /// without exponentials while the sequence is rolled out into `cur`,
+    /// stage by stage, stopping as soon as it does. When false, `cur` holds
+    /// the whole rollout.
+    ///
+    /// σ(x) = (e^{|x|} − 1)² ≥ |x|², so after stage k
+    /// J ≥ L_k = Qσ(x̂_0) + Σ_{i<k} (Q|x̂_{i+1}|² + û_iᵀRû_i), and
+    /// L_k·e^{−2h}/Q > J̃_warm·(1 + [`FLOOR_MARGIN`]) puts ln J above the
+    /// warm start's ln J by more than the rounding of either logarithm. That
+    /// holds where every term of those logarithms is moderate: J̃_warm finite
+    /// and positive, h < 700 (so 2h < 1400), L_k finite (ln L_k < 710), and
+    /// each stage's û_iᵀRû_i ≥ 0 as computed. Elsewhere the test is off.
     #[inline(always)]
-    fn deadbeat_log_floor<D: Dims>(&self, problem: &MpcProblem, d: D) -> f64 {
-        let (n, p, nh) = (d.n(), d.p(), d.horizon());
-        let states: f64 = self.cur.xs[n..(nh + 1) * n].iter().map(|v| v * v).sum();
-        let inputs = input_sum(p, &self.cur.u[..nh * p], &problem.r_w[..p * p]);
-        let floor = problem.cost().q() * (self.first.sigma() + states) + inputs;
-        if inputs >= 0.0 && floor > 0.0 && floor.is_finite() {
-            let ln = floor.ln();
-            ln - FLOOR_MARGIN * (1.0 + ln.abs())
-        } else {
-            f64::NEG_INFINITY
+    fn deadbeat_costs_more<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], scale: Scale, jt: f64) -> bool {
+        let (n, p) = (d.n(), d.p());
+        let (q, r_w) = (problem.cost().q(), &problem.r_w[..p * p]);
+        let bar = jt * (1.0 + FLOOR_MARGIN);
+        let mut floor = q * self.first.sigma();
+        let mut usable = jt > 0.0 && bar.is_finite() && scale.h < 700.0 && floor.is_finite();
+        self.cur.xs[..n].copy_from_slice(x0);
+        for i in 0..d.horizon() {
+            problem.deadbeat_stage(d, i, &mut self.cur.u, &mut self.cur.xs);
+            if usable {
+                let next = &self.cur.xs[(i + 1) * n..(i + 2) * n];
+                let input = input_sum(p, &self.cur.u[i * p..(i + 1) * p], r_w);
+                floor += q * next.iter().map(|v| v * v).sum::<f64>() + input;
+                usable = input >= 0.0 && floor.is_finite();
+                if usable && floor * scale.e2h > bar {
+                    return true;
+                }
+            }
         }
+        false
     }
 
     /// The warm start for `x0`, in `trial.u` with its rollout in `trial.xs`;
@@ -216,16 +231,22 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, StandardNormal};
 
-    /// The exponential-free floor of the deadbeat sequence's ln J lies below
-    /// ln J as the cost evaluation computes it: on random models, weights,
-    /// horizons, boxes and states from 10⁻³ to 10³ (where the box binds and
-    /// J overflows), and it is usable (finite) on most of them.
+    /// `deadbeat_costs_more` answers true only where `start`'s comparison of
+    /// the two logarithms would choose the warm start, and it leaves the
+    /// whole deadbeat rollout in `cur` when it answers false. On random
+    /// models, weights, horizons, boxes and states from 10⁻³ to 10³ (where the
+    /// box binds and J overflows), against warm starts whose ln J lies just
+    /// below, at and just above the deadbeat's (down to 10⁻¹² apart, where
+    /// only the margin decides) and far below it, at scales h from 0 to 800.
     #[test]
-    fn the_deadbeat_floor_is_below_the_computed_cost() {
+    fn the_deadbeat_floor_decides_only_what_the_comparison_would() {
         let mut rng = ChaCha8Rng::seed_from_u64(31);
         let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
-        let (mut usable, mut cases) = (0, 0);
+        // Cases with a warm start e^30 cheaper at a moderate scale, from
+        // moderate states, and how many of them the floor decided.
+        let (mut clear, mut clear_decided) = (0, 0);
         let mut solver = FastSolver::default();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for k in 0..3000 {
             let a = Mat::from_fn(2, 2, |_, _| normal());
             let b = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 0.0 } + 0.3 * normal());
@@ -240,17 +261,35 @@ mod tests {
             solver.solve(&problem, &x).unwrap(); // sizes the workspace
             let d = problem.dims();
             solver.first = FirstStage::of(&x);
-            problem.deadbeat_rollout(d, &x, &mut solver.cur.u, &mut solver.cur.xs);
-            let floor = solver.deadbeat_log_floor(&problem, d);
-            let (_, _, log_j) = solver.deadbeat_point(&problem, d);
-            cases += 1;
-            if floor.is_finite() {
-                usable += 1;
-                assert!(floor < log_j, "floor {floor:e} ≥ ln J {log_j:e} at x = {x:?}");
-            } else {
-                assert!(floor.is_infinite() && floor < 0.0, "floor {floor:e} at x = {x:?}");
+            let (mut u, mut xs) = (solver.cur.u.clone(), solver.cur.xs.clone());
+            problem.deadbeat_rollout(d, &x, &mut u, &mut xs);
+            solver.cur.u.copy_from_slice(&u);
+            solver.cur.xs.copy_from_slice(&xs);
+            let (scale_db, jt_db) = solver.deadbeat_point(&problem, d);
+            let log_j = scale_db.log_of(jt_db);
+            if !log_j.is_finite() {
+                continue;
+            }
+            for (j, offset) in
+                [-30.0, -1.0, -1e-6, -1e-9, -1e-10, -1e-12, 0.0, 1e-12, 1e-9, 1.0].into_iter().enumerate()
+            {
+                let h = [0.0, 0.5, 3.0, 40.0, 699.0, 800.0][(normal().abs() * 1e6) as usize % 6];
+                let scale_w = Scale::new(h, problem.cost());
+                let jt_w = (log_j + offset - 2.0 * h - problem.cost().ln_q()).exp();
+                let log_w = scale_w.log_of(jt_w);
+                solver.cur.u.fill(f64::NAN);
+                solver.cur.xs.fill(f64::NAN);
+                let is_clear = j == 0 && h <= 40.0 && scale <= 1.0;
+                clear += usize::from(is_clear);
+                if solver.deadbeat_costs_more(&problem, d, &x, scale_w, jt_w) {
+                    clear_decided += usize::from(is_clear);
+                    assert!(log_w < log_j, "ln J {log_j:e} ≤ warm {log_w:e} (offset {offset:e}, h {h}) at x = {x:?}");
+                } else {
+                    assert_eq!(bits(&solver.cur.u), bits(&u), "x = {x:?}");
+                    assert_eq!(bits(&solver.cur.xs), bits(&xs), "x = {x:?}");
+                }
             }
         }
-        assert!(usable * 10 >= cases * 6, "floor usable in {usable} of {cases} cases");
+        assert!(clear_decided * 10 >= clear * 9, "the floor decided {clear_decided} of {clear} clear cases");
     }
 }
