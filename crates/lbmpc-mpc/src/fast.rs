@@ -45,7 +45,11 @@
 //! first order with the feedback gains K_i of its last Newton step,
 //! û'_i = clamp(û_{i+1} + K_{i+1}(x̂'_i − x̂_{i+1})), so that the noise
 //! between the predicted and the measured state costs one Newton iteration
-//! less (2 instead of 3 for 97 % of the paper bench's solves). Every
+//! less (2 instead of 3 for 97 % of the paper bench's solves). Where the
+//! warm start is clearly the cheaper one, the deadbeat sequence's cost is
+//! not evaluated: a lower bound of it without exponentials (σ(x) ≥ |x|²),
+//! checked stage by stage while that sequence is rolled out, decides the
+//! same choice the comparison of the two costs would (`start`). Every
 //! accepted step decreases J, or at round-off level at least does not
 //! increase it beyond the rounding of its N + 1 terms, so Y_MPC ≤ Y_DB holds
 //! to that rounding; every iterate is feasible.

@@ -1,6 +1,7 @@
 //! Step 1, the starting point: the deadbeat sequence or the warm start,
-//! whichever is cheaper; the scale of the objective; and, at the end of a
-//! solve, storing the warm start for the next one.
+//! whichever is cheaper (decided by an exponential-free lower bound of the
+//! deadbeat's cost where that suffices); the scale of the objective; and,
+//! at the end of a solve, storing the warm start for the next one.
 
 #[cfg(not(feature = "std"))]
 use lbmpc_plant::math::Float as _;
@@ -101,15 +102,16 @@ impl FastSolver {
     /// L_k·e^{−2h}/Q > J̃_warm·(1 + [`FLOOR_MARGIN`]) puts ln J above the
     /// warm start's ln J by more than the rounding of either logarithm. That
     /// holds where every term of those logarithms is moderate: J̃_warm finite
-    /// and positive, h < 700 (so 2h < 1400), L_k finite (ln L_k < 710), and
-    /// each stage's û_iᵀRû_i ≥ 0 as computed. Elsewhere the test is off.
+    /// and positive, h < 700 (so 2h < 1400) with e^{−2h}/Q finite, L_k
+    /// finite (ln L_k < 710), and each stage's û_iᵀRû_i ≥ 0 as computed.
+    /// Elsewhere the test is off.
     #[inline(always)]
     fn deadbeat_costs_more<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], scale: Scale, jt: f64) -> bool {
         let (n, p) = (d.n(), d.p());
         let (q, r_w) = (problem.cost().q(), &problem.r_w[..p * p]);
         let bar = jt * (1.0 + FLOOR_MARGIN);
         let mut floor = q * self.first.sigma();
-        let mut usable = jt > 0.0 && bar.is_finite() && scale.h < 700.0 && floor.is_finite();
+        let mut usable = jt > 0.0 && bar.is_finite() && scale.h < 700.0 && scale.e2h.is_finite() && floor.is_finite();
         self.cur.xs[..n].copy_from_slice(x0);
         for i in 0..d.horizon() {
             problem.deadbeat_stage(d, i, &mut self.cur.u, &mut self.cur.xs);

@@ -48,10 +48,11 @@ pub(super) const MAX_DOUBLINGS: usize = 30;
 /// terms (e^r − 1, its square and the sum each round once or twice).
 pub(super) const ROUND_OFF_PER_TERM: f64 = 4.0 * f64::EPSILON;
 
-/// Margin, relative to 1 + |ln L|, by which the exponential-free lower bound
-/// ln L of the deadbeat sequence's ln J is lowered before it decides the
-/// starting point (`deadbeat_log_floor`): L and the cost evaluation each
-/// round by a few units of 1e-16 per term, seven orders below it.
+/// Relative margin by which the exponential-free lower bound of the deadbeat
+/// sequence's J must exceed the warm start's J before it decides the
+/// starting point (`deadbeat_costs_more`): both logarithms of `start`'s
+/// comparison round by less than 1e-12 where the bound decides (each of
+/// their terms below 4000 in magnitude), three orders below it.
 pub(super) const FLOOR_MARGIN: f64 = 1e-9;
 
 /// Change of h = max_i |x̂_i| that re-centers the scale e^{−2h}: it keeps J̃
