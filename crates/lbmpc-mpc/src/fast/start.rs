@@ -3,9 +3,6 @@
 //! deadbeat's cost where that suffices); the scale of the objective; and,
 //! at the end of a solve, storing the warm start for the next one.
 
-#[cfg(not(feature = "std"))]
-use lbmpc_plant::math::Float as _;
-
 use super::tolerances::{FLOOR_MARGIN, RESCALE_DRIFT};
 use super::{FastSolver, Progress};
 use crate::cost::CostValue;
