@@ -31,20 +31,24 @@ impl FastSolver {
         // The deadbeat sequence into `cur` with its scale and scaled cost, if
         // Y_DB computed them at this x0 (`MpcProblem::deadbeat_cost_kept`:
         // the numbers `deadbeat_point` would compute).
-        let kept = problem.kept_at(x0).map(|kept| {
+        // (`if`s, not `Option::map` or `bool::then`: a closure would be
+        // compiled on its own, outside the AVX2 copy of the solver.)
+        let kept = if let Some(kept) = problem.kept_at(x0) {
             self.cur.u.copy_from_slice(&kept.u);
             self.cur.xs.copy_from_slice(&kept.xs);
             self.cur.sc.copy_from_slice(&kept.sc);
             self.first = kept.first;
-            (Scale::new(kept.h, problem.cost()), kept.jt)
-        });
-        if kept.is_none() {
+            Some((Scale::new(kept.h, problem.cost()), kept.jt))
+        } else {
             self.first = FirstStage::of(x0);
-        }
-        let warm = (self.settings.warm_start && self.has_warm).then(|| {
+            None
+        };
+        let warm = if self.settings.warm_start && self.has_warm {
             let scale = Scale::new(self.warm_candidate(problem, d, x0, b), problem.cost());
-            (scale, self.trial.cost(problem, d, scale, self.first))
-        });
+            Some((scale, self.trial.cost(problem, d, scale, self.first)))
+        } else {
+            None
+        };
         match (kept, warm) {
             // The comparison below would choose the warm start: the
             // deadbeat's cost evaluation (and the rest of its rollout) is
@@ -58,7 +62,10 @@ impl FastSolver {
             (None, None) => problem.deadbeat_rollout(d, x0, &mut self.cur.u, &mut self.cur.xs),
             (Some(_), _) => {}
         }
-        let (mut scale, mut jt) = kept.unwrap_or_else(|| self.deadbeat_point(problem, d));
+        let (mut scale, mut jt) = match kept {
+            Some(kept) => kept,
+            None => self.deadbeat_point(problem, d),
+        };
         let mut log_j = scale.log_of(jt);
         if let Some((scale_w, jt_w)) = warm {
             let log_w = scale_w.log_of(jt_w);
