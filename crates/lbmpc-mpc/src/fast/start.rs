@@ -28,11 +28,12 @@ impl FastSolver {
     #[inline(always)]
     pub(super) fn start<D: Dims>(&mut self, problem: &MpcProblem, d: D, x0: &[f64], b: f64) -> Start {
         self.gains_valid = false;
-        // The deadbeat sequence into `cur` with its scale and scaled cost, if
-        // Y_DB computed them at this x0 (`MpcProblem::deadbeat_cost_kept`:
-        // the numbers `deadbeat_point` would compute).
-        // (`if`s, not `Option::map` or `bool::then`: a closure would be
-        // compiled on its own, outside the AVX2 copy of the solver.)
+        // Y_DB's deadbeat rollout at this x0 into `cur`, with its scale and
+        // scaled cost (`MpcProblem::deadbeat_cost_kept`: the numbers
+        // `deadbeat_point` would compute), if it was kept; otherwise the
+        // deadbeat sequence is rolled out below. (`if`s, not `Option::map`
+        // or `bool::then`: a closure would be compiled on its own, outside
+        // the AVX2 copy of the solver.)
         let kept = if let Some(kept) = problem.kept_at(x0) {
             self.cur.u.copy_from_slice(&kept.u);
             self.cur.xs.copy_from_slice(&kept.xs);
