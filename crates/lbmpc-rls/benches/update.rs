@@ -39,7 +39,7 @@ fn bench_update(c: &mut Criterion) {
 }
 
 /// The hand-written Cholesky kernel that `Rls::refactor` used before it
-/// moved to faer's `llt` (issue 12), kept here as the comparison: the same
+/// moved to faer's `llt`, kept here as the comparison: the same
 /// work as `refactor` — sum the compensated halves, factor (column-major
 /// lower triangle), d + n single-column solves, symmetrize P.
 struct HandRefactor {

@@ -2,7 +2,7 @@
 //! of the (n+m)×(n+m) regularized Gram matrix S_zz and its solves, with
 //! every buffer, the `MemStack` scratch included, allocated once.
 //!
-//! faer rather than a hand loop (issue 12): measured in one run by
+//! faer rather than a hand loop: measured in one run by
 //! `cargo bench -p lbmpc-rls --bench update` (group `rls_refactor`, which
 //! keeps the previous hand kernel for the comparison), faer's factor and
 //! multi-column solves take 0.3–0.5× the hand kernel's time at d = 4, 6

@@ -1,5 +1,5 @@
 //! Numerical verification of the paper's lemmas and propositions with the
-//! true model (issue 5, "Numerical verification").
+//! true model (docs/errata.md, "Findings of the numerical verification").
 //!
 //! | item `name` | paper label | statement checked |
 //! |---|---|---|
@@ -52,8 +52,8 @@ use crate::error::Result;
 use crate::inputs::TheoremInputs;
 use model::TrueModel;
 
-/// Runs every check of issue 5 on `inputs` (the true model and the
-/// controller's parameters) with `settings`.
+/// Runs every check of the table of [`check`](crate::check) on `inputs` (the
+/// true model and the controller's parameters) with `settings`.
 ///
 /// Errors on invalid `inputs` or `settings` (a typed [`BoundsError`](crate::BoundsError)
 /// naming the quantity); a failing statement is a verdict, not an error.

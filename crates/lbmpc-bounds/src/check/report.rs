@@ -87,7 +87,8 @@ pub struct CheckReport {
     pub seed: u64,
     /// [`ROUND_OFF_RTOL`].
     pub round_off_rtol: f64,
-    /// One entry per checked statement, in the order of issue 5.
+    /// One entry per checked statement, in the order of the table in
+    /// [`check`](crate::check).
     pub items: Vec<CheckItem>,
 }
 
