@@ -1,7 +1,7 @@
 //! Corollary `corollarysufficientcondition` assigns c_MPC = 2c₃. Its proof
 //! uses that premise only through q₂ = max{4γc_MPC/c₃, 1/(2γ), 2γ} ≤ 8γ, and
 //! the left side of condition_ISS is increasing in q₃^max, so c_MPC ≤ 2c₃
-//! suffices (docs/errata.md, E-COR-CMPC). With the paper's c_MPC = 4c₃ the
+//! suffices (docs/errata.md, C-5). With the paper's c_MPC = 4c₃ the
 //! three bounds of the corollary no longer imply the condition.
 
 use lbmpc_bounds::{

@@ -3,7 +3,7 @@
 //! for all x ∈ ℝⁿ and ‖θ̂ − θ*‖ ≤ ε̄₂" — under Assumption 2 alone.
 //!
 //! It is false when A^κ is singular (allowed by Assumption 2): the regression
-//! case below pins the counterexample (docs/errata.md, E-DB-LIP). What is
+//! case below pins the counterexample (docs/errata.md, V-1). What is
 //! true, and tested as a property: when A^κ is nonsingular, with
 //! K = R^†A^κ, r = u_max − C and ρ = 2r/σ_min(K),
 //! |π_DB(x, θ̂) − π_DB(x, θ*)| ≤ ρ‖K̂ − K‖₂ for all x whenever

@@ -10,7 +10,7 @@
 //! tolerance 1e-9 relative to the terms compared.
 //!
 //! For Y_DB the sharper bound that the shift identity gives is asserted too
-//! (docs/errata.md, E-LYASAT-PROOF): the deadbeat rollout from g_sat(x) is
+//! (docs/errata.md, V-3): the deadbeat rollout from g_sat(x) is
 //! the tail of the one from x, so
 //! Y_DB(g(x)) − Y_DB(x) = u_Nᵀ R u_N + Qσ(x_{N+1}) − ℓ(x, u_0)
 //!   ≤ −Qσ(x) + ((L − Q) p^{2N} + Q p^{2N+2}) σ(x),

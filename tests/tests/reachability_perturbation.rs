@@ -2,7 +2,7 @@
 //! `localxlipschitzMPC`) states, "according to Weyl's inequality",
 //! |σ_min(R_N(A,B)) − σ_min(R_N(Â,B̂))| ≤ ‖[A B] − [Â B̂]‖. Weyl's inequality
 //! bounds the change by ‖R_N(A,B) − R_N(Â,B̂)‖ instead, which can be larger
-//! than ‖Δθ‖ by a factor growing with N (docs/errata.md, E-WEYL). The
+//! than ‖Δθ‖ by a factor growing with N (docs/errata.md, V-5). The
 //! lemma's conclusion (σ_min stays positive for small enough perturbations)
 //! is still true; this pins the counterexample and the correct inequality.
 
