@@ -16,17 +16,15 @@
 //!   ≤ −Qσ(x) + ((L − Q) p^{2N} + Q p^{2N+2}) σ(x),
 //! which needs no horizon premise.
 
-mod common;
-
-use common::{RTOL, SCALES, random_case, state};
+use crate::common::{RTOL, SCALES, random_case, state};
 use lbmpc_mpc::{FastSolver, MpcSolver};
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 
 proptest! {
-    // Failures are kept in tests/proptest-regressions/lyapunov_decrease.txt (cargo runs the
-    // tests from the package root; the default SourceParallel finds no lib.rs
-    // next to tests/tests/).
+    // Failures are kept in tests/proptest-regressions/lyapunov_decrease.txt: a path
+    // relative to the package root, where cargo runs the tests, so it does
+    // not depend on where this file lives (tests/tests/it/).
     #![proptest_config(ProptestConfig {
         cases: 256,
         max_global_rejects: 100_000,

@@ -9,18 +9,16 @@
 //! compared as logarithms). Tolerance: 1e-9 relative (round-off and the
 //! solver's convergence tolerance), nothing else.
 
-mod common;
-
-use common::{RTOL, SCALES, ln_expm1, random_case, state};
+use crate::common::{RTOL, SCALES, ln_expm1, random_case, state};
 use lbmpc_mpc::{FastSolver, MpcSolver};
 use lbmpc_plant::matrix::norm2;
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 
 proptest! {
-    // Failures are kept in tests/proptest-regressions/sandwich.txt (cargo runs the
-    // tests from the package root; the default SourceParallel finds no lib.rs
-    // next to tests/tests/).
+    // Failures are kept in tests/proptest-regressions/sandwich.txt: a path
+    // relative to the package root, where cargo runs the tests, so it does
+    // not depend on where this file lives (tests/tests/it/).
     #![proptest_config(ProptestConfig {
         cases: 256,
         max_global_rejects: 100_000,

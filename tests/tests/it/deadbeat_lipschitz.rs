@@ -9,8 +9,7 @@
 //! |π_DB(x, θ̂) − π_DB(x, θ*)| ≤ ρ‖K̂ − K‖₂ for all x whenever
 //! ‖K̂ − K‖₂ ≤ σ_min(K)/2 (so D_DB ≤ ρ·Lip(θ ↦ K(θ)) exists).
 
-mod common;
-
+use crate::common;
 use faer::Mat;
 use lbmpc_bounds::{CheckSettings, TheoremInputs, Verdict, run_checks};
 use lbmpc_deadbeat::DeadbeatLaw;
@@ -78,9 +77,9 @@ fn singular_a_kappa_counterexample() {
 }
 
 proptest! {
-    // Failures are kept in tests/proptest-regressions/deadbeat_lipschitz.txt (cargo runs the
-    // tests from the package root; the default SourceParallel finds no lib.rs
-    // next to tests/tests/).
+    // Failures are kept in tests/proptest-regressions/deadbeat_lipschitz.txt: a path
+    // relative to the package root, where cargo runs the tests, so it does
+    // not depend on where this file lives (tests/tests/it/).
     #![proptest_config(ProptestConfig {
         cases: 256,
         max_global_rejects: 100_000,
