@@ -1,4 +1,4 @@
-//! Fuzz target `config_bytes`: see `lbmpc_sim::fuzzing::config_bytes`.
+//! Fuzz target `config_bytes`: see `lbmpc_tests::fuzzing::config_bytes`.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| lbmpc_sim::fuzzing::config_bytes(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| lbmpc_tests::fuzzing::config_bytes(data));

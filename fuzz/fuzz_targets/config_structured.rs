@@ -1,4 +1,4 @@
-//! Fuzz target `config_structured`: see `lbmpc_sim::fuzzing::config_structured`.
+//! Fuzz target `config_structured`: see `lbmpc_tests::fuzzing::config_structured`.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| lbmpc_sim::fuzzing::config_structured(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| lbmpc_tests::fuzzing::config_structured(data));

@@ -1,4 +1,4 @@
-//! Fuzz target `evaluate`: see `lbmpc_sim::fuzzing::evaluate_bytes`.
+//! Fuzz target `evaluate`: see `lbmpc_tests::fuzzing::evaluate_bytes`.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| lbmpc_sim::fuzzing::evaluate_bytes(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| lbmpc_tests::fuzzing::evaluate_bytes(data));

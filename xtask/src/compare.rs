@@ -32,12 +32,12 @@ pub fn compare(
         let sweep = exp.config.compare.as_ref().is_some_and(|c| c.c_sweep.is_some());
         jobs.push((config, exp.name, sweep));
     }
-    run(cargo().args(["build", "--release", "-p", "lbmpc-sim"]))?;
+    run(cargo().args(["build", "--release", "-p", "lbmpc-cli"]))?;
     for (config, name, sweep) in jobs {
         let out = root.join("runs").join(&name).join("compare");
         eprintln!("xtask compare: {} → {}", config.display(), out.display());
         run(cargo()
-            .args(["run", "--quiet", "--release", "-p", "lbmpc-sim", "--", "compare", "--quiet"])
+            .args(["run", "--quiet", "--release", "-p", "lbmpc-cli", "--", "compare", "--quiet"])
             .arg(&config)
             .arg("--out")
             .arg(&out))?;

@@ -111,12 +111,12 @@ fn ensemble(args: &[String]) -> Result<(), String> {
         let exp = lbmpc_sim::Experiment::load(config).map_err(|e| e.to_string())?;
         jobs.push((config.clone(), exp.name));
     }
-    run(cargo().args(["build", "--release", "-p", "lbmpc-sim"]))?;
+    run(cargo().args(["build", "--release", "-p", "lbmpc-cli"]))?;
     for (config, name) in jobs {
         let out = PathBuf::from("runs").join(&name);
         eprintln!("xtask ensemble: {} → {}", config.display(), out.display());
         run(cargo()
-            .args(["run", "--quiet", "--release", "-p", "lbmpc-sim", "--", "run"])
+            .args(["run", "--quiet", "--release", "-p", "lbmpc-cli", "--", "run"])
             .arg(&config)
             .arg("--out")
             .arg(&out))?;

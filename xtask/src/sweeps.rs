@@ -17,10 +17,10 @@ pub fn sweeps(
     // Validate every grid (and learn its name) before the long part.
     let mut jobs = Vec::new();
     for config in crate::configs_in(args, &root.join("configs/sweeps"))? {
-        let grid = lbmpc_sim::sweep::SweepGrid::load(&config).map_err(|e| e.to_string())?;
+        let grid = lbmpc_studies::sweep::SweepGrid::load(&config).map_err(|e| e.to_string())?;
         jobs.push((config, grid.name()));
     }
-    run(cargo().args(["build", "--release", "-p", "lbmpc-sim"]))?;
+    run(cargo().args(["build", "--release", "-p", "lbmpc-cli"]))?;
     for (config, name) in jobs {
         let out = root.join("runs").join(&name);
         // From scratch: a resumed directory would keep results of older code.
@@ -29,7 +29,7 @@ pub fn sweeps(
         }
         eprintln!("xtask sweeps: {} → {}", config.display(), out.display());
         run(cargo()
-            .args(["run", "--quiet", "--release", "-p", "lbmpc-sim", "--", "sweep"])
+            .args(["run", "--quiet", "--release", "-p", "lbmpc-cli", "--", "sweep"])
             .arg(&config)
             .arg("--out")
             .arg(&out))?;

@@ -206,9 +206,9 @@ pub fn theorem(configs: &[PathBuf], root: &Path, cargo: &dyn Fn() -> Command) ->
         let exp = lbmpc_sim::Experiment::load(config).map_err(|e| e.to_string())?;
         jobs.push((config.clone(), exp));
     }
-    let status = cargo().args(["build", "--release", "-p", "lbmpc-sim"]).status().map_err(|e| e.to_string())?;
+    let status = cargo().args(["build", "--release", "-p", "lbmpc-cli"]).status().map_err(|e| e.to_string())?;
     if !status.success() {
-        return Err("cargo build --release -p lbmpc-sim failed".into());
+        return Err("cargo build --release -p lbmpc-cli failed".into());
     }
     let dir = root.join("docs/theorem");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -216,7 +216,7 @@ pub fn theorem(configs: &[PathBuf], root: &Path, cargo: &dyn Fn() -> Command) ->
         eprintln!("xtask theorem: {}", config.display());
         let lbmpc = |sub: &str| {
             let mut cmd = cargo();
-            cmd.args(["run", "--quiet", "--release", "-p", "lbmpc-sim", "--", sub]).arg(&config).arg("--json");
+            cmd.args(["run", "--quiet", "--release", "-p", "lbmpc-cli", "--", sub]).arg(&config).arg("--json");
             cmd
         };
         let bounds = json_of(&mut lbmpc("bounds"))?;

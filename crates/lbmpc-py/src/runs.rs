@@ -6,8 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use lbmpc_sim::sweep::{Metric, Shard, SweepGrid, SweepOptions};
+use lbmpc_sim::shard::Shard;
 use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, SimError, Summary, run_ensemble};
+use lbmpc_studies::sweep::{Metric, SweepGrid, SweepOptions};
 use numpy::PyArray2;
 use pyo3::prelude::*;
 
@@ -154,7 +155,7 @@ pub fn run<'py>(
 #[pyo3(signature = (config))]
 pub fn bounds(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<String> {
     let exp = load(&ConfigSource::of(config)?)?;
-    let report = py.detach(|| lbmpc_sim::theorem::bounds_report(&exp)).map_err(sim_error)?;
+    let report = py.detach(|| lbmpc_studies::theorem::bounds_report(&exp)).map_err(sim_error)?;
     json_text(&report)
 }
 
@@ -163,7 +164,7 @@ pub fn bounds(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<String> {
 #[pyo3(signature = (config, samples = None, seed = None))]
 pub fn check(py: Python<'_>, config: &Bound<'_, PyAny>, samples: Option<usize>, seed: Option<u64>) -> PyResult<String> {
     let exp = load(&ConfigSource::of(config)?)?;
-    let report = py.detach(|| lbmpc_sim::theorem::check_report(&exp, samples, seed)).map_err(sim_error)?;
+    let report = py.detach(|| lbmpc_studies::theorem::check_report(&exp, samples, seed)).map_err(sim_error)?;
     json_text(&report)
 }
 
@@ -174,7 +175,7 @@ pub fn evaluate(config: &Bound<'_, PyAny>, state: &Bound<'_, PyAny>, solver: Opt
     let exp = load(&ConfigSource::of(config)?)?;
     let state = read_vec(state, "state", Some(exp.n()))?;
     let solver = solver.map(|s| s.parse().map_err(|e: String| value_error(format!("solver: {e}")))).transpose()?;
-    json_text(&lbmpc_sim::evaluate(&exp, &state, solver).map_err(sim_error)?)
+    json_text(&lbmpc_studies::evaluate(&exp, &state, solver).map_err(sim_error)?)
 }
 
 /// `lbmpc sweep CONFIG --out DIR …`: returns the CLI's report text, the
@@ -213,9 +214,10 @@ pub fn sweep<'py>(
     let dir = out.map_or_else(|| PathBuf::from("runs").join(grid.name()), PathBuf::from);
     let options =
         SweepOptions { shard, threads, progress, overrides: Overrides { episodes, steps, seed: None }, metric };
-    let report = py.detach(|| lbmpc_sim::sweep::run_sweep(&grid, &dir, &options)).map_err(sim_error)?;
+    let report =
+        py.detach(|| lbmpc_studies::sweep::run_sweep(&grid, &dir, &options, &lbmpc_plots::Svg)).map_err(sim_error)?;
     let csv_path = dir.join("sweep.csv");
-    let csv = matches!(report.completion, lbmpc_sim::sweep::Completion::Complete { .. })
+    let csv = matches!(report.completion, lbmpc_studies::sweep::Completion::Complete { .. })
         .then(|| std::fs::read_to_string(Path::new(&csv_path)))
         .transpose()
         .map_err(|e| sim_error(SimError::Io { path: csv_path.clone(), action: "cannot read", source: e }))?;

@@ -49,7 +49,11 @@ use std::io::{Read, Write};
 
 use crate::ensemble::{Band, Series, quantile_sorted};
 use crate::episode::EpisodeTrace;
-use crate::plot::MAX_POINTS;
+
+/// The largest number of time steps a figure draws per line (every k-th t,
+/// plus the last; [`quantile_times`]): the steps at which the quantile bands
+/// are kept.
+pub const MAX_POINTS: usize = 1000;
 
 /// At most this many chunks of episodes (and so at most this many shards).
 pub const MAX_CHUNKS: usize = 1024;

@@ -47,7 +47,7 @@ pub struct Config {
     /// `lbmpc compare`: which controllers, the LQR weights, the C sweep
     /// (docs/baselines.md). Checked on load; `run` ignores it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub compare: Option<crate::compare::CompareConfig>,
+    pub compare: Option<crate::compare_config::CompareConfig>,
 }
 
 /// `[system]`: x_{t+1} = A x_t + B u_t + w_t.

@@ -201,11 +201,7 @@ pub fn run_ensemble_with_traces(
 /// recorded in [`Ensemble::threads`]); `report` receives the steps done.
 /// Sweeps call this from inside their own pool, so the episodes of several
 /// combinations share the workers.
-pub(crate) fn ensemble_in_current_pool(
-    exp: &Experiment,
-    threads: usize,
-    report: &(dyn Fn(usize) + Sync),
-) -> Result<Ensemble> {
+pub fn ensemble_in_current_pool(exp: &Experiment, threads: usize, report: &(dyn Fn(usize) + Sync)) -> Result<Ensemble> {
     let block = run_block(exp, 0, exp.run.episodes, threads, report, &mut ChunkSink::Fold, &mut |_| Ok(()))?;
     Ok(Ensemble {
         series: block.agg.series(),

@@ -204,7 +204,7 @@ fn is_numerical(e: &lbmpc_switch::SwitchError) -> bool {
 /// for n ≤ 2 and by faer's symmetric eigensolver otherwise. Exact up to
 /// round-off (relative ~ε for the largest eigenvalue), unlike an SVD it
 /// costs O(n²(n+m)) flops for small n.
-pub(crate) struct ErrorNorm {
+pub struct ErrorNorm {
     n: usize,
     cols: usize,
     /// D/s, row-major (n × cols), s the largest |D_ij|.
@@ -213,11 +213,13 @@ pub(crate) struct ErrorNorm {
 }
 
 impl ErrorNorm {
-    pub(crate) fn new(n: usize, cols: usize) -> Self {
+    /// The workspace for θ of `n` rows and `cols` = n + m columns.
+    pub fn new(n: usize, cols: usize) -> Self {
         Self { n, cols, d: vec![0.0; n * cols], gram: Mat::zeros(n, n) }
     }
 
-    pub(crate) fn of(&mut self, theta_hat: MatRef<'_, f64>, theta: MatRef<'_, f64>) -> f64 {
+    /// ‖θ̂ − θ*‖₂ (the largest singular value of the difference).
+    pub fn of(&mut self, theta_hat: MatRef<'_, f64>, theta: MatRef<'_, f64>) -> f64 {
         let (n, cols) = (self.n, self.cols);
         for i in 0..n {
             for j in 0..cols {

@@ -90,18 +90,18 @@ pub type Result<T> = std::result::Result<T, SimError>;
 
 impl SimError {
     /// A configuration error at `key` with the offending `value`.
-    pub(crate) fn config(file: &Path, key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+    pub fn config(file: &Path, key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
         Self::Config { file: file.to_owned(), key: key.into(), value: Some(value.to_string()), reason: reason.into() }
     }
 
     /// A configuration error at `key` without a single value to show.
-    pub(crate) fn config_key(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
+    pub fn config_key(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
         Self::Config { file: file.to_owned(), key: key.into(), value: None, reason: reason.into() }
     }
 
     /// The message without the leading `FILE: ` of configuration errors, for
     /// embedding in a message that already names the file.
-    pub(crate) fn without_file(&self) -> String {
+    pub fn without_file(&self) -> String {
         match self {
             Self::Config { key, value, reason, .. } => match value {
                 Some(v) => format!("{key} = {v}: {reason}"),
@@ -113,7 +113,7 @@ impl SimError {
     }
 
     /// An I/O error on `path`.
-    pub(crate) fn io(path: &Path, action: &'static str, source: std::io::Error) -> Self {
+    pub fn io(path: &Path, action: &'static str, source: std::io::Error) -> Self {
         Self::Io { path: path.to_owned(), action, source }
     }
 }

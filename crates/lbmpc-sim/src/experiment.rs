@@ -132,7 +132,7 @@ impl Experiment {
         }
         let exp = Self { file: file.to_owned(), name, config, plant, noise, controller, run, estimate };
         if exp.config.compare.is_some() {
-            crate::compare::CompareSettings::new(&exp)?;
+            crate::compare_config::CompareSettings::new(&exp)?;
         }
         Ok(exp)
     }

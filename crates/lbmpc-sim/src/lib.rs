@@ -1,10 +1,15 @@
-//! # lbmpc-sim — closed-loop ensembles of Algorithm 1, and the `lbmpc` CLI
+//! # lbmpc-sim — closed-loop ensembles of Algorithm 1
 //!
 //! Runs the learning-based controller of crate `lbmpc-switch` (Algorithm 1,
 //! docs/spec.md §5) on the true plant `x_{t+1} = A x_t + B u_t + w_t` (docs/spec.md §1) for
 //! an ensemble of episodes, as configured by a TOML file (docs/spec.md §8), and
 //! writes what the paper's figure "States and estimation errors ensemble"
 //! (Fig. `estimationerror_ensemble`) shows.
+//!
+//! This is the library core of the workspace. The studies built on it
+//! (compare, sweeps, the theorem region, the tube, the theorem constants and
+//! checks) are in `lbmpc-studies`, the SVG figures in `lbmpc-plots`, and the
+//! `lbmpc` command line in `lbmpc-cli`.
 //!
 //! - [`config`]: the TOML schema, unknown keys denied; [`Experiment::load`]
 //!   validates it before anything runs — every error is one line naming
@@ -13,17 +18,13 @@
 //!   Episode e draws its plant noise and its excitation v̄ from two ChaCha8
 //!   streams that depend only on (seed, e) ([`episode_rng`]), and results are
 //!   reduced in episode order: the outputs do not depend on the thread count.
-//! - [`write_outputs`]: `summary.json`, `ensemble.csv` and the SVG figures
-//!   ([`plot`]), each written atomically. `ensemble.csv` and the SVGs are
+//! - [`write_outputs`]: `summary.json`, `ensemble.csv` and the figures that a
+//!   [`Figures`] implementation draws (none with [`NoFigures`]; the SVGs of
+//!   `lbmpc-plots`), each written atomically. `ensemble.csv` and the SVGs are
 //!   byte-identical across thread counts; `summary.json` differs only in
 //!   `timing`.
-//! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (docs/spec.md §9).
-//! - [`tube`]: the (1 − 3δ)-quantile of |x_t| across episodes over t with a
-//!   confidence band (`lbmpc tube`), the measurable shape of the theorem's tube.
-//! - [`compare`]: `lbmpc compare` — Algorithm 1 against the oracle and
-//!   the baselines of `lbmpc-baselines` on common random numbers, with regret.
-//! - [`sweep`]: `[sweep]` grids of ensembles — sharded, resumable, merged
-//!   into `sweep.csv` with the theorem verdicts of every combination.
+//! - [`shard`]: `run --shard i/K` and `merge`, byte-identical to an
+//!   unsharded run; [`traces`]: every episode's trace as `.npy` files.
 //!
 //! Recorded per step t = 0, …, T: x_t, |x_t|, the estimation error
 //! ‖θ̂_t − θ*‖₂ (θ̂_t is the estimate used for the input u_t) and whether
@@ -52,41 +53,35 @@
 //! ```
 
 pub mod aggregate;
-pub mod compare;
+pub mod compare_config;
 pub mod config;
 mod ensemble;
 mod episode;
 mod error;
-mod evaluate;
 mod experiment;
-pub mod fuzzing;
 pub mod load;
 pub mod outdir;
 mod output;
 pub mod platform;
-pub mod plot;
-mod progress;
+pub mod progress;
 pub mod resources;
 pub mod shard;
-pub mod sweep;
-pub mod theorem;
 pub mod traces;
-pub mod tube;
 mod values;
 
 pub use ensemble::{
-    Band, Ensemble, MAX_THREADS, RunOptions, Series, quantile_sorted, run_ensemble, run_ensemble_with_traces,
-    thread_pool,
+    Band, Ensemble, MAX_THREADS, RunOptions, Series, ensemble_in_current_pool, quantile_sorted, run_ensemble,
+    run_ensemble_with_traces, thread_pool,
 };
-pub use episode::{EpisodeSummary, EpisodeTrace, Stream, episode_rng, run_episode};
+pub use episode::{EpisodeSummary, EpisodeTrace, ErrorNorm, Stream, episode_rng, run_episode};
 pub use error::{Result, SimError};
-pub use evaluate::{DeadbeatEval, Evaluation, MpcEval, evaluate};
 pub use experiment::{
     Experiment, MAX_DIM, MAX_EPISODES, MAX_HORIZON, MAX_KAPPA, MAX_SAMPLES, MAX_STEPS, RunSettings, mpc_cost,
 };
 pub use output::{
-    Divergence, EnsembleMeans, ExperimentInfo, Outputs, SolverInfo, Summary, Timing, ensemble_columns, ensemble_csv,
-    ensemble_row, fmt_number, write_atomic, write_ensemble_csv, write_outputs, write_outputs_into,
+    Divergence, EnsembleMeans, ExperimentInfo, FigureFiles, Figures, NoFigures, Outputs, SolverInfo, Summary, Timing,
+    ensemble_columns, ensemble_csv, ensemble_row, fmt_number, write_atomic, write_ensemble_csv, write_outputs,
+    write_outputs_into,
 };
 pub use values::{Kappa, PerComponent, Rows, Weight};
 

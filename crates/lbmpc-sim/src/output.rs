@@ -327,6 +327,31 @@ pub fn ensemble_csv(ens: &Ensemble) -> String {
     String::from_utf8(bytes).unwrap_or_default()
 }
 
+/// Figures as `(file name, SVG text)` pairs, in the order they are written.
+pub type FigureFiles = Vec<(&'static str, String)>;
+
+/// Draws the figures of a run. The core writes every other file; which
+/// figures come with them is the caller's choice: [`NoFigures`] for none,
+/// `lbmpc_plots::Svg` for the SVGs of the `lbmpc` CLI.
+pub trait Figures: Sync {
+    /// The figures of the ensemble `ens` of `exp`, to be written into `dir`
+    /// (whose name appears in the figures' titles).
+    ///
+    /// # Errors
+    /// [`SimError::Render`] when a figure cannot be drawn.
+    fn ensemble(&self, exp: &Experiment, ens: &Ensemble, dir: &Path) -> Result<FigureFiles>;
+}
+
+/// No figures: runs write every file but the SVGs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoFigures;
+
+impl Figures for NoFigures {
+    fn ensemble(&self, _exp: &Experiment, _ens: &Ensemble, _dir: &Path) -> Result<FigureFiles> {
+        Ok(Vec::new())
+    }
+}
+
 /// The files written by [`write_outputs`].
 #[derive(Debug, Clone)]
 pub struct Outputs {
@@ -336,19 +361,25 @@ pub struct Outputs {
     pub files: Vec<PathBuf>,
 }
 
-/// Writes `summary.json`, `ensemble.csv` and the figures into a staging
-/// folder and puts it in place of `dir` as a whole ([`crate::outdir`]).
-pub fn write_outputs(exp: &Experiment, ens: &Ensemble, dir: &Path) -> Result<Outputs> {
+/// Writes `summary.json`, `ensemble.csv` and the figures of `figures` into
+/// a staging folder and puts it in place of `dir` as a whole
+/// ([`crate::outdir`]).
+pub fn write_outputs(exp: &Experiment, ens: &Ensemble, dir: &Path, figures: &dyn Figures) -> Result<Outputs> {
     let staging = Staging::begin(dir)?;
-    let names = write_outputs_into(exp, ens, staging.path(), dir)?;
+    let names = write_outputs_into(exp, ens, staging.path(), dir, figures)?;
     let dir = staging.commit()?;
     Ok(Outputs { files: names.iter().map(|n| dir.join(n)).collect(), dir })
 }
 
 /// Writes the files of a run into `tmp` (a staging folder of `dir`, whose
 /// name is used in messages and figures); returns the file names.
-#[cfg_attr(not(feature = "plot"), allow(unused_variables))] // `dir` names the figures only
-pub fn write_outputs_into(exp: &Experiment, ens: &Ensemble, tmp: &Path, dir: &Path) -> Result<Vec<String>> {
+pub fn write_outputs_into(
+    exp: &Experiment,
+    ens: &Ensemble,
+    tmp: &Path,
+    dir: &Path,
+    figures: &dyn Figures,
+) -> Result<Vec<String>> {
     let mut files = Vec::new();
     let csv = tmp.join("ensemble.csv");
     // The CSV and the figures are independent: made side by side on the
@@ -360,13 +391,9 @@ pub fn write_outputs_into(exp: &Experiment, ens: &Ensemble, tmp: &Path, dir: &Pa
             .and_then(|()| std::io::Write::flush(&mut w))
             .map_err(|e| SimError::io(&csv, "cannot write", e))
     };
-    #[cfg(feature = "plot")]
-    let (csv_done, figures) = rayon::join(write_csv, || crate::plot::figures(exp, ens, dir));
-    #[cfg(not(feature = "plot"))]
-    let csv_done = write_csv();
+    let (csv_done, figures) = rayon::join(write_csv, || figures.ensemble(exp, ens, dir));
     csv_done?;
     files.push("ensemble.csv".to_owned());
-    #[cfg(feature = "plot")]
     for (name, svg) in figures? {
         let path = tmp.join(name);
         std::fs::write(&path, svg.as_bytes()).map_err(|e| SimError::io(&path, "cannot write", e))?;

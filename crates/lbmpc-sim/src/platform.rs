@@ -37,7 +37,7 @@ pub fn platform() -> &'static str {
 /// The distinct platforms among `recorded`, each once, in their order (what
 /// a merge reports: more than one means the outputs match no single
 /// machine's run).
-pub(crate) fn distinct<'a>(recorded: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+pub fn distinct<'a>(recorded: impl IntoIterator<Item = &'a str>) -> Vec<String> {
     let mut seen: Vec<String> = Vec::new();
     for p in recorded {
         if !seen.iter().any(|s| s == p) {

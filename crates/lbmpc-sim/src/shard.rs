@@ -40,8 +40,44 @@ use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
 use crate::outdir::Staging;
-use crate::output::{Outputs, write_outputs};
-use crate::sweep::Shard;
+use crate::output::{Figures, Outputs, write_outputs};
+
+/// `--shard i/K`: the combinations with index ≡ i (mod K), 0 ≤ i < K.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// i.
+    pub index: usize,
+    /// K ≥ 1.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Whether combination `combination` belongs to this shard.
+    pub fn contains(&self, combination: usize) -> bool {
+        combination % self.count == self.index
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let bad = || format!("{s:?} is not i/K with integers 0 ≤ i < K (e.g. 0/4)");
+        let (i, k) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) =
+            (i.trim().parse().map_err(|_| bad())?, k.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+}
 
 /// The version of the shard folder layout (2: the chunks' second moments).
 pub const FORMAT: u32 = 2;
@@ -386,7 +422,7 @@ pub struct Merged {
 
 /// Merges the shard folders `dirs` into the outputs of the whole run in
 /// `out` (written like `lbmpc run`'s: staged, then put in place whole).
-pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms) -> Result<Merged> {
+pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms, figures: &dyn Figures) -> Result<Merged> {
     let shards = collect(dirs, mixed)?;
     let platforms = crate::platform::distinct(shards.iter().map(|(_, m)| m.platform.as_str()));
     let (first_dir, first) = &shards[0];
@@ -438,7 +474,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms) -> Result<Merg
     }
     agg.folded = total;
     let ens = Ensemble { series: agg.series(), episodes, stats, steps, wall_s, threads };
-    let outputs = write_outputs(&exp, &ens, out)?;
+    let outputs = write_outputs(&exp, &ens, out, figures)?;
     Ok(Merged { experiment: exp, ensemble: ens, outputs, platforms })
 }
 

@@ -7,6 +7,7 @@ mod common;
 
 mod corollary_premise;
 mod deadbeat_lipschitz;
+mod fuzz_corpus;
 mod lyapunov_decrease;
 mod reachability_perturbation;
 mod sandwich;

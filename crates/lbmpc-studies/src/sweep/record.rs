@@ -1,0 +1,364 @@
+//! What a sweep writes and reads back: the manifest `sweep.json` and each
+//! combination's `runs/<index>/result.json`.
+//!
+//! A combination counts as complete once its `result.json` exists (it is
+//! written atomically, after the combination's other outputs). The table
+//! and the figures are always built from these files — by `sweep` and by
+//! `merge` alike — and each `result.json` carries its `sweep.csv` row as
+//! text, formatted once from the in-memory numbers: no number goes through
+//! a decimal round trip, so `sweep.csv` is byte-identical however the
+//! combinations were run.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::sweep::grid::SweepGrid;
+use crate::sweep::table::value_text;
+use crate::sweep::verdict::Verdicts;
+use lbmpc_sim::EnsembleMeans;
+use lbmpc_sim::EpisodeSummary;
+use lbmpc_sim::Overrides;
+use lbmpc_sim::quantile_sorted;
+use lbmpc_sim::{Result, SimError};
+
+/// The version of the files' layout; a directory of another version is a
+/// different sweep.
+pub const FORMAT: u32 = 1;
+
+/// A per-episode number of `summary.json`, as a sweep metric.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Metric {
+    /// |x_T|.
+    FinalStateNorm,
+    /// The mean of |x_t| over the second half.
+    MeanStateNormSecondHalf,
+    /// ‖θ̂_T − θ*‖₂.
+    FinalEstimationError,
+    /// The fraction of inputs in MPC mode.
+    MpcFraction,
+    /// Mode switches.
+    Switches,
+    /// max_t ‖u_t‖∞.
+    MaxAbsInput,
+}
+
+impl Metric {
+    /// Every metric, in the column order of `sweep.csv`.
+    pub const ALL: [Metric; 6] = [
+        Metric::FinalStateNorm,
+        Metric::MeanStateNormSecondHalf,
+        Metric::FinalEstimationError,
+        Metric::MpcFraction,
+        Metric::Switches,
+        Metric::MaxAbsInput,
+    ];
+
+    /// The key in `summary.json` and the column name in `sweep.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::FinalStateNorm => "final_state_norm",
+            Metric::MeanStateNormSecondHalf => "mean_state_norm_second_half",
+            Metric::FinalEstimationError => "final_estimation_error",
+            Metric::MpcFraction => "mpc_fraction",
+            Metric::Switches => "switches",
+            Metric::MaxAbsInput => "max_abs_input",
+        }
+    }
+
+    /// A label for figures.
+    pub fn label(self) -> &'static str {
+        match self {
+            Metric::FinalStateNorm => "|x_T|",
+            Metric::MeanStateNormSecondHalf => "mean |x_t|, second half",
+            Metric::FinalEstimationError => "‖θ̂_T − θ*‖₂",
+            Metric::MpcFraction => "fraction of inputs in MPC mode",
+            Metric::Switches => "mode switches",
+            Metric::MaxAbsInput => "max_t ‖u_t‖∞",
+        }
+    }
+
+    fn of(self, e: &EpisodeSummary) -> f64 {
+        match self {
+            Metric::FinalStateNorm => e.final_state_norm,
+            Metric::MeanStateNormSecondHalf => e.mean_state_norm_second_half,
+            Metric::FinalEstimationError => e.final_estimation_error,
+            Metric::MpcFraction => e.mpc_fraction,
+            Metric::Switches => e.switches as f64,
+            Metric::MaxAbsInput => e.max_abs_input,
+        }
+    }
+
+    fn mean(self, m: &EnsembleMeans) -> f64 {
+        match self {
+            Metric::FinalStateNorm => m.final_state_norm,
+            Metric::MeanStateNormSecondHalf => m.mean_state_norm_second_half,
+            Metric::FinalEstimationError => m.final_estimation_error,
+            Metric::MpcFraction => m.mpc_fraction,
+            Metric::Switches => m.switches,
+            Metric::MaxAbsInput => m.max_abs_input,
+        }
+    }
+}
+
+impl std::fmt::Display for Metric {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Metric {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Metric::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            let names: Vec<&str> = Metric::ALL.iter().map(|m| m.name()).collect();
+            format!("unknown metric {s:?}, expected one of {}", names.join(", "))
+        })
+    }
+}
+
+/// JSON `null` (how serde_json writes NaN: no episode left after
+/// divergence) reads back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Mean and 5 / 50 / 95 % quantiles of one metric across the episodes
+/// (NaN when every episode diverged).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    /// The ensemble mean (as in `summary.json` → `ensemble`).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mean: f64,
+    /// 5 % quantile.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub q05: f64,
+    /// Median.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub q50: f64,
+    /// 95 % quantile.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub q95: f64,
+}
+
+/// [`Stats`] of every [`Metric`] (a JSON object keyed by metric name).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Metrics(pub BTreeMap<Metric, Stats>);
+
+impl Metrics {
+    /// The statistics of the episodes of `episodes` that did not diverge
+    /// (means exactly as in `summary.json`).
+    pub fn of(episodes: &[EpisodeSummary]) -> Self {
+        let means = EnsembleMeans::of(episodes);
+        let episodes: Vec<&EpisodeSummary> = episodes.iter().filter(|e| e.diverged_at.is_none()).collect();
+        Self(
+            Metric::ALL
+                .into_iter()
+                .map(|m| {
+                    let mut v: Vec<f64> = episodes.iter().map(|e| m.of(e)).collect();
+                    v.sort_by(f64::total_cmp);
+                    let q = |p| quantile_sorted(&v, p);
+                    (m, Stats { mean: m.mean(&means), q05: q(0.05), q50: q(0.5), q95: q(0.95) })
+                })
+                .collect(),
+        )
+    }
+
+    /// The statistics of `metric` (NaN if missing).
+    pub fn get(&self, metric: Metric) -> Stats {
+        self.0.get(&metric).copied().unwrap_or(Stats { mean: f64::NAN, q05: f64::NAN, q50: f64::NAN, q95: f64::NAN })
+    }
+}
+
+/// One swept parameter in the manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestParameter {
+    /// The key path.
+    pub path: String,
+    /// Its values (TOML values as JSON).
+    pub values: Vec<serde_json::Value>,
+    /// The same values as written in `sweep.csv`.
+    pub labels: Vec<String>,
+}
+
+/// `sweep.json`: what identifies a sweep. Two directories hold the same
+/// sweep exactly when their manifests are byte-identical; the config file's
+/// path is not part of it (shards may name it differently).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// [`FORMAT`].
+    pub format: u32,
+    /// The lbmpc-sim version that wrote it.
+    pub version: String,
+    /// The sweep's name.
+    pub name: String,
+    /// The number of combinations.
+    pub combinations: usize,
+    /// The swept parameters in grid order (the last varies fastest).
+    pub parameters: Vec<ManifestParameter>,
+    /// `--episodes`, if given.
+    pub episodes: Option<usize>,
+    /// `--steps`, if given.
+    pub steps: Option<usize>,
+    /// The base config without `[sweep]` (the TOML tree as JSON).
+    pub base: serde_json::Value,
+}
+
+impl Manifest {
+    /// The manifest of `grid` run with `overrides`.
+    pub fn new(grid: &SweepGrid, overrides: &Overrides) -> Result<Self> {
+        let json = |v: &toml::Value| {
+            serde_json::to_value(v).map_err(|e| SimError::Render { path: grid.file.clone(), message: e.to_string() })
+        };
+        let parameters = grid
+            .parameters
+            .iter()
+            .map(|p| {
+                Ok(ManifestParameter {
+                    path: p.path.clone(),
+                    values: p.values.iter().map(json).collect::<Result<_>>()?,
+                    labels: p.values.iter().map(value_text).collect(),
+                })
+            })
+            .collect::<Result<_>>()?;
+        Ok(Self {
+            format: FORMAT,
+            version: env!("CARGO_PKG_VERSION").to_owned(),
+            name: grid.name(),
+            combinations: grid.combinations(),
+            parameters,
+            episodes: overrides.episodes,
+            steps: overrides.steps,
+            base: json(&toml::Value::Table(grid.base().clone()))?,
+        })
+    }
+
+    /// The bytes of `sweep.json`.
+    pub fn to_text(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).unwrap_or_default();
+        text.push('\n');
+        text
+    }
+
+    /// Reads `dir/sweep.json`: its text and its contents.
+    pub fn read(dir: &Path) -> Result<(String, Self)> {
+        let path = manifest_path(dir);
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| SimError::io(&path, "cannot read the sweep manifest", e))?;
+        let manifest: Self = serde_json::from_str(&text)
+            .map_err(|e| SimError::SweepDir { dir: path.clone(), reason: format!("not a sweep manifest: {e}") })?;
+        if manifest.format != FORMAT {
+            return Err(SimError::SweepDir {
+                dir: path,
+                reason: format!("sweep format {} (this lbmpc reads format {FORMAT})", manifest.format),
+            });
+        }
+        Ok((text, manifest))
+    }
+}
+
+/// One (path, value) of a combination.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParameterValue {
+    /// The key path.
+    pub path: String,
+    /// The value (a TOML value as JSON).
+    pub value: serde_json::Value,
+}
+
+/// `runs/<index>/result.json`: one finished combination.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CombinationResult {
+    /// The combination's index.
+    pub index: usize,
+    /// Its parameter values, in grid order.
+    pub parameters: Vec<ParameterValue>,
+    /// Its `sweep.csv` row, without the newline.
+    pub row: String,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Steps per episode.
+    pub steps: usize,
+    /// The metrics across episodes.
+    pub metrics: Metrics,
+    /// The theorem verdicts.
+    pub verdicts: Verdicts,
+    /// Wall-clock seconds of the episodes (only here and in `timing.csv`,
+    /// never in `sweep.csv`).
+    pub wall_s: f64,
+    /// Worker threads of the process that ran it (shared between the
+    /// combinations running at the same time).
+    pub threads: usize,
+    /// [`lbmpc_sim::platform::platform`] where it ran (empty in results written
+    /// before it was recorded): rows of different platforms can differ in
+    /// their last digits from a sweep on one machine.
+    #[serde(default)]
+    pub platform: String,
+    /// The full report of lbmpc-bounds (`theorem_report`).
+    pub theorem: serde_json::Value,
+}
+
+/// `dir/sweep.json`.
+pub fn manifest_path(dir: &Path) -> PathBuf {
+    dir.join("sweep.json")
+}
+
+/// `dir/runs/<index>/`.
+pub fn run_dir(dir: &Path, index: usize) -> PathBuf {
+    dir.join("runs").join(index.to_string())
+}
+
+/// `dir/runs/<index>/result.json`.
+pub fn result_path(dir: &Path, index: usize) -> PathBuf {
+    run_dir(dir, index).join("result.json")
+}
+
+/// The result of combination `index` in `dir`, if it is complete (its
+/// `result.json` exists, parses and names `index`).
+pub fn read_result(dir: &Path, index: usize) -> Option<CombinationResult> {
+    let text = std::fs::read_to_string(result_path(dir, index)).ok()?;
+    serde_json::from_str::<CombinationResult>(&text).ok().filter(|r| r.index == index)
+}
+
+/// Writes `bytes` to `path` atomically through a temporary file named after
+/// this process, so that processes sharing a directory (shards writing
+/// `sweep.json`, `sweep.csv`) never write the same temporary file.
+pub(crate) fn write_shared(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(format!(".{}.tmp", std::process::id()));
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).map_err(|e| SimError::io(&tmp, "cannot write", e))?;
+    std::fs::rename(&tmp, path).map_err(|e| SimError::io(path, "cannot replace", e))
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // order statistics of exact inputs are exact
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_parse_from_their_names_and_summarize_episodes() {
+        assert_eq!("mpc_fraction".parse::<Metric>(), Ok(Metric::MpcFraction));
+        let err = "mpc".parse::<Metric>().unwrap_err();
+        assert!(err.contains("unknown metric \"mpc\"") && err.contains("mean_state_norm_second_half"), "{err}");
+        let e = |x: f64| EpisodeSummary {
+            final_state_norm: x,
+            mean_state_norm_second_half: 2.0 * x,
+            final_estimation_error: 0.1,
+            mpc_fraction: 0.5,
+            switches: x as usize,
+            max_abs_input: 6.0,
+            diverged_at: None,
+        };
+        let m = Metrics::of(&[e(1.0), e(3.0), e(2.0)]);
+        let s = m.get(Metric::FinalStateNorm);
+        assert_eq!((s.mean, s.q50), (2.0, 2.0));
+        assert!((s.q05 - 1.1).abs() < 1e-15 && (s.q95 - 2.9).abs() < 1e-15, "{s:?}");
+        assert_eq!(m.get(Metric::Switches).q50, 2.0);
+        assert_eq!(m.get(Metric::MeanStateNormSecondHalf).mean, 4.0);
+    }
+}
