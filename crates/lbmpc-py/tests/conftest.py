@@ -25,7 +25,7 @@ def _cli_path() -> pathlib.Path:
     if not path.is_file():
         raise RuntimeError(
             f"the lbmpc CLI binary is not at {path}: run the tests with `cargo xtask test`, "
-            "or build it (`cargo build -p lbmpc-sim`) and set LBMPC_CLI"
+            "or build it (`cargo build -p lbmpc-cli`) and set LBMPC_CLI"
         )
     return path
 
