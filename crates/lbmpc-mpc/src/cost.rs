@@ -13,6 +13,26 @@ use lbmpc_plant::matrix::check_spd;
 
 use crate::error::{Result, invalid};
 
+/// The bound below which e^r − 1 is computed directly (r < 700): e^{700}
+/// ≈ 1.0·10³⁰⁴ is finite with a margin of e^{9.7} below f64::MAX
+/// (ln f64::MAX ≈ 709.78), so that products of it with the bounded
+/// factors of the cost and its derivatives stay finite; from there on the
+/// scaled form e^{r−h} of [`scaled_exp_with`] takes over. The solver's
+/// exponential-free test of the deadbeat's cost is usable below the same
+/// scale h (2h stays far from the exponent range of f64).
+pub(crate) const EXP_DIRECT_LIMIT: f64 = 700.0;
+
+/// The largest ln Y for which Y = e^{ln Y} is finite whatever exp's
+/// rounding: e^{709} ≈ 8.2·10³⁰⁷ < f64::MAX ≈ 1.8·10³⁰⁸ (ln f64::MAX ≈
+/// 709.78), so [`CostValue::is_representable`] need not compute Y there.
+pub(crate) const LN_FINITE_MAX: f64 = 709.0;
+
+/// The r above which ln(e^r − 1) is computed as r + ln(1 − e^{−r}): the
+/// direct form overflows from r ≈ 709.78 on, the other cancels as r → 0
+/// (1 − e^{−r} → 0); at r = 30 (e^{−30} ≈ 9.4·10⁻¹⁴) both are accurate to
+/// a few units in the last place, far from either failure.
+const LN_EXPM1_SWITCH: f64 = 30.0;
+
 /// A cost value Y ≥ 0 held as ln Y (−∞ for Y = 0), so that it survives
 /// beyond the range of f64.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,7 +55,7 @@ impl CostValue {
     /// e^{709} ≈ 8.2·10³⁰⁷ is always finite).
     #[inline]
     pub fn is_representable(self) -> bool {
-        self.log_value <= 709.0 || self.value().is_finite()
+        self.log_value <= LN_FINITE_MAX || self.value().is_finite()
     }
 
     /// Y < threshold, exact even when Y overflows f64.
@@ -62,7 +82,7 @@ pub fn ln_sigma(x: &[f64]) -> f64 {
 
 /// ln(e^r − 1) without overflow.
 pub(crate) fn ln_expm1(r: f64) -> f64 {
-    if r > 30.0 { r + (-(-r).exp()).ln_1p() } else { r.exp_m1().ln() }
+    if r > LN_EXPM1_SWITCH { r + (-(-r).exp()).ln_1p() } else { r.exp_m1().ln() }
 }
 
 /// ((e^r − 1)·e^{−h}, e^r·e^{−h}) with `eh` = e^{−h}: the scaled square
@@ -70,13 +90,14 @@ pub(crate) fn ln_expm1(r: f64) -> f64 {
 /// e^r alone overflows. One `exp_m1` per call.
 #[inline]
 pub(crate) fn scaled_exp(r: f64, h: f64, eh: f64) -> (f64, f64) {
-    scaled_exp_with(r, if r < 700.0 { r.exp_m1() } else { f64::NAN }, h, eh)
+    scaled_exp_with(r, if r < EXP_DIRECT_LIMIT { r.exp_m1() } else { f64::NAN }, h, eh)
 }
 
-/// [`scaled_exp`] with `em1` = e^r − 1 given (used only for r < 700).
+/// [`scaled_exp`] with `em1` = e^r − 1 given (used only for
+/// r < [`EXP_DIRECT_LIMIT`]).
 #[inline(always)]
 pub(crate) fn scaled_exp_with(r: f64, em1: f64, h: f64, eh: f64) -> (f64, f64) {
-    if r < 700.0 {
+    if r < EXP_DIRECT_LIMIT {
         (em1 * eh, (em1 + 1.0) * eh)
     } else {
         let e = (r - h).exp();
@@ -230,11 +251,13 @@ mod tests {
     #[test]
     fn representable_is_exactly_where_the_value_is_finite() {
         let limit = f64::MAX.ln();
-        let mut logs = vec![f64::NEG_INFINITY, -745.2, 0.0, 708.999, 709.0, 709.5, limit, 710.0, 1e300];
+        let short_cut = [LN_FINITE_MAX - 1e-3, LN_FINITE_MAX, LN_FINITE_MAX + 0.5];
+        let mut logs = vec![f64::NEG_INFINITY, -745.2, 0.0, limit, 710.0, 1e300];
+        logs.extend(short_cut);
         logs.extend([f64::INFINITY, f64::NAN]);
         // The four doubles on either side of the limit, and a grid across it.
         logs.extend((1..=4).flat_map(|k| [limit.to_bits() - k, limit.to_bits() + k]).map(f64::from_bits));
-        logs.extend((0..2000).map(|k| 700.0 + 0.01 * k as f64));
+        logs.extend((0..2000).map(|k| LN_FINITE_MAX - 9.0 + 0.01 * k as f64));
         for log_value in logs {
             let y = CostValue { log_value };
             assert_eq!(y.is_representable(), log_value.exp().is_finite(), "ln Y = {log_value:e}");

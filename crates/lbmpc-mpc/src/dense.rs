@@ -63,17 +63,29 @@ impl<const N: usize, const P: usize, const H: usize> Dims for Fixed<N, P, H> {
     }
 }
 
+/// Passes the shapes the solver is monomorphized for to the macro `$mac`
+/// (after the tokens `$prefix`): the (n, p, N) of the shipped configs with
+/// a compile-time horizon — the paper's (2, 2, 5), (3, 3, 5) and
+/// (1, 1, 5) — and the common small (n, p) with the run-time horizon. The
+/// one list [`with_dims`] dispatches on and the bit-identity test
+/// (`tests::every_monomorphization_gives_the_same_bits`) walks.
+macro_rules! fixed_shapes {
+    ($mac:ident!($($prefix:tt)*)) => {
+        $mac!($($prefix)* [(2, 2, 5), (3, 3, 5), (1, 1, 5)],
+            [(1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2)])
+    };
+}
+pub(crate) use fixed_shapes;
+
 /// Evaluates `$body` with `$d` bound to the dimensions `$dynamic` (a
-/// [`Dynamic`]): a compile-time [`Fixed`] n and p for the common small
-/// sizes, and a compile-time horizon too for the (n, p, N) of the shipped
-/// configs — the paper's (2, 2, 5), (3, 3, 5) and (1, 1, 5); the run-time
-/// [`Dynamic`] for any other. The solver and the
-/// Y_DB rollout are monomorphized this way; the arithmetic is the same in
-/// either case (the same operations in the same order), only faster.
+/// [`Dynamic`]): a compile-time [`Fixed`] n and p for the shapes of
+/// [`fixed_shapes`], with a compile-time horizon too where it lists one;
+/// the run-time [`Dynamic`] for any other. The solver and the Y_DB rollout
+/// are monomorphized this way; the arithmetic is the same in either case
+/// (the same operations in the same order), only faster.
 macro_rules! with_dims {
     ($dynamic:expr, |$d:ident| $body:expr) => {
-        with_dims!(@arms $dynamic, $d, $body, [(2, 2, 5), (3, 3, 5), (1, 1, 5)],
-            [(1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2)])
+        $crate::dense::fixed_shapes!(with_dims!(@arms $dynamic, $d, $body,))
     };
     (@arms $dynamic:expr, $d:ident, $body:expr, [$(($hn:literal, $hp:literal, $hh:literal)),*],
         [$(($fn:literal, $fp:literal)),*]) => {{

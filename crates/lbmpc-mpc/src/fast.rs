@@ -75,7 +75,7 @@ use alloc::vec::Vec;
 use crate::dense::{Dims, StageVecs, clamp, with_dims};
 use crate::error::{Result, invalid};
 use crate::isa::Isa;
-use crate::problem::{FirstStage, MpcProblem, Scale};
+use crate::problem::{FirstStage, MpcProblem, Scale, StageCache};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
 use start::Start;
 use tolerances::{DECREASE_TOL, DECREMENT_TOL, GAP_TOL, KKT_TOL, VALUE_RANGE};
@@ -197,13 +197,18 @@ struct Iterate {
     u: Vec<f64>,
     /// x̂_0..x̂_N, stage-major ((N+1)·n).
     xs: Vec<f64>,
-    /// Per stage (|x̂_i|, scaled e^{|x̂_i|} − 1, scaled e^{|x̂_i|}) (3(N+1)).
-    sc: Vec<f64>,
+    /// Per stage 0..=N, |x̂_i| and the scaled e^{|x̂_i|} − 1 and e^{|x̂_i|}
+    /// of the last cost evaluation (N+1).
+    sc: Vec<StageCache>,
 }
 
 impl Iterate {
     fn zeros(n: usize, p: usize, horizon: usize) -> Self {
-        Self { u: vec![0.0; horizon * p], xs: vec![0.0; (horizon + 1) * n], sc: vec![0.0; 3 * (horizon + 1)] }
+        Self {
+            u: vec![0.0; horizon * p],
+            xs: vec![0.0; (horizon + 1) * n],
+            sc: vec![StageCache::default(); horizon + 1],
+        }
     }
 
     /// e^{−2h}J of `u` along the trajectory in `xs` (from x̂_0 = x, whose
@@ -350,7 +355,7 @@ impl FastSolver {
     #[inline(always)]
     fn solve_on<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D, isa: Isa) -> MpcInfo {
         match isa {
-            Isa::Baseline => self.solve_with::<D, false>(problem, x0, d),
+            Isa::Baseline => self.solve_with(problem, x0, d),
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             // SAFETY: an `Isa::Avx2` holds the proof (made only by
             // `Isa::detect`) that this CPU has AVX2.
@@ -359,21 +364,19 @@ impl FastSolver {
         }
     }
 
-    /// [`solve_with`](Self::solve_with) compiled with AVX2 enabled, with
-    /// the Riccati step inlined (a closure it called would be compiled on
-    /// its own, for the baseline).
+    /// [`solve_with`](Self::solve_with) compiled with AVX2 enabled (with
+    /// everything it inlines, among it the undamped Riccati pass).
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
     #[target_feature(enable = "avx2")]
     fn solve_with_avx2<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
-        self.solve_with::<D, true>(problem, x0, d)
+        self.solve_with(problem, x0, d)
     }
 
     /// The projected-Newton iteration, as the named steps of the module
     /// docs: start, derivatives, optimality test, direction (active set and
-    /// Riccati step), line search, certification. `INLINE_RICCATI` chooses
-    /// only the shape of the code (see `damped_direction`).
+    /// Riccati step), line search, certification.
     #[inline(always)]
-    fn solve_with<D: Dims, const INLINE_RICCATI: bool>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
+    fn solve_with<D: Dims>(&mut self, problem: &MpcProblem, x0: &[f64], d: D) -> MpcInfo {
         let b = problem.cost().bound();
         let (scale, jt) = match self.start(problem, d, x0, b) {
             Start::Overflow => {
@@ -403,7 +406,7 @@ impl FastSolver {
                 status = SolveStatus::Solved;
                 break;
             }
-            let dir = match self.direction::<D, INLINE_RICCATI>(problem, d, it.scale, b, pg.max(it.last_dir)) {
+            let dir = match self.direction(problem, d, it.scale, b, pg.max(it.last_dir)) {
                 Ok(dir) => dir,
                 Err(NoDirection::Singular) => {
                     status = SolveStatus::NumericalError;
@@ -488,7 +491,8 @@ impl FastSolver {
     /// The number of doubles the workspace holds (for the documented size).
     #[cfg(test)]
     pub(crate) fn workspace_doubles(&self) -> usize {
-        let iterates = [&self.cur, &self.trial, &self.probe].map(|it| it.u.len() + it.xs.len() + it.sc.len());
+        // A `StageCache` is three doubles.
+        let iterates = [&self.cur, &self.trial, &self.probe].map(|it| it.u.len() + it.xs.len() + 3 * it.sc.len());
         let vecs = [
             &self.d,
             &self.g,

@@ -10,7 +10,7 @@ use lbmpc_plant::math::Float as _;
 use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, mat_from_slice};
 use lbmpc_plant::{Lifted, RowMajor};
 
-use crate::cost::{CostValue, MpcCost, scaled_exp, scaled_exp_with};
+use crate::cost::{CostValue, EXP_DIRECT_LIMIT, MpcCost, scaled_exp, scaled_exp_with};
 use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm, with_dims};
 use crate::error::{MpcError, Result};
 use crate::isa::Isa;
@@ -56,8 +56,8 @@ impl Scale {
     }
 }
 
-/// |x̂_0| and e^{|x̂_0|} − 1 (for |x̂_0| < 700, where [`scaled_exp`] uses
-/// it): x̂_0 = x is the same in every cost evaluation of one solve, so the
+/// |x̂_0| and e^{|x̂_0|} − 1 (for |x̂_0| < [`EXP_DIRECT_LIMIT`], where
+/// [`scaled_exp`] uses it): x̂_0 = x is the same in every cost evaluation of one solve, so the
 /// solver computes these once. The stage-0 term from them has the same bits
 /// as from [`scaled_exp`].
 #[derive(Clone, Copy, Debug, Default)]
@@ -70,14 +70,28 @@ impl FirstStage {
     #[inline(always)]
     pub(crate) fn of(x0: &[f64]) -> Self {
         let r = norm(x0);
-        Self { r, em1: if r < 700.0 { r.exp_m1() } else { f64::NAN } }
+        Self { r, em1: if r < EXP_DIRECT_LIMIT { r.exp_m1() } else { f64::NAN } }
     }
 
-    /// σ(x̂_0) = (e^{|x̂_0|} − 1)² (NaN for |x̂_0| ≥ 700).
+    /// σ(x̂_0) = (e^{|x̂_0|} − 1)² (NaN for |x̂_0| ≥ [`EXP_DIRECT_LIMIT`]).
     #[inline(always)]
     pub(crate) fn sigma(self) -> f64 {
         self.em1 * self.em1
     }
+}
+
+/// What a cost evaluation keeps of one stage i for the solver's
+/// derivatives (`fast::derivatives`) and its re-centering of the scale: the
+/// norm and the scaled pair of [`scaled_exp`] at the scale h of the
+/// evaluation.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct StageCache {
+    /// r = |x̂_i|.
+    pub(crate) r: f64,
+    /// (e^r − 1)·e^{−h}.
+    pub(crate) em1: f64,
+    /// e^r·e^{−h}.
+    pub(crate) exp: f64,
 }
 
 /// Σ_i û_iᵀRû_i over the stage-major sequence `u` (κm = `p` inputs a stage),
@@ -137,8 +151,8 @@ pub(crate) struct DeadbeatRollout {
     /// ((N+1)·n).
     pub(crate) u: Vec<f64>,
     pub(crate) xs: Vec<f64>,
-    /// The cost's stage cache (3(N+1), see `scaled_cost_cached`).
-    pub(crate) sc: Vec<f64>,
+    /// The cost's stage cache (N+1 stages, see `scaled_cost_cached`).
+    pub(crate) sc: Vec<StageCache>,
     /// h = max_i |x̂_i| and the scaled cost J̃ = e^{−2h}J/Q at that scale.
     pub(crate) h: f64,
     pub(crate) jt: f64,
@@ -153,7 +167,7 @@ impl DeadbeatRollout {
         self.x0.resize(n, 0.0);
         self.u.resize(horizon * p, 0.0);
         self.xs.resize((horizon + 1) * n, 0.0);
-        self.sc.resize(3 * (horizon + 1), 0.0);
+        self.sc.resize(horizon + 1, StageCache::default());
     }
 
     /// ln Y_DB.
@@ -326,9 +340,9 @@ impl MpcProblem {
     }
 
     /// [`scaled_cost`](Self::scaled_cost) with the stage-0 quantities
-    /// `first` of x̂_0 = `xs[..n]` already computed, that also stores, per
-    /// stage i, (|x̂_i|, (e^{|x̂_i|} − 1)e^{−h}, e^{|x̂_i|}e^{−h}) in `cache`
-    /// (3(N+1) entries) for the solver's derivatives.
+    /// `first` of x̂_0 = `xs[..n]` already computed, that also stores the
+    /// [`StageCache`] of every stage 0..=N in `cache` (N + 1 entries) for the
+    /// solver's derivatives.
     #[inline(always)]
     pub(crate) fn scaled_cost_cached<D: Dims>(
         &self,
@@ -337,13 +351,13 @@ impl MpcProblem {
         u: &[f64],
         scale: Scale,
         first: FirstStage,
-        mut cache: Option<&mut [f64]>,
+        mut cache: Option<&mut [StageCache]>,
     ) -> f64 {
         let (n, p, nh) = (d.n(), d.p(), d.horizon());
         let (xs, u, r_w) = (&xs[n..(nh + 1) * n], &u[..nh * p], &self.r_w[..p * p]);
         let (a, b) = scaled_exp_with(first.r, first.em1, scale.h, scale.eh);
         if let Some(c) = cache.as_deref_mut() {
-            c[..3].copy_from_slice(&[first.r, a, b]);
+            c[0] = StageCache { r: first.r, em1: a, exp: b };
         }
         // 0 + a² = a² (a² ≥ 0): the sum of the stages in order, as ever.
         let mut state = a * a;
@@ -351,9 +365,7 @@ impl MpcProblem {
             let r = norm(x);
             let (a, b) = scaled_exp(r, scale.h, scale.eh);
             if let Some(c) = cache.as_deref_mut() {
-                c[3 * i] = r;
-                c[3 * i + 1] = a;
-                c[3 * i + 2] = b;
+                c[i] = StageCache { r, em1: a, exp: b };
             }
             state += a * a;
         }

@@ -143,7 +143,7 @@ fn paper_values_match_spec() {
     assert!(kkt_violation(&problem, &[20.0, -20.0], fast.inputs()) < 1e-9);
 }
 
-/// The grid of the issue: n ∈ {1,2,3}, m ∈ {1,2}, κ ∈ {1,2,3}, N ∈ {2,5,20},
+/// A grid of shapes and states: n ∈ {1,2,3}, m ∈ {1,2}, κ ∈ {1,2,3}, N ∈ {2,5,20},
 /// |x| from 0.01 to 5, perturbed estimates; agreement with Clarabel where it
 /// solves (value 1e-6 relative, inputs 1e-5).
 #[test]
@@ -512,12 +512,15 @@ fn the_kept_deadbeat_rollout_changes_no_bit_of_a_solve() {
     assert!(kept.kept_deadbeat_inputs(&x).is_none());
 }
 
-/// The compile-time sizes change no bit: warm-started sequences of solves
-/// through a compile-time (n, κm, N), through compile-time (n, κm) with the
-/// run-time horizon, and with run-time dimensions give the same inputs,
-/// values and iteration counts, bit for bit, from small states to states
-/// where the box binds and J overflows — for the paper problem (2, 2, 5)
-/// and a three-state one (3, 3, 5); and so do the baseline and the AVX2
+/// The compile-time sizes change no bit: for every shape the solver is
+/// monomorphized for (the one list `dense::fixed_shapes`), warm-started
+/// sequences of solves through that compile-time shape, through
+/// compile-time (n, κm) with the run-time horizon (for the shapes with a
+/// compile-time horizon) and with run-time dimensions give the same inputs,
+/// values, statuses and iteration counts, bit for bit, from small states to
+/// states where the box binds and J overflows — on random problems of the
+/// shape (every split κm = κ·m, several horizons), the paper problem at
+/// N = 5 and 7, and a three-state one; and so do the baseline and the AVX2
 /// code (`crate::isa`) where this CPU runs both.
 #[test]
 fn every_monomorphization_gives_the_same_bits() {
@@ -535,43 +538,81 @@ fn every_monomorphization_gives_the_same_bits() {
     let three =
         MpcProblem::new(a3.as_ref(), b3.as_ref(), 1, MpcCost::builder(r3).horizon(5).bound(3.0).build().unwrap())
             .unwrap();
-    same_bits::<2, 2, 5>(&paper_problem(5));
-    same_bits::<3, 3, 5>(&three);
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let mut checked = Vec::new();
+    macro_rules! every_shape {
+        ([$(($hn:literal, $hp:literal, $hh:literal)),*], [$(($fn:literal, $fp:literal)),*]) => {
+            $({
+                let mut problems = shape_problems(&mut rng, $hn, $hp, &[$hh]);
+                problems.extend([paper_problem(5), paper_problem(7), three.clone()].into_iter().filter(|q| {
+                    (q.n(), q.input_dim(), q.horizon()) == ($hn, $hp, $hh)
+                }));
+                same_bits::<$hn, $hp, $hh>(&problems);
+                checked.push(($hn, $hp, $hh));
+            })*
+            $({
+                let mut problems = shape_problems(&mut rng, $fn, $fp, &[2, 5, 7]);
+                problems.extend([paper_problem(7)].into_iter().filter(|q| (q.n(), q.input_dim()) == ($fn, $fp)));
+                same_bits::<$fn, $fp, 0>(&problems);
+                checked.push(($fn, $fp, 0));
+            })*
+        };
+    }
+    crate::dense::fixed_shapes!(every_shape!());
+    assert_eq!(checked.len(), 12, "{checked:?}");
+}
+
+/// Random problems with n states and κm = `p` lifted inputs, one for every
+/// split p = κ·m and horizon.
+fn shape_problems(rng: &mut ChaCha8Rng, n: usize, p: usize, horizons: &[usize]) -> Vec<MpcProblem> {
+    let mut problems = Vec::new();
+    for &horizon in horizons {
+        for kappa in (1..=p).filter(|k| p % k == 0) {
+            problems.push(random_problem(rng, n, p / kappa, kappa, horizon));
+        }
+    }
+    problems
 }
 
 /// Compares, on every instruction set this CPU runs (`Isa::available`: the
-/// baseline, and AVX2 where the CPU has it), the three monomorphizations
-/// with the compile-time one on the baseline.
-fn same_bits<const N: usize, const P: usize, const H: usize>(problem: &MpcProblem) {
+/// baseline, and AVX2 where the CPU has it), the monomorphizations of the
+/// shape (n, κm, N) = (`N`, `P`, `H`) — `H` = 0: the run-time horizon —
+/// with the compile-time one on the baseline, on warm-started sequences of
+/// solves of each problem.
+fn same_bits<const N: usize, const P: usize, const H: usize>(problems: &[MpcProblem]) {
     use crate::dense::{Dims, Fixed};
     let isas = Isa::available();
-    let mut solvers: Vec<[FastSolver; 3]> = isas.iter().map(|_| Default::default()).collect();
-    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let mut rng = ChaCha8Rng::seed_from_u64(29 + (100 * N + 10 * P + H) as u64);
     let bits = |s: &FastSolver| s.inputs().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-    for k in 0..600 {
-        let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
-        let x: Vec<f64> = (0..N).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+    let states = 600 / problems.len();
+    for problem in problems {
         let dynamic = problem.dims();
-        assert_eq!((dynamic.n(), dynamic.p(), dynamic.horizon()), (N, P, H));
-        let mut results = Vec::new();
-        for (&isa, [s0, s1, s2]) in isas.iter().zip(&mut solvers) {
-            results.push((
-                s0.solve_as(problem, &x, Fixed::<N, P, H> { horizon: H }, isa),
-                bits(s0),
-                (isa, "compile-time n, p, N"),
-            ));
-            results.push((
-                s1.solve_as(problem, &x, Fixed::<N, P, 0> { horizon: H }, isa),
-                bits(s1),
-                (isa, "compile-time n, p"),
-            ));
-            results.push((s2.solve_as(problem, &x, dynamic, isa), bits(s2), (isa, "run-time")));
-        }
-        let (a, a_bits, _) = &results[0];
-        for (other, other_bits, name) in &results[1..] {
-            assert_eq!((a.status, a.iterations), (other.status, other.iterations), "{name:?}, x = {x:?}");
-            assert_eq!(a.log_value.to_bits(), other.log_value.to_bits(), "{name:?}, x = {x:?}");
-            assert_eq!(a_bits, other_bits, "{name:?}, x = {x:?}");
+        assert_eq!((dynamic.n(), dynamic.p()), (N, P));
+        assert!(H == 0 || dynamic.horizon() == H);
+        let horizon = dynamic.horizon();
+        // Per instruction set: compile-time n, p, N (if H > 0); compile-time
+        // n, p; run-time.
+        let mut solvers: Vec<[FastSolver; 3]> = isas.iter().map(|_| Default::default()).collect();
+        for k in 0..states {
+            let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
+            let x: Vec<f64> = (0..N).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+            let mut results = Vec::new();
+            for (&isa, [s0, s1, s2]) in isas.iter().zip(&mut solvers) {
+                if H > 0 {
+                    let info = s0.solve_as(problem, &x, Fixed::<N, P, H> { horizon }, isa);
+                    results.push((info, bits(s0), (isa, "compile-time n, p, N")));
+                }
+                let info = s1.solve_as(problem, &x, Fixed::<N, P, 0> { horizon }, isa);
+                results.push((info, bits(s1), (isa, "compile-time n, p")));
+                results.push((s2.solve_as(problem, &x, dynamic, isa), bits(s2), (isa, "run-time")));
+            }
+            let (a, a_bits, _) = &results[0];
+            let shape = (N, P, horizon);
+            for (other, other_bits, name) in &results[1..] {
+                assert_eq!((a.status, a.iterations), (other.status, other.iterations), "{shape:?} {name:?}, x = {x:?}");
+                assert_eq!(a.log_value.to_bits(), other.log_value.to_bits(), "{shape:?} {name:?}, x = {x:?}");
+                assert_eq!(a_bits, other_bits, "{shape:?} {name:?}, x = {x:?}");
+            }
         }
     }
 }
@@ -598,6 +639,8 @@ fn rollouts_same_bits(problem: &MpcProblem) {
     let isas = Isa::available();
     let mut rng = ChaCha8Rng::seed_from_u64(29);
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let cache_bits =
+        |c: &[crate::problem::StageCache]| bits(&c.iter().flat_map(|s| [s.r, s.em1, s.exp]).collect::<Vec<_>>());
     for k in 0..600 {
         let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
         let x: Vec<f64> =
@@ -613,8 +656,8 @@ fn rollouts_same_bits(problem: &MpcProblem) {
         let a = &rollouts[0];
         for (b, isa) in rollouts.iter().zip(&isas).skip(1) {
             assert_eq!(
-                (bits(&a.u), bits(&a.xs), bits(&a.sc)),
-                (bits(&b.u), bits(&b.xs), bits(&b.sc)),
+                (bits(&a.u), bits(&a.xs), cache_bits(&a.sc)),
+                (bits(&b.u), bits(&b.xs), cache_bits(&b.sc)),
                 "{isa:?}, x = {x:?}"
             );
             assert_eq!((a.h.to_bits(), a.jt.to_bits()), (b.h.to_bits(), b.jt.to_bits()), "{isa:?}, x = {x:?}");

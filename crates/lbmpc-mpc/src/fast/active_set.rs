@@ -21,7 +21,7 @@ impl FastSolver {
     /// otherwise approach it only geometrically, the projection clipping each
     /// step.
     #[inline(always)]
-    pub(super) fn direction<D: Dims, const INLINE_RICCATI: bool>(
+    pub(super) fn direction<D: Dims>(
         &mut self,
         problem: &MpcProblem,
         d: D,
@@ -31,8 +31,7 @@ impl FastSolver {
     ) -> Result<Direction, NoDirection> {
         let eps = eps.min(ACTIVE_EPS_CAP * b);
         let mut same_active = self.mark_active(b, eps);
-        let mut damping =
-            self.damped_direction::<D, INLINE_RICCATI>(problem, d, scale, b).ok_or(NoDirection::Singular)?;
+        let mut damping = self.damped_direction(problem, d, scale, b).ok_or(NoDirection::Singular)?;
         let mut slope = self.slope();
         if !is_descent(slope) && eps > 0.0 {
             // The ε-active moves onto the bounds made it no descent
@@ -40,7 +39,7 @@ impl FastSolver {
             // descent direction unless the iterate is stationary).
             self.mark_active(b, 0.0);
             same_active = false;
-            damping = self.damped_direction::<D, INLINE_RICCATI>(problem, d, scale, b).ok_or(NoDirection::Singular)?;
+            damping = self.damped_direction(problem, d, scale, b).ok_or(NoDirection::Singular)?;
             slope = self.slope();
         }
         self.gains_valid = true;

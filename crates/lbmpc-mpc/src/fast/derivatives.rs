@@ -4,7 +4,7 @@
 
 use super::FastSolver;
 use crate::dense::{Dims, clamp, col_dot, row_dot};
-use crate::problem::{MpcProblem, Scale};
+use crate::problem::{MpcProblem, Scale, StageCache};
 
 impl FastSolver {
     /// Gradients q_i and Hessians W_i of the state terms σ of J̃ (weight 1,
@@ -48,7 +48,7 @@ impl FastSolver {
     /// ((e^r − 1)/r → 1 as r → 0).
     #[inline(always)]
     fn stage_curvature(&self, i: usize, scale: Scale) -> (f64, f64, f64) {
-        let (r, a, bb) = (self.cur.sc[3 * i], self.cur.sc[3 * i + 1], self.cur.sc[3 * i + 2]);
+        let StageCache { r, em1: a, exp: bb } = self.cur.sc[i];
         let c1 = if r > 0.0 { 2.0 * a * bb / r } else { 2.0 * scale.eh * bb };
         (r, c1, 2.0 * bb * (bb + a))
     }

@@ -7,11 +7,14 @@
 //! Layout: every matrix is a row-major slice (`m[r * cols + c]`), every
 //! per-stage block of a sequence stage-major, as in [`crate::dense`]. For
 //! compile-time n and κm the undamped pass runs in `by_value` instead, the
-//! same arithmetic on array values that stay in registers.
+//! same arithmetic on array values that stay in registers (a single slice
+//! body for every pass costs 4 % more instructions a paper solve); the
+//! bit-identity test covers every shape that takes that path
+//! (`tests::every_monomorphization_gives_the_same_bits`).
 
 mod by_value;
 
-use super::tolerances::DAMPING_SCHEDULE;
+use super::tolerances::DAMPED_RETRIES;
 use super::{FastSolver, damp};
 use crate::dense::{
     Dims, Stage, StageStorage, col_dot, mat_mat, mat_t_mat, mat_t_mat_then, matvec, matvec_t_add, row_dot, spd_apply,
@@ -49,30 +52,30 @@ impl FastSolver {
     /// rank-deficient B̂ with states ≫ 1 — retry with growing damping.
     /// Returns the damping used, `None` if every attempt failed.
     ///
-    /// `INLINE_RICCATI` only chooses the code's shape, not its arithmetic: the
-    /// attempts in a loop, inlined into the caller, or in a closure compiled
-    /// on its own. The AVX2 copy of the solver inlines them (a closure would
-    /// be compiled for the baseline: 7 % more instructions); the baseline
-    /// keeps the closure, where inlining costs it 6 % more
-    /// (docs/performance.md, "The paper solve, seventh pass").
+    /// The undamped pass is inlined into the caller (with the damping a
+    /// constant 0, its damped branches fold away); the rare retries are a
+    /// function of their own, out of the hot loop.
     #[inline(always)]
-    pub(super) fn damped_direction<D: Dims, const INLINE_RICCATI: bool>(
+    pub(super) fn damped_direction<D: Dims>(
         &mut self,
         problem: &MpcProblem,
         d: D,
         scale: Scale,
         b: f64,
     ) -> Option<f64> {
-        if INLINE_RICCATI {
-            for mu in DAMPING_SCHEDULE {
-                if self.newton_direction(problem, d, scale, b, mu) {
-                    return Some(mu);
-                }
-            }
-            None
-        } else {
-            DAMPING_SCHEDULE.into_iter().find(|&mu| self.newton_direction(problem, d, scale, b, mu))
+        if self.newton_direction(problem, d, scale, b, 0.0) {
+            return Some(0.0);
         }
+        self.damped_retries(problem, d, scale, b)
+    }
+
+    /// The damped attempts of [`damped_direction`](Self::damped_direction),
+    /// in the order of [`DAMPED_RETRIES`]: the first damping whose pass
+    /// succeeds.
+    #[cold]
+    #[inline(never)]
+    fn damped_retries<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale, b: f64) -> Option<f64> {
+        DAMPED_RETRIES.into_iter().find(|&mu| self.newton_direction(problem, d, scale, b, mu))
     }
 
     /// The projected-Newton direction into `d`, the gains into `kgain` and

@@ -5,7 +5,7 @@
 
 use super::tolerances::{FLOOR_MARGIN, RESCALE_DRIFT};
 use super::{FastSolver, Progress};
-use crate::cost::CostValue;
+use crate::cost::{CostValue, EXP_DIRECT_LIMIT};
 use crate::dense::{Dims, clamp, matvec, matvec_add, norm};
 use crate::problem::{FirstStage, MpcProblem, Scale, input_sum, max_stage_norm};
 use crate::solver::{MpcInfo, SolveStatus};
@@ -107,7 +107,7 @@ impl FastSolver {
     /// L_k·e^{−2h}/Q > J̃_warm·(1 + [`FLOOR_MARGIN`]) puts ln J above the
     /// warm start's ln J by more than the rounding of either logarithm. That
     /// holds where every term of those logarithms is moderate: J̃_warm finite
-    /// and positive, h < 700 (so 2h < 1400) with e^{−2h}/Q finite, L_k
+    /// and positive, h < [`EXP_DIRECT_LIMIT`] (so 2h < 1400) with e^{−2h}/Q finite, L_k
     /// finite (ln L_k < 710), and each stage's û_iᵀRû_i ≥ 0 as computed.
     /// Elsewhere the test is off.
     #[inline(always)]
@@ -116,7 +116,8 @@ impl FastSolver {
         let (q, r_w) = (problem.cost().q(), &problem.r_w[..p * p]);
         let bar = jt * (1.0 + FLOOR_MARGIN);
         let mut floor = q * self.first.sigma();
-        let mut usable = jt > 0.0 && bar.is_finite() && scale.h < 700.0 && scale.e2h.is_finite() && floor.is_finite();
+        let mut usable =
+            jt > 0.0 && bar.is_finite() && scale.h < EXP_DIRECT_LIMIT && scale.e2h.is_finite() && floor.is_finite();
         self.cur.xs[..n].copy_from_slice(x0);
         for i in 0..d.horizon() {
             problem.deadbeat_stage(d, i, &mut self.cur.u, &mut self.cur.xs);
@@ -182,7 +183,7 @@ impl FastSolver {
     #[inline(always)]
     pub(super) fn recenter<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress) {
         let nh = d.horizon();
-        let h_now = self.cur.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
+        let h_now = self.cur.sc[..nh + 1].iter().fold(0.0, |m: f64, s| m.max(s.r));
         if (h_now - it.scale.h).abs() > RESCALE_DRIFT {
             it.scale = Scale::new(h_now, problem.cost());
             it.jt = self.cur.cost(problem, d, it.scale, self.first);
@@ -194,7 +195,7 @@ impl FastSolver {
     /// reported value: J̃ of `cur` at its own scale).
     pub(super) fn recenter_exact<D: Dims>(&mut self, problem: &MpcProblem, d: D, it: &mut Progress) {
         let nh = d.horizon();
-        let h_now = self.cur.sc[..3 * (nh + 1)].iter().step_by(3).fold(0.0, |m: f64, &r| m.max(r));
+        let h_now = self.cur.sc[..nh + 1].iter().fold(0.0, |m: f64, s| m.max(s.r));
         it.scale = Scale::new(h_now, problem.cost());
         it.jt = self.cur.cost(problem, d, it.scale, self.first);
     }

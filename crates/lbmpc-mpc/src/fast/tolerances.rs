@@ -24,9 +24,10 @@ pub(super) const DECREASE_TOL: f64 = 1e-15;
 pub(super) const ACTIVE_EPS_CAP: f64 = 1e-3;
 
 /// Levenberg–Marquardt damping of the reduced Hessians, relative to their
-/// largest diagonal entry, tried in turn: undamped first (the quadratically
-/// convergent step), then growing until the Riccati pass stays definite.
-pub(super) const DAMPING_SCHEDULE: [f64; 5] = [0.0, 1e-8, 1e-5, 1e-2, 1.0];
+/// largest diagonal entry, tried in turn when the undamped pass (the
+/// quadratically convergent step, always tried first) fails: growing until
+/// the Riccati pass stays definite, up to the full diagonal.
+pub(super) const DAMPED_RETRIES: [f64; 4] = [1e-8, 1e-5, 1e-2, 1.0];
 
 /// Armijo sufficient-decrease fraction of the linear prediction gᵀ(û' − û)
 /// (the textbook value: almost any decrease is accepted).
