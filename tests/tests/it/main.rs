@@ -5,6 +5,7 @@
 
 mod common;
 
+mod architecture;
 mod corollary_premise;
 mod deadbeat_lipschitz;
 mod fuzz_corpus;
