@@ -229,11 +229,11 @@ impl Policy for BlockController {
     }
 
     fn input(&mut self, x: &[f64], rng: &mut dyn Rng, u: &mut [f64]) -> std::result::Result<(), PolicyError> {
-        self.try_input(x, rng, u).map_err(|e| PolicyError::new(self.name, e))
+        self.try_input(x, rng, u).map_err(|e| e.to_policy_error(self.name))
     }
 
     fn observe(&mut self, x_next: &[f64]) -> std::result::Result<(), PolicyError> {
-        self.step.observe(x_next, self.rls.as_mut()).map_err(|e| PolicyError::new(self.name, e))
+        self.step.observe(x_next, self.rls.as_mut()).map_err(|e| e.to_policy_error(self.name))
     }
 
     fn theta_hat(&self) -> Option<MatRef<'_, f64>> {

@@ -65,5 +65,26 @@ pub enum BaselineError {
     Rls(#[from] RlsError),
 }
 
+impl BaselineError {
+    /// Whether this error of a baseline's `input`/`observe` is a numerical
+    /// breakdown of the closed loop rather than a misuse (the rule of
+    /// `lbmpc-switch`: [`PlantError::is_numerical`], and every DARE, MPC and
+    /// estimator error).
+    pub fn is_numerical(&self) -> bool {
+        match self {
+            Self::Plant(e) => e.is_numerical(),
+            Self::Dare(_) | Self::Mpc(_) | Self::Rls(_) => true,
+        }
+    }
+
+    /// The [`PolicyError`](lbmpc_plant::PolicyError) of the policy `policy`
+    /// for this error.
+    pub fn to_policy_error(&self, policy: &str) -> lbmpc_plant::PolicyError {
+        use lbmpc_plant::{PolicyError, PolicyFailure};
+        let failure = if self.is_numerical() { PolicyFailure::Numerical } else { PolicyFailure::Misuse };
+        PolicyError::with(policy, failure, self)
+    }
+}
+
 /// Result with [`BaselineError`].
 pub type Result<T> = std::result::Result<T, BaselineError>;

@@ -77,6 +77,16 @@ pub enum PlantError {
 pub type Result<T> = core::result::Result<T, PlantError>;
 
 impl PlantError {
+    /// Whether this error, met by a policy during a run, is a numerical
+    /// breakdown of the closed loop ([`crate::PolicyFailure::Numerical`]): a
+    /// non-finite number ([`PlantError::NonFinite`]) or an out-of-range value
+    /// ([`PlantError::Invalid`]; the settings are fixed before a run, so
+    /// during one it can only come from the numbers). A wrong length, shape
+    /// or call order is a misuse.
+    pub fn is_numerical(&self) -> bool {
+        matches!(self, Self::NonFinite { .. } | Self::Invalid { .. })
+    }
+
     /// [`PlantError::Invalid`]: the scalar `name` = `value` does not satisfy
     /// `reason`, e.g. `invalid("kappa", 0.0, "the lifting horizon κ must be ≥ 1")`.
     pub fn invalid(name: impl Into<String>, value: f64, reason: impl Into<String>) -> Self {

@@ -69,7 +69,7 @@ pub use matrix::{RowMajor, mat_from_rows, mat_to_rows};
 pub use noise::{Noise, NoiseModel};
 pub use plant::LinearPlant;
 #[cfg(feature = "std")]
-pub use policy::{Policy, PolicyError, PolicyStats};
+pub use policy::{Policy, PolicyError, PolicyFailure, PolicyStats};
 
 #[cfg(all(test, feature = "std"))]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly

@@ -54,21 +54,52 @@ impl core::ops::AddAssign<&PolicyStats> for PolicyStats {
     }
 }
 
-/// Why a policy refused a call. Names the policy and what was wrong.
+/// What went wrong in a [`PolicyError`]: the caller's mistake, or the
+/// numbers of the closed loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolicyFailure {
+    /// The call itself was wrong: a vector of the wrong length, or `input`
+    /// and `observe` out of order. A runner reports it as an error.
+    Misuse,
+    /// The closed loop broke down numerically: a non-finite or overflowing
+    /// state or estimate, data the estimator cannot absorb, an MPC problem
+    /// that cannot be formed. A runner counts the episode as diverged there.
+    Numerical,
+}
+
+/// Why a policy refused a call. Names the policy, says whether the call or
+/// the numbers were at fault ([`PolicyFailure`]), and what was wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{policy}: {message}")]
 pub struct PolicyError {
     /// The policy's name, e.g. `"ce_lqr"`.
     pub policy: String,
+    /// Misuse or numerical breakdown.
+    pub failure: PolicyFailure,
     /// What was wrong, e.g. `"x[1] = NaN is not finite"`.
     pub message: String,
 }
 
 impl PolicyError {
-    /// An error of `policy` with `message`.
-    pub fn new(policy: &str, message: impl core::fmt::Display) -> Self {
+    /// A misuse of `policy` (see [`PolicyFailure::Misuse`]).
+    pub fn misuse(policy: &str, message: impl core::fmt::Display) -> Self {
+        Self::with(policy, PolicyFailure::Misuse, message)
+    }
+
+    /// A numerical breakdown of `policy` (see [`PolicyFailure::Numerical`]).
+    pub fn numerical(policy: &str, message: impl core::fmt::Display) -> Self {
+        Self::with(policy, PolicyFailure::Numerical, message)
+    }
+
+    /// An error of `policy` of the given kind.
+    pub fn with(policy: &str, failure: PolicyFailure, message: impl core::fmt::Display) -> Self {
         use alloc::string::ToString;
-        Self { policy: policy.into(), message: message.to_string() }
+        Self { policy: policy.into(), failure, message: message.to_string() }
+    }
+
+    /// Whether the closed loop broke down (rather than being misused).
+    pub fn is_numerical(&self) -> bool {
+        self.failure == PolicyFailure::Numerical
     }
 }
 

@@ -2,18 +2,15 @@
 //! by step.
 
 use faer::{Mat, MatRef, Side};
-use lbmpc_plant::Noise;
 use lbmpc_plant::matrix::{norm_inf, norm2};
 use lbmpc_switch::{Controller, ControllerStats, Mode};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::closed_loop::{Ended, Flow, Recorder, drive};
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
-
-/// Steps between two progress reports of an episode.
-pub(crate) const PROGRESS_CHUNK: usize = 250;
 
 /// The purpose of a random stream: each episode draws its plant noise and
 /// its excitation from separate streams.
@@ -78,94 +75,47 @@ pub struct EpisodeTrace {
     pub stats: ControllerStats,
 }
 
-/// Runs episode `episode` of `exp` for `exp.run.steps` steps; `progress`
-/// is called with the number of steps done since its last call.
+/// Runs episode `episode` of `exp` for `exp.run.steps` steps with
+/// Algorithm 1 in the closed loop ([`crate::closed_loop`]); `progress` is
+/// called with the number of steps done since its last call.
 pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) + Sync)) -> Result<EpisodeTrace> {
-    let fail = |e: lbmpc_switch::SwitchError| SimError::Run { file: exp.file.clone(), episode, message: e.to_string() };
+    let fail = |message: String| SimError::Run { file: exp.file.clone(), episode, message };
     let (n, m, steps) = (exp.n(), exp.m(), exp.run.steps);
-    let mut controller = Controller::new(exp.controller.clone()).map_err(fail)?;
-    let mut noise_rng = episode_rng(exp.run.seed, episode, Stream::Noise);
-    let mut excitation_rng = episode_rng(exp.run.seed, episode, Stream::Excitation);
+    let mut controller = Controller::new(exp.controller.clone()).map_err(|e| fail(e.to_string()))?;
     let theta = exp.plant.theta();
-    let mut err_norm = ErrorNorm::new(n, n + m);
-
-    let mut trace = EpisodeTrace {
-        n,
-        x: Vec::with_capacity((steps + 1) * n),
-        x_norm: Vec::with_capacity(steps + 1),
-        est_err: Vec::with_capacity(steps + 1),
-        mpc: Vec::with_capacity(steps + 1),
-        summary: EpisodeSummary {
-            final_state_norm: 0.0,
-            mean_state_norm_second_half: 0.0,
-            final_estimation_error: 0.0,
-            mpc_fraction: 0.0,
-            switches: 0,
-            max_abs_input: 0.0,
-            diverged_at: None,
+    let mut recorder = RunRecorder {
+        theta: theta.as_ref(),
+        err_norm: ErrorNorm::new(n, n + m),
+        threshold: exp.run.divergence_threshold,
+        steps,
+        trace: EpisodeTrace {
+            n,
+            x: Vec::with_capacity((steps + 1) * n),
+            x_norm: Vec::with_capacity(steps + 1),
+            est_err: Vec::with_capacity(steps + 1),
+            mpc: Vec::with_capacity(steps + 1),
+            summary: EpisodeSummary {
+                final_state_norm: 0.0,
+                mean_state_norm_second_half: 0.0,
+                final_estimation_error: 0.0,
+                mpc_fraction: 0.0,
+                switches: 0,
+                max_abs_input: 0.0,
+                diverged_at: None,
+            },
+            stats: ControllerStats::default(),
         },
-        stats: ControllerStats::default(),
+        pending: (0.0, 0.0),
+        max_abs_input: 0.0,
+        mpc_steps: 0,
     };
-    let mut x = exp.run.x0.clone();
-    let (mut x_next, mut u, mut w) = (vec![0.0; n], vec![0.0; m], vec![0.0; n]);
-    let mut max_abs_input = 0.0_f64;
-    let mut mpc_steps = 0usize;
-    let threshold = exp.run.divergence_threshold;
-    let mut diverged_at = None;
-    let mut reported = 0;
-    for t in 0..=steps {
-        let x_norm = norm2(&x);
-        let est_err = err_norm.of(controller.theta_hat(), theta.as_ref());
-        if x_norm.is_nan() || x_norm > threshold || !est_err.is_finite() {
-            diverged_at = Some(t);
-            break;
-        }
-        if t == steps {
-            trace.x.extend_from_slice(&x);
-            trace.x_norm.push(x_norm);
-            trace.est_err.push(est_err);
-            trace.mpc.push(controller.mode() == Mode::Mpc);
-            break;
-        }
-        match controller.input(&x, &mut excitation_rng, &mut u) {
-            Ok(()) => {}
-            Err(e) if is_numerical(&e) => {
-                diverged_at = Some(t);
-                break;
-            }
-            Err(e) => return Err(fail(e)),
-        }
-        let mpc = controller.mode() == Mode::Mpc;
-        trace.x.extend_from_slice(&x);
-        trace.x_norm.push(x_norm);
-        trace.est_err.push(est_err);
-        trace.mpc.push(mpc);
-        mpc_steps += usize::from(mpc);
-        max_abs_input = max_abs_input.max(norm_inf(&u));
-        exp.noise.sample(&mut noise_rng, &mut w);
-        exp.plant.step_unchecked(&x, &u, &w, &mut x_next);
-        if x_next.iter().any(|v| !v.is_finite()) {
-            diverged_at = Some(t + 1);
-            break;
-        }
-        match controller.observe(&x_next) {
-            Ok(()) => {}
-            Err(e) if is_numerical(&e) => {
-                diverged_at = Some(t + 1);
-                break;
-            }
-            Err(e) => return Err(fail(e)),
-        }
-        std::mem::swap(&mut x, &mut x_next);
-        if (t + 1) % PROGRESS_CHUNK == 0 {
-            progress(PROGRESS_CHUNK);
-            reported += PROGRESS_CHUNK;
-        }
-    }
-    // The rest of the episode's steps (all of them count, diverged or not),
-    // so the progress bar ends at 100 %.
-    progress(steps - reported);
-
+    let ended =
+        drive(&exp.episode_setup(episode), &mut controller, &mut recorder, progress).map_err(|e| fail(e.message))?;
+    let diverged_at = match ended {
+        Ended::Completed => None,
+        Ended::Stopped(t) | Ended::BrokeDown(t) => Some(t),
+    };
+    let RunRecorder { mut trace, max_abs_input, mpc_steps, .. } = recorder;
     let recorded = trace.x_norm.len();
     let decisions = recorded.min(steps).max(1);
     let second_half = &trace.x_norm[recorded.saturating_sub(1) / 2..];
@@ -183,20 +133,53 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
     Ok(trace)
 }
 
-/// Whether an error of `Controller::input`/`observe` is a numerical
-/// breakdown of the closed loop (a non-finite or overflowing estimate, an MPC
-/// problem that cannot be formed), i.e. divergence, rather than a misuse of
-/// the controller (a wrong length, an out-of-order call).
-///
-/// An out-of-range setting (`PlantError::Invalid`) comes only from the
-/// configuration checks of `Controller::new`, never from `input`/`observe`
-/// (the settings are fixed by then; bad numbers met during a run arrive as
-/// `NonFinite`, `Rls` or `Mpc`), so whether it counts here changes nothing; it
-/// is kept numerical as the former `SwitchError::Invalid` was.
-fn is_numerical(e: &lbmpc_switch::SwitchError) -> bool {
-    use lbmpc_plant::PlantError as P;
-    use lbmpc_switch::SwitchError as E;
-    matches!(e, E::Plant(P::NonFinite { .. } | P::Invalid { .. }) | E::Rls(_) | E::Mpc(_))
+/// What `lbmpc run` records of an episode of Algorithm 1: every x_t, |x_t|,
+/// ‖θ̂_t − θ*‖₂ and the mode of u_t; the episode stops at the first state
+/// above the divergence threshold or with a non-finite estimate.
+struct RunRecorder<'a> {
+    theta: MatRef<'a, f64>,
+    err_norm: ErrorNorm,
+    threshold: f64,
+    steps: usize,
+    trace: EpisodeTrace,
+    /// |x_t| and ‖θ̂_t − θ*‖₂ of the state awaiting its input.
+    pending: (f64, f64),
+    max_abs_input: f64,
+    mpc_steps: usize,
+}
+
+impl RunRecorder<'_> {
+    /// Records x_t with the numbers of [`RunRecorder::pending`].
+    fn record(&mut self, x: &[f64], mpc: bool) {
+        let (x_norm, est_err) = self.pending;
+        self.trace.x.extend_from_slice(x);
+        self.trace.x_norm.push(x_norm);
+        self.trace.est_err.push(est_err);
+        self.trace.mpc.push(mpc);
+    }
+}
+
+impl Recorder<Controller> for RunRecorder<'_> {
+    fn state(&mut self, t: usize, x: &[f64], controller: &Controller) -> Flow {
+        let x_norm = norm2(x);
+        let est_err = self.err_norm.of(controller.theta_hat(), self.theta);
+        if x_norm.is_nan() || x_norm > self.threshold || !est_err.is_finite() {
+            return Flow::Stop;
+        }
+        self.pending = (x_norm, est_err);
+        if t == self.steps {
+            // The mode in force after the last decision.
+            self.record(x, controller.mode() == Mode::Mpc);
+        }
+        Flow::Continue
+    }
+
+    fn input(&mut self, _t: usize, x: &[f64], u: &[f64], controller: &Controller) {
+        let mpc = controller.mode() == Mode::Mpc;
+        self.record(x, mpc);
+        self.mpc_steps += usize::from(mpc);
+        self.max_abs_input = self.max_abs_input.max(norm_inf(u));
+    }
 }
 
 /// ‖θ̂ − θ*‖₂ every step, cheaply: the square root of the largest
@@ -291,14 +274,15 @@ mod tests {
         use lbmpc_plant::PlantError;
         use lbmpc_switch::SwitchError;
         let non_finite = PlantError::NonFinite { what: "x".into(), index: "0".into(), value: f64::NAN };
-        assert!(is_numerical(&SwitchError::Plant(non_finite)));
-        assert!(is_numerical(&SwitchError::Plant(PlantError::invalid("c", 7.0, "must be < u_max"))));
+        let numerical = |e: SwitchError| e.to_policy_error("algorithm1").is_numerical();
+        assert!(numerical(SwitchError::Plant(non_finite)));
+        assert!(numerical(SwitchError::Plant(PlantError::invalid("c", 7.0, "must be < u_max"))));
         let mpc = lbmpc_mpc::MpcError::Plant(PlantError::invalid("kappa", 0.0, "must be ≥ 1"));
-        assert!(is_numerical(&SwitchError::Mpc(mpc)));
+        assert!(numerical(SwitchError::Mpc(mpc)));
         let length = PlantError::Length { what: "x".into(), expected: 2, got: 3 };
-        assert!(!is_numerical(&SwitchError::Plant(length)));
-        assert!(!is_numerical(&SwitchError::Plant(PlantError::order("observe", "input() must come first"))));
-        assert!(!is_numerical(&SwitchError::Plant(PlantError::shape("r", "2×2", "3×3"))));
+        assert!(!numerical(SwitchError::Plant(length)));
+        assert!(!numerical(SwitchError::Plant(PlantError::order("observe", "input() must come first"))));
+        assert!(!numerical(SwitchError::Plant(PlantError::shape("r", "2×2", "3×3"))));
     }
 
     #[test]

@@ -146,6 +146,19 @@ impl Experiment {
     pub fn m(&self) -> usize {
         self.plant.m()
     }
+
+    /// Episode `episode` of the ensemble for the closed loop: the true
+    /// plant, the noise, x_0, T and the seed of `[run]`.
+    pub fn episode_setup(&self, episode: usize) -> crate::closed_loop::EpisodeSetup<'_> {
+        crate::closed_loop::EpisodeSetup {
+            plant: &self.plant,
+            noise: &self.noise,
+            x0: &self.run.x0,
+            steps: self.run.steps,
+            seed: self.run.seed,
+            episode,
+        }
+    }
 }
 
 struct Validator<'a> {

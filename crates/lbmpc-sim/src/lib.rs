@@ -14,6 +14,9 @@
 //! - [`config`]: the TOML schema, unknown keys denied; [`Experiment::load`]
 //!   validates it before anything runs — every error is one line naming
 //!   the file, the key path and the reason.
+//! - [`closed_loop`]: the one closed loop of the workspace: any
+//!   `Policy` on the true plant, with the episode's two random streams
+//!   and a [`closed_loop::Recorder`] of the caller's.
 //! - [`run_ensemble`]: the episodes in parallel (rayon, [`RunOptions::threads`]).
 //!   Episode e draws its plant noise and its excitation v̄ from two ChaCha8
 //!   streams that depend only on (seed, e) ([`episode_rng`]), and results are
@@ -53,6 +56,7 @@
 //! ```
 
 pub mod aggregate;
+pub mod closed_loop;
 pub mod compare_config;
 pub mod config;
 mod ensemble;

@@ -32,5 +32,28 @@ pub enum SwitchError {
     Rls(#[from] RlsError),
 }
 
+impl SwitchError {
+    /// Whether this error of [`Controller::input`](crate::Controller::input)
+    /// or [`Controller::observe`](crate::Controller::observe) is a numerical
+    /// breakdown of the closed loop (a non-finite or overflowing estimate,
+    /// an MPC problem that cannot be formed), i.e. divergence, rather than a
+    /// misuse of the controller (a wrong length, an out-of-order call); see
+    /// [`PlantError::is_numerical`].
+    pub fn is_numerical(&self) -> bool {
+        match self {
+            Self::Plant(e) => e.is_numerical(),
+            Self::Mpc(_) | Self::Rls(_) => true,
+        }
+    }
+
+    /// The [`PolicyError`](lbmpc_plant::PolicyError) of the policy `policy`
+    /// for this error, of the kind [`SwitchError::is_numerical`] says.
+    pub fn to_policy_error(&self, policy: &str) -> lbmpc_plant::PolicyError {
+        use lbmpc_plant::{PolicyError, PolicyFailure};
+        let failure = if self.is_numerical() { PolicyFailure::Numerical } else { PolicyFailure::Misuse };
+        PolicyError::with(policy, failure, self)
+    }
+}
+
 /// Result with [`SwitchError`].
 pub type Result<T> = std::result::Result<T, SwitchError>;

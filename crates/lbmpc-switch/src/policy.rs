@@ -16,11 +16,11 @@ impl Policy for Controller {
     }
 
     fn input(&mut self, x: &[f64], rng: &mut dyn Rng, u: &mut [f64]) -> Result<(), PolicyError> {
-        Controller::input(self, x, rng, u).map_err(|e| PolicyError::new(NAME, e))
+        Controller::input(self, x, rng, u).map_err(|e| e.to_policy_error(NAME))
     }
 
     fn observe(&mut self, x_next: &[f64]) -> Result<(), PolicyError> {
-        Controller::observe(self, x_next).map_err(|e| PolicyError::new(NAME, e))
+        Controller::observe(self, x_next).map_err(|e| e.to_policy_error(NAME))
     }
 
     fn theta_hat(&self) -> Option<MatRef<'_, f64>> {
