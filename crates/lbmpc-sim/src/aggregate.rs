@@ -47,13 +47,64 @@
 
 use std::io::{Read, Write};
 
-use crate::ensemble::{Band, Series, quantile_sorted};
 use crate::episode::EpisodeTrace;
 
 /// The largest number of time steps a figure draws per line (every k-th t,
 /// plus the last; [`quantile_times`]): the steps at which the quantile bands
 /// are kept.
 pub const MAX_POINTS: usize = 1000;
+
+/// Mean, sample variance and 5 / 50 / 95 % quantiles across episodes, per
+/// time step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Band {
+    /// Ensemble mean.
+    pub mean: Vec<f64>,
+    /// Sample variance (n − 1 denominator) over the episodes running at t;
+    /// NaN where fewer than two run ([`crate::aggregate`]).
+    pub var: Vec<f64>,
+    /// 5 % quantile.
+    pub q05: Vec<f64>,
+    /// Median.
+    pub q50: Vec<f64>,
+    /// 95 % quantile.
+    pub q95: Vec<f64>,
+}
+
+/// The ensemble time series, t = 0, …, T, over the episodes still running
+/// at t (all of them unless some diverged). Means and variances are exact
+/// (up to rounding) at every step; the quantiles are exact at the steps [`Series::quantile_times`] and NaN
+/// at the others (see [`crate::aggregate::quantile_times`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// |x_t|.
+    pub x_norm: Band,
+    /// The components x_{t,i}, one band per state component.
+    pub x: Vec<Band>,
+    /// ‖θ̂_t − θ*‖₂.
+    pub est_err: Band,
+    /// The fraction of running episodes in MPC mode at t.
+    pub mpc_fraction: Vec<f64>,
+    /// The episodes running (not diverged) at t.
+    pub running: Vec<u64>,
+    /// The steps at which the quantile bands are given.
+    pub quantile_times: Vec<usize>,
+}
+
+/// The q-quantile of sorted values, linear interpolation between order
+/// statistics (Hyndman–Fan type 7, numpy's default).
+pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
+    match sorted.len() {
+        0 => f64::NAN,
+        1 => sorted[0],
+        len => {
+            let h = q * (len - 1) as f64;
+            let lo = h.floor() as usize;
+            let hi = (lo + 1).min(len - 1);
+            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+        }
+    }
+}
 
 /// At most this many chunks of episodes (and so at most this many shards).
 pub const MAX_CHUNKS: usize = 1024;

@@ -23,7 +23,27 @@
 
 use lbmpc_plant::{LinearPlant, Noise, NoiseModel, Policy, PolicyError};
 
-use crate::episode::{Stream, episode_rng};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// The purpose of a random stream: each episode draws its plant noise and
+/// its excitation from separate streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    /// The process noise w_t.
+    Noise = 0,
+    /// The controller's excitation v̄_τ.
+    Excitation = 1,
+}
+
+/// The random stream of episode `episode` for `purpose`: ChaCha8 keyed by
+/// `seed`, with stream number 2·episode + purpose, so it depends only on
+/// (seed, episode, purpose) — not on threads or on the other episodes.
+pub fn episode_rng(seed: u64, episode: usize, purpose: Stream) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(2 * episode as u64 + purpose as u64);
+    rng
+}
 
 /// Steps between two progress reports of an episode.
 pub const PROGRESS_CHUNK: usize = 250;

@@ -10,7 +10,7 @@ use crate::progress::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lbmpc_switch::ControllerStats;
 use rayon::prelude::*;
 
-use crate::aggregate::{Aggregator, ChunkSink};
+use crate::aggregate::{Aggregator, ChunkSink, Series};
 use crate::episode::{EpisodeSummary, EpisodeTrace, run_episode};
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
@@ -23,43 +23,6 @@ pub struct RunOptions {
     /// Show a progress bar on stderr (only on a terminal, and only once the
     /// run has taken longer than a second).
     pub progress: bool,
-}
-
-/// Mean, sample variance and 5 / 50 / 95 % quantiles across episodes, per
-/// time step.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Band {
-    /// Ensemble mean.
-    pub mean: Vec<f64>,
-    /// Sample variance (n − 1 denominator) over the episodes running at t;
-    /// NaN where fewer than two run ([`crate::aggregate`]).
-    pub var: Vec<f64>,
-    /// 5 % quantile.
-    pub q05: Vec<f64>,
-    /// Median.
-    pub q50: Vec<f64>,
-    /// 95 % quantile.
-    pub q95: Vec<f64>,
-}
-
-/// The ensemble time series, t = 0, …, T, over the episodes still running
-/// at t (all of them unless some diverged). Means and variances are exact
-/// (up to rounding) at every step; the quantiles are exact at the steps [`Series::quantile_times`] and NaN
-/// at the others (see [`crate::aggregate::quantile_times`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Series {
-    /// |x_t|.
-    pub x_norm: Band,
-    /// The components x_{t,i}, one band per state component.
-    pub x: Vec<Band>,
-    /// ‖θ̂_t − θ*‖₂.
-    pub est_err: Band,
-    /// The fraction of running episodes in MPC mode at t.
-    pub mpc_fraction: Vec<f64>,
-    /// The episodes running (not diverged) at t.
-    pub running: Vec<u64>,
-    /// The steps at which the quantile bands are given.
-    pub quantile_times: Vec<usize>,
 }
 
 /// A finished ensemble.
@@ -77,21 +40,6 @@ pub struct Ensemble {
     pub wall_s: f64,
     /// Threads used.
     pub threads: usize,
-}
-
-/// The q-quantile of sorted values, linear interpolation between order
-/// statistics (Hyndman–Fan type 7, numpy's default).
-pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
-    match sorted.len() {
-        0 => f64::NAN,
-        1 => sorted[0],
-        len => {
-            let h = q * (len - 1) as f64;
-            let lo = h.floor() as usize;
-            let hi = (lo + 1).min(len - 1);
-            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
-        }
-    }
 }
 
 /// The progress bar: hidden until the run has taken a second (short runs
@@ -266,6 +214,7 @@ pub(crate) fn run_block(
 #[allow(clippy::float_cmp)] // order statistics of exact inputs are exact
 mod tests {
     use super::*;
+    use crate::aggregate::quantile_sorted;
 
     #[test]
     fn thread_counts_outside_the_range_are_usage_errors_naming_the_flag() {

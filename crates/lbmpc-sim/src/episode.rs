@@ -4,32 +4,11 @@
 use faer::{Mat, MatRef, Side};
 use lbmpc_plant::matrix::{norm_inf, norm2};
 use lbmpc_switch::{Controller, ControllerStats, Mode};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{Ended, Flow, Recorder, drive};
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
-
-/// The purpose of a random stream: each episode draws its plant noise and
-/// its excitation from separate streams.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stream {
-    /// The process noise w_t.
-    Noise = 0,
-    /// The controller's excitation v̄_τ.
-    Excitation = 1,
-}
-
-/// The random stream of episode `episode` for `purpose`: ChaCha8 keyed by
-/// `seed`, with stream number 2·episode + purpose, so it depends only on
-/// (seed, episode, purpose) — not on threads or on the other episodes.
-pub fn episode_rng(seed: u64, episode: usize, purpose: Stream) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(2 * episode as u64 + purpose as u64);
-    rng
-}
 
 /// The per-episode numbers of `summary.json`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -247,7 +226,8 @@ impl ErrorNorm {
 mod tests {
     use super::*;
     use lbmpc_plant::matrix::spectral_norm;
-    use rand::RngExt;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     #[test]
     fn the_cheap_error_norm_matches_the_svd() {
@@ -287,6 +267,7 @@ mod tests {
 
     #[test]
     fn episode_streams_depend_only_on_seed_episode_and_purpose() {
+        use crate::closed_loop::{Stream, episode_rng};
         use rand::Rng;
         let draw = |seed, e, p| episode_rng(seed, e, p).next_u64();
         assert_eq!(draw(1, 3, Stream::Noise), draw(1, 3, Stream::Noise));

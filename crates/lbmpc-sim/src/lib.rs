@@ -73,11 +73,12 @@ pub mod shard;
 pub mod traces;
 mod values;
 
+pub use aggregate::{Band, Series, quantile_sorted};
+pub use closed_loop::{Stream, episode_rng};
 pub use ensemble::{
-    Band, Ensemble, MAX_THREADS, RunOptions, Series, ensemble_in_current_pool, quantile_sorted, run_ensemble,
-    run_ensemble_with_traces, thread_pool,
+    Ensemble, MAX_THREADS, RunOptions, ensemble_in_current_pool, run_ensemble, run_ensemble_with_traces, thread_pool,
 };
-pub use episode::{EpisodeSummary, EpisodeTrace, ErrorNorm, Stream, episode_rng, run_episode};
+pub use episode::{EpisodeSummary, EpisodeTrace, ErrorNorm, run_episode};
 pub use error::{Result, SimError};
 pub use experiment::{
     Experiment, MAX_DIM, MAX_EPISODES, MAX_HORIZON, MAX_KAPPA, MAX_SAMPLES, MAX_STEPS, RunSettings, mpc_cost,

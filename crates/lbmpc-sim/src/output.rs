@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::ensemble::{Ensemble, Series};
+use crate::aggregate::Series;
+use crate::ensemble::Ensemble;
 use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
