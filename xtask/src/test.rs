@@ -5,12 +5,12 @@
 //! `python3`, ≥ 3.9) once, pip-installs `crates/lbmpc-py` with its `[test]`
 //! extra (numpy, pytest, gymnasium, python-control) from the package
 //! registry — pip fetches maturin as the build requirement and the wheel is
-//! built in the `wheel` profile of the workspace — builds the `lbmpc` CLI
-//! the tests compare against, and runs pytest. The last line sums both:
-//! `tests: N passed, N failed`.
+//! built in the `wheel` profile of the workspace — and runs pytest against
+//! the `lbmpc` CLI that `cargo test` built (`<target dir>/debug/lbmpc`). The
+//! last line sums both: `tests: N passed, N failed`.
 
 use std::io::{BufRead, BufReader};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 const VENV: &str = "target/python-venv";
@@ -61,6 +61,21 @@ fn pytest_counts(line: &str, counts: &mut Counts) {
     }
 }
 
+/// Cargo's target directory as cargo itself resolves it (`CARGO_TARGET_DIR`,
+/// `build.target-dir`, else `<root>/target`).
+fn target_dir(cargo: &dyn Fn() -> Command) -> Result<PathBuf, String> {
+    let out = cargo()
+        .args(["metadata", "--format-version", "1", "--no-deps"])
+        .stderr(Stdio::inherit())
+        .output()
+        .map_err(|e| format!("cannot start cargo metadata: {e}"))?;
+    if !out.status.success() {
+        return Err(format!("cargo metadata failed ({})", out.status));
+    }
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| format!("cargo metadata: {e}"))?;
+    meta["target_directory"].as_str().map(PathBuf::from).ok_or_else(|| "cargo metadata: no target_directory".to_owned())
+}
+
 fn venv_python(root: &Path) -> std::path::PathBuf {
     if cfg!(windows) { root.join(VENV).join("Scripts/python.exe") } else { root.join(VENV).join("bin/python") }
 }
@@ -90,13 +105,16 @@ pub fn test(args: &[String], root: &Path, cargo: &dyn Fn() -> Command) -> Result
     // makes that an incremental build); the dependencies it installs once.
     crate::run(&mut pip(&[&format!("./{PACKAGE}[test]")]))?;
 
-    // After the wheel: selecting lbmpc-py too resolves the extension's
-    // features (numpy turns on num-complex's `std`, which faer uses), so the
-    // CLI reuses the wheel's compiled dependencies instead of building faer
-    // and every lbmpc crate a second time.
-    eprintln!("xtask test: building the lbmpc CLI the Python tests compare against");
-    crate::run(cargo().args(["build", "--profile", "wheel", "-p", "lbmpc-sim", "-p", "lbmpc-py", "--bin", "lbmpc"]))?;
-    let cli = root.join("target/wheel/lbmpc");
+    // The CLI the Python tests compare against: the `lbmpc` binary that
+    // `cargo test` above built for the CLI's integration tests (dev
+    // profile), found by its name, not by the package that defines it. Only
+    // if that build made none is it built here, with the same package
+    // selection, so the features (and the compiled dependencies) match.
+    let cli = target_dir(cargo)?.join("debug").join(format!("lbmpc{}", std::env::consts::EXE_SUFFIX));
+    if !cli.is_file() {
+        eprintln!("xtask test: building the lbmpc CLI the Python tests compare against");
+        crate::run(cargo().args(["build", "--workspace", "--exclude", "lbmpc-py", "--bin", "lbmpc"]))?;
+    }
 
     let mut py = Counts::default();
     eprintln!("xtask test: pytest {PACKAGE}/tests");
