@@ -91,3 +91,8 @@ impl StudyFigures for Svg {
         tube_svg(tube, name, path).map(Some)
     }
 }
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

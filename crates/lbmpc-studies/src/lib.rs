@@ -28,3 +28,8 @@ pub mod tube;
 pub use evaluate::{DeadbeatEval, Evaluation, MpcEval, evaluate};
 pub use figures::StudyFigures;
 pub use lbmpc_sim::NoFigures;
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

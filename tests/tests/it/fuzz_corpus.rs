@@ -63,7 +63,7 @@ fn fast_solver_corpus() {
 
 /// Opt-in random inputs through every target (not coverage-guided; for a
 /// machine without cargo-fuzz): `LBMPC_FUZZ_CASES=20000 cargo test --release
-/// -p lbmpc-sim --test fuzz_corpus -- --ignored`. A failing input is
+/// -p lbmpc-tests -- --ignored fuzz_corpus::`. A failing input is
 /// written to `fuzz/findings/<target>/random-<seed>-<case>`.
 #[test]
 #[ignore = "opt-in: random inputs, minutes"]
