@@ -134,7 +134,7 @@ fn estimate_bounds_and_sweep_tables_are_kept() {
 }
 
 #[test]
-fn the_errors_of_the_issue_name_the_file_the_key_and_the_reason() {
+fn config_errors_name_the_file_the_key_and_the_reason() {
     // (config, fragments the one-line message must contain)
     let cases: Vec<(String, Vec<&str>)> = vec![
         // unknown keys, at every level

@@ -110,7 +110,7 @@ fn bad_input_names_the_path_and_the_combination() {
             "sweep combination 1 (controller.horizon = \"five\"): controller.horizon: invalid type: string \"five\"",
         ),
         ("\"controller.c\" = [true]", "sweep combination 0 (controller.c = true): controller.c: invalid type"),
-        // a combination that violates a constraint (the issue's example)
+        // a combination that violates a constraint (the module docs' example)
         (
             "\"controller.c\" = [1.0, 3.0, 5.0, 7]",
             "configs/sweeps/x.toml: sweep combination 3 (controller.c = 7): controller.c = 7: \
