@@ -234,7 +234,7 @@ pub fn region_csv(grid: &SweepGrid, rows: &[PremiseRow]) -> String {
 
 /// Writes `DIR/region.csv`, `DIR/boundary.csv` and (two parameters)
 /// `DIR/region.svg`; returns the files written.
-/// The figure comes from `figures` ([`StudyFigures::region`]).
+/// The figure comes from `figures` ([`StudyFigures::region`](crate::StudyFigures::region)).
 pub fn write_region(
     grid: &SweepGrid,
     rows: &[PremiseRow],
