@@ -17,11 +17,7 @@ use serde::Serialize;
 use crate::constants::{Constants, smallest_integer_above};
 use crate::error::{BoundsError, Result};
 use crate::ew::EwEstimate;
-use crate::inputs::TheoremInputs;
-
-/// $(\sqrt2 - 1)/2$, the second cap on ξ; the positive root of
-/// $1/(16(1+\xi)^2) = \xi^2$, i.e. of $4\xi^2 + 4\xi - 1 = 0$.
-pub const XI_CAP: f64 = 0.207_106_781_186_547_52;
+use crate::inputs::{TheoremInputs, XI_CAP};
 
 /// $\xi_{\max} = \min\{1/(1+\bar E_w)^2,\ (\sqrt2-1)/2\}$, from
 /// $\ln(1+\bar E_w)$ (so a huge $\bar E_w$ gives a tiny, not a NaN, bound).

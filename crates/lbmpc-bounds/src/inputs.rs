@@ -4,8 +4,11 @@ use faer::{Mat, MatRef};
 use lbmpc_plant::matrix::check_spd;
 use lbmpc_plant::{Lifted, LinearPlant, Noise, NoiseModel, PlantError};
 
-use crate::corollary::XI_CAP;
 use crate::error::{BoundsError, Result, check_open, check_positive};
+
+/// $(\sqrt2 - 1)/2$, the second cap on ξ; the positive root of
+/// $1/(16(1+\xi)^2) = \xi^2$, i.e. of $4\xi^2 + 4\xi - 1 = 0$.
+pub const XI_CAP: f64 = 0.207_106_781_186_547_52;
 
 /// Everything Theorem `stabilitytheorem` and Corollary
 /// `corollarysufficientcondition` are stated in: the true model θ* = (A, B),

@@ -106,11 +106,11 @@ pub use constants::{
     ConditionIss, Constants, HorizonLemma, IssTerms, condition_iss_lhs, deadbeat_gain_norm, gamma, l_constant, m2_sq,
     p, q2, q3_bounds, smallest_integer_above,
 };
-pub use corollary::{CorollaryReport, XI_CAP, corollary, horizon_bound, lambda_max_r_max, u_max_min, xi_max};
+pub use corollary::{CorollaryReport, corollary, horizon_bound, lambda_max_r_max, u_max_min, xi_max};
 pub use error::{BoundsError, Result};
 pub use estimation::{EstimationBound, EstimationInputs, EstimationPoint};
 pub use ew::{EwEstimate, EwSettings, estimate_ew, exponential_moment_finite};
-pub use inputs::{TheoremInputs, lambda_max_spd};
+pub use inputs::{TheoremInputs, XI_CAP, lambda_max_spd};
 pub use report::{ConditionIssWithEw, TheoremReport, theorem_report};
 
 #[cfg(test)]

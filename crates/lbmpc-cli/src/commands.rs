@@ -230,11 +230,10 @@ fn compare_outputs(
     quiet: bool,
 ) -> lbmpc_sim::Result<String> {
     use lbmpc_studies::compare::{
-        CompareOptions, CompareSettings, c_sweep_md, notes, run_c_sweep, run_compare, summary_table, write_c_sweep,
-        write_compare,
+        CompareOptions, c_sweep_md, notes, run_c_sweep, run_compare, summary_table, write_c_sweep, write_compare,
     };
     use std::fmt::Write as _;
-    let settings = CompareSettings::new(exp)?;
+    let settings = exp.compare_settings()?;
     let a2 = lbmpc_plant::assumption2(exp.plant.a(), exp.plant.b(), exp.controller.kappa)
         .map_err(|e| lbmpc_sim::SimError::config_key(&exp.file, "system", e.to_string()))?;
     for note in notes(exp, &a2) {

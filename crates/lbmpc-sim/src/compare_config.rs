@@ -2,12 +2,14 @@
 //! docs/baselines.md), as written, and its validation into
 //! [`CompareSettings`].
 
+use std::path::Path;
+
 use faer::Mat;
 use lbmpc_baselines::{BaselineSettings, Exploration, LqrSettings};
+use lbmpc_switch::ControllerConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
-use crate::experiment::Experiment;
 use crate::values::Weight;
 
 /// The controllers `lbmpc compare` knows, in their report order.
@@ -121,17 +123,25 @@ pub struct CompareSettings {
 }
 
 impl CompareSettings {
-    /// Validates `exp.config.compare` (absent: all defaults) against the
-    /// experiment. Every error names `compare.<key>`.
-    pub fn new(exp: &Experiment) -> Result<Self> {
-        let table = exp.config.compare.clone().unwrap_or_default();
+    /// Validates a `[compare]` table (absent: all defaults) against the
+    /// experiment's dimensions and controller, as
+    /// [`Experiment::compare_settings`](crate::Experiment::compare_settings)
+    /// does; `file` names the config in messages. Every error names
+    /// `compare.<key>`.
+    pub fn new(
+        table: Option<&CompareConfig>,
+        file: &Path,
+        n: usize,
+        m: usize,
+        controller: &ControllerConfig,
+    ) -> Result<Self> {
+        let table = table.cloned().unwrap_or_default();
         let err = |key: &str, value: String, reason: String| SimError::Config {
-            file: exp.file.clone(),
+            file: file.to_owned(),
             key: format!("compare.{key}"),
             value: Some(value),
             reason,
         };
-        let (n, m) = (exp.n(), exp.m());
         let mut controllers = table.controllers.clone().unwrap_or_else(|| ControllerKind::ALL.to_vec());
         if controllers.is_empty() {
             return Err(err("controllers", "[]".into(), "must list at least one controller".into()));
@@ -177,7 +187,7 @@ impl CompareSettings {
         if !(divergence.is_finite() && divergence > 0.0) {
             return Err(err("divergence", divergence.to_string(), "must be finite and > 0".into()));
         }
-        let u_max = exp.controller.switch.u_max;
+        let u_max = controller.switch.u_max;
         if let Some(cs) = &table.c_sweep {
             if cs.is_empty() {
                 return Err(err("c_sweep", "[]".into(), "must list at least one value".into()));
@@ -191,7 +201,7 @@ impl CompareSettings {
             }
         }
 
-        let c = &exp.controller;
+        let c = controller;
         let baseline = BaselineSettings {
             kappa: c.kappa,
             u_max,

@@ -9,6 +9,7 @@ use lbmpc_plant::{LinearPlant, NoiseModel, PlantError, reachability_index};
 use lbmpc_rls::RlsSettings;
 use lbmpc_switch::{ControllerConfig, SwitchSettings};
 
+use crate::compare_config::CompareSettings;
 use crate::config::{Config, NoiseConfig};
 use crate::error::{Result, SimError};
 use crate::load::read_config;
@@ -132,9 +133,15 @@ impl Experiment {
         }
         let exp = Self { file: file.to_owned(), name, config, plant, noise, controller, run, estimate };
         if exp.config.compare.is_some() {
-            crate::compare_config::CompareSettings::new(&exp)?;
+            exp.compare_settings()?;
         }
         Ok(exp)
+    }
+
+    /// The validated `[compare]` table (absent: all defaults). Every error
+    /// names `compare.<key>`.
+    pub fn compare_settings(&self) -> Result<CompareSettings> {
+        CompareSettings::new(self.config.compare.as_ref(), &self.file, self.n(), self.m(), &self.controller)
     }
 
     /// State dimension n.

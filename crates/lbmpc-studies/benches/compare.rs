@@ -11,9 +11,7 @@ use std::path::Path;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use lbmpc_sim::{Experiment, Overrides};
-use lbmpc_studies::compare::{
-    CompareOptions, CompareSettings, ControllerKind, build_policy, run_compare, run_controller, time_grid,
-};
+use lbmpc_studies::compare::{CompareOptions, ControllerKind, build_policy, run_compare, run_controller, time_grid};
 
 fn paper(steps: Option<usize>) -> Experiment {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/paper.toml");
@@ -24,7 +22,7 @@ fn paper(steps: Option<usize>) -> Experiment {
 
 fn whole_comparison(c: &mut Criterion) {
     let exp = paper(None);
-    let settings = CompareSettings::new(&exp).expect("default [compare]");
+    let settings = exp.compare_settings().expect("default [compare]");
     let mut group = c.benchmark_group("compare_paper");
     group.sample_size(10);
     group.throughput(Throughput::Elements((7 * exp.run.episodes * exp.run.steps) as u64));
@@ -36,7 +34,7 @@ fn whole_comparison(c: &mut Criterion) {
 
 fn per_controller(c: &mut Criterion) {
     let exp = paper(Some(8000));
-    let settings = CompareSettings::new(&exp).expect("default [compare]");
+    let settings = exp.compare_settings().expect("default [compare]");
     let grid = time_grid(exp.run.steps, settings.points);
     let mut group = c.benchmark_group("compare_episode");
     group.sample_size(10);

@@ -41,7 +41,7 @@
 //! "#;
 //! let file = Path::new("integrator.toml");
 //! let exp = Experiment::from_config(parse_config(text, file)?, file)?;
-//! let settings = CompareSettings::new(&exp)?;
+//! let settings = exp.compare_settings()?;
 //! let cmp = run_compare(&exp, &settings, &CompareOptions { threads: Some(1), progress: false })?;
 //! let oracle = cmp.controllers.iter().find(|r| r.kind == ControllerKind::Oracle).unwrap();
 //! assert!(oracle.regret.iter().all(|&r| r == 0.0)); // the reference against itself

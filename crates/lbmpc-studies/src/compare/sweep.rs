@@ -35,7 +35,7 @@ pub fn run_c_sweep(exp: &Experiment, settings: &CompareSettings, options: &Compa
     cs.iter()
         .map(|&c| {
             let e = with_c(exp, c);
-            let s = CompareSettings::new(&e)?;
+            let s = e.compare_settings()?;
             Ok(SweepPoint { c, comparison: run_compare(&e, &s, options)? })
         })
         .collect()

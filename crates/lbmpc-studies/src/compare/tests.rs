@@ -28,7 +28,7 @@ fn options(threads: usize) -> CompareOptions {
 #[test]
 fn algorithm1_inside_compare_reproduces_lbmpc_run_exactly() {
     let exp = paper(4, 600, "[compare]\ncontrollers = [\"algorithm1\"]\n");
-    let settings = CompareSettings::new(&exp).unwrap();
+    let settings = exp.compare_settings().unwrap();
     let cmp = run_compare(&exp, &settings, &options(2)).unwrap();
     let ens = run_ensemble(&exp, &RunOptions { threads: Some(2), progress: false }).unwrap();
     assert_eq!(cmp.controllers.len(), 1);
@@ -51,7 +51,7 @@ fn algorithm1_inside_compare_reproduces_lbmpc_run_exactly() {
 #[test]
 fn the_oracle_has_zero_regret_and_runs_reproduce_for_any_thread_count() {
     let exp = paper(3, 300, "");
-    let settings = CompareSettings::new(&exp).unwrap();
+    let settings = exp.compare_settings().unwrap();
     assert_eq!(settings.controllers, ControllerKind::ALL.to_vec());
     let one = run_compare(&exp, &settings, &options(1)).unwrap();
     let two = run_compare(&exp, &settings, &options(2)).unwrap();
@@ -76,13 +76,12 @@ fn the_oracle_has_zero_regret_and_runs_reproduce_for_any_thread_count() {
 #[test]
 fn a_comparison_without_the_oracle_listed_still_measures_regret_against_it() {
     let exp = paper(2, 200, "[compare]\ncontrollers = [\"ce_lqr\", \"deadbeat_only\", \"ce_lqr\"]\n");
-    let settings = CompareSettings::new(&exp).unwrap();
+    let settings = exp.compare_settings().unwrap();
     assert_eq!(settings.controllers, vec![ControllerKind::DeadbeatOnly, ControllerKind::CeLqr]);
     let cmp = run_compare(&exp, &settings, &options(1)).unwrap();
     let kinds: Vec<_> = cmp.controllers.iter().map(|r| r.kind).collect();
     assert_eq!(kinds, settings.controllers);
-    let full =
-        run_compare(&paper(2, 200, ""), &CompareSettings::new(&paper(2, 200, "")).unwrap(), &options(1)).unwrap();
+    let full = run_compare(&paper(2, 200, ""), &paper(2, 200, "").compare_settings().unwrap(), &options(1)).unwrap();
     let lqr = |c: &Comparison| c.controllers.iter().find(|r| r.kind == ControllerKind::CeLqr).unwrap().regret.clone();
     assert_eq!(lqr(&cmp), lqr(&full), "the regret does not depend on which other controllers run");
 }
@@ -150,7 +149,7 @@ impl Policy for Recorder {
 #[test]
 fn every_controller_of_an_episode_sees_the_same_noise_and_excitation() {
     let exp = paper(2, 250, "");
-    let settings = CompareSettings::new(&exp).unwrap();
+    let settings = exp.compare_settings().unwrap();
     let grid = time_grid(exp.run.steps, settings.points);
     let (a, b) = (exp.plant.a(), exp.plant.b());
     let mut per_episode = Vec::new();

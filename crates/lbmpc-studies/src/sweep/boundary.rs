@@ -16,14 +16,16 @@
 //!
 //! c_MPC = 2c₃ is an equality, not a region; it is not bisected.
 
+use std::path::Path;
+
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::sweep::grid::SweepGrid;
-use crate::sweep::region::{Premise, PremiseRow, owned_assignment, premises_at};
+use crate::sweep::region::{Premise, PremiseRow, owned_assignment, premises_at, region_csv};
 use crate::sweep::table::{csv_field, value_text};
-use lbmpc_sim::Result;
 use lbmpc_sim::fmt_number;
+use lbmpc_sim::{Result, SimError};
 
 /// The largest number of bisection steps (a bracket shrinks by at least
 /// half per step, so 200 reaches any f64 tolerance).
@@ -197,4 +199,28 @@ pub fn boundary_csv(boundaries: &[Boundary]) -> String {
         ));
     }
     csv
+}
+
+/// Writes `DIR/region.csv`, `DIR/boundary.csv` and (two parameters)
+/// `DIR/region.svg`; returns the files written.
+/// The figure comes from `figures` ([`StudyFigures::region`](crate::StudyFigures::region)).
+pub fn write_region(
+    grid: &SweepGrid,
+    rows: &[PremiseRow],
+    boundaries: &[Boundary],
+    dir: &Path,
+    figures: &dyn crate::figures::StudyFigures,
+) -> Result<Vec<std::path::PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
+    let mut files = vec![dir.join("region.csv"), dir.join("boundary.csv")];
+    lbmpc_sim::write_atomic(&files[0], region_csv(grid, rows).as_bytes())?;
+    lbmpc_sim::write_atomic(&files[1], boundary_csv(boundaries).as_bytes())?;
+    if grid.parameters.len() == 2 {
+        let path = dir.join("region.svg");
+        if let Some(svg) = figures.region(grid, rows, boundaries, &path)? {
+            lbmpc_sim::write_atomic(&path, svg.as_bytes())?;
+            files.push(path);
+        }
+    }
+    Ok(files)
 }

@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use crate::figures::StudyFigures;
-use crate::sweep::record::{CombinationResult, Manifest, Metric, read_result, result_path, run_dir, write_shared};
-use crate::sweep::run::claim_dir;
+use crate::sweep::record::{
+    CombinationResult, Manifest, Metric, claim_dir, read_result, result_path, run_dir, write_shared,
+};
 use crate::sweep::table::{sweep_csv, timing_csv};
 use lbmpc_sim::write_atomic;
 use lbmpc_sim::{Result, SimError};

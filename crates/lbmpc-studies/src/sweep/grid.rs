@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use lbmpc_sim::Experiment;
 use lbmpc_sim::load::{config_from_table, parse_table};
 use lbmpc_sim::{Overrides, config::Config};
-use lbmpc_sim::{Result, SimError};
+use lbmpc_sim::{Result, SimError, fmt_number};
 
 /// The largest grid accepted (every combination is validated before the
 /// first run, so a typo like `[1, 2, …, 100]` × 6 keys should fail fast;
@@ -216,6 +216,18 @@ pub(crate) fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) 
     }
     current.insert(last.to_string(), value);
     Ok(())
+}
+
+/// A parameter value as shown in `sweep.csv` and in figures: numbers via
+/// [`fmt_number`], strings without quotes, anything else in TOML syntax.
+pub fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Integer(i) => i.to_string(),
+        toml::Value::Float(f) => fmt_number(*f),
+        toml::Value::String(s) => s.clone(),
+        toml::Value::Boolean(b) => b.to_string(),
+        other => other.to_string(),
+    }
 }
 
 #[cfg(test)]

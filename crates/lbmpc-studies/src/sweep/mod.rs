@@ -65,11 +65,12 @@ pub mod run;
 pub mod table;
 pub mod verdict;
 
+pub use boundary::write_region;
 pub use boundary::{Boundary, BoundaryOptions, boundaries, boundary_csv};
 pub use collect::{Completion, MergeReport, finish, index_ranges, merge};
 pub use grid::{MAX_COMBINATIONS, Parameter, SweepGrid};
 pub use record::{CombinationResult, Manifest, Metric, Metrics, Stats};
-pub use region::{Premise, PremiseRow, experiment_at, premises_at, region_csv, region_rows, write_region};
+pub use region::{Premise, PremiseRow, experiment_at, premises_at, region_csv, region_rows};
 pub use run::{Shard, SweepOptions, SweepRun, run_sweep};
 pub use verdict::{DEFAULT_EW_SAMPLES, DEFAULT_EW_SEED, Verdicts, ew_settings};
 

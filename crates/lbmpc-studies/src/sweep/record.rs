@@ -16,7 +16,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use crate::sweep::grid::SweepGrid;
-use crate::sweep::table::value_text;
+use crate::sweep::grid::value_text;
 use crate::sweep::verdict::Verdicts;
 use lbmpc_sim::EnsembleMeans;
 use lbmpc_sim::EpisodeSummary;
@@ -300,6 +300,24 @@ pub struct CombinationResult {
     pub platform: String,
     /// The full report of lbmpc-bounds (`theorem_report`).
     pub theorem: serde_json::Value,
+}
+
+/// Creates `dir` and records the sweep's manifest there, or checks that the
+/// manifest already there is the same (resuming or sharing the directory).
+pub(crate) fn claim_dir(dir: &Path, manifest_text: &str) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
+    let path = manifest_path(dir);
+    match std::fs::read_to_string(&path) {
+        Ok(existing) if existing == manifest_text => Ok(()),
+        Ok(_) => Err(SimError::SweepDir {
+            dir: path,
+            reason: "holds a different sweep (another config, grid, --episodes/--steps or lbmpc version); \
+                     choose another output directory or delete this one"
+                .to_owned(),
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_shared(&path, manifest_text.as_bytes()),
+        Err(e) => Err(SimError::io(&path, "cannot read the sweep manifest", e)),
+    }
 }
 
 /// `dir/sweep.json`.

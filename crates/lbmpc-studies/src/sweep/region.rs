@@ -11,8 +11,6 @@
 //! Ē_w is the sweep's seeded Monte Carlo estimate ([`ew_settings`](super::ew_settings)),
 //! so every verdict is reproducible.
 
-use std::path::Path;
-
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -230,28 +228,4 @@ pub fn region_csv(grid: &SweepGrid, rows: &[PremiseRow]) -> String {
         csv.push('\n');
     }
     csv
-}
-
-/// Writes `DIR/region.csv`, `DIR/boundary.csv` and (two parameters)
-/// `DIR/region.svg`; returns the files written.
-/// The figure comes from `figures` ([`StudyFigures::region`](crate::StudyFigures::region)).
-pub fn write_region(
-    grid: &SweepGrid,
-    rows: &[PremiseRow],
-    boundaries: &[super::boundary::Boundary],
-    dir: &Path,
-    figures: &dyn crate::figures::StudyFigures,
-) -> Result<Vec<std::path::PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
-    let mut files = vec![dir.join("region.csv"), dir.join("boundary.csv")];
-    lbmpc_sim::write_atomic(&files[0], region_csv(grid, rows).as_bytes())?;
-    lbmpc_sim::write_atomic(&files[1], super::boundary::boundary_csv(boundaries).as_bytes())?;
-    if grid.parameters.len() == 2 {
-        let path = dir.join("region.svg");
-        if let Some(svg) = figures.region(grid, rows, boundaries, &path)? {
-            lbmpc_sim::write_atomic(&path, svg.as_bytes())?;
-            files.push(path);
-        }
-    }
-    Ok(files)
 }

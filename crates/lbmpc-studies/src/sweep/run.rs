@@ -13,8 +13,7 @@ use crate::figures::StudyFigures;
 use crate::sweep::collect::{Completion, finish};
 use crate::sweep::grid::SweepGrid;
 use crate::sweep::record::{
-    CombinationResult, Manifest, Metric, Metrics, ParameterValue, manifest_path, read_result, result_path, run_dir,
-    write_shared,
+    CombinationResult, Manifest, Metric, Metrics, ParameterValue, claim_dir, read_result, result_path, run_dir,
 };
 use crate::sweep::table;
 use crate::sweep::verdict::{Verdicts, theorem};
@@ -105,24 +104,6 @@ fn prepare(grid: &SweepGrid, overrides: &Overrides, keep: &[bool]) -> Result<Vec
         })
         .collect();
     Ok(all.into_iter().collect::<Result<Vec<_>>>()?.into_iter().flatten().collect())
-}
-
-/// Creates `dir` and records the sweep's manifest there, or checks that the
-/// manifest already there is the same (resuming or sharing the directory).
-pub(crate) fn claim_dir(dir: &Path, manifest_text: &str) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
-    let path = manifest_path(dir);
-    match std::fs::read_to_string(&path) {
-        Ok(existing) if existing == manifest_text => Ok(()),
-        Ok(_) => Err(SimError::SweepDir {
-            dir: path,
-            reason: "holds a different sweep (another config, grid, --episodes/--steps or lbmpc version); \
-                     choose another output directory or delete this one"
-                .to_owned(),
-        }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_shared(&path, manifest_text.as_bytes()),
-        Err(e) => Err(SimError::io(&path, "cannot read the sweep manifest", e)),
-    }
 }
 
 struct SweepProgress {

@@ -28,6 +28,9 @@ use crate::sweep::record::{CombinationResult, Metric, Metrics};
 use crate::sweep::verdict::Verdicts;
 use lbmpc_sim::fmt_number;
 
+// The text of a parameter value, as the CSV cells and the figures show it.
+pub use crate::sweep::grid::value_text;
+
 const VERDICT_COLUMNS: [&str; 12] = [
     "ew_bar",
     "condition_iss_lhs",
@@ -46,18 +49,6 @@ const VERDICT_COLUMNS: [&str; 12] = [
 /// A field quoted as RFC 4180 asks when it holds a comma, a quote or a newline.
 pub(crate) fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_owned() }
-}
-
-/// A parameter value as shown in `sweep.csv` and in figures: numbers via
-/// [`fmt_number`], strings without quotes, anything else in TOML syntax.
-pub fn value_text(v: &toml::Value) -> String {
-    match v {
-        toml::Value::Integer(i) => i.to_string(),
-        toml::Value::Float(f) => fmt_number(*f),
-        toml::Value::String(s) => s.clone(),
-        toml::Value::Boolean(b) => b.to_string(),
-        other => other.to_string(),
-    }
 }
 
 /// The header of `sweep.csv` for the swept `paths`.
