@@ -23,6 +23,7 @@
 
 use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef, Side};
+use lbmpc_plant::InputError;
 
 use crate::error::DareError;
 
@@ -62,16 +63,12 @@ fn fro(m: MatRef<'_, f64>) -> f64 {
 
 fn check_shape(what: &'static str, m: MatRef<'_, f64>, rows: usize, cols: usize) -> Result<(), DareError> {
     if m.nrows() != rows || m.ncols() != cols {
-        return Err(DareError::Shape {
-            what,
-            expected: format!("{rows}×{cols}"),
-            got: format!("{}×{}", m.nrows(), m.ncols()),
-        });
+        return Err(InputError::shape(what, format!("{rows}×{cols}"), format!("{}×{}", m.nrows(), m.ncols())).into());
     }
     for j in 0..cols {
         for i in 0..rows {
             if !m[(i, j)].is_finite() {
-                return Err(DareError::Invalid {
+                return Err(DareError::Matrix {
                     what,
                     reason: format!("entry ({i},{j}) = {} is not finite", m[(i, j)]),
                 });
@@ -86,7 +83,7 @@ fn check_symmetric(what: &'static str, m: MatRef<'_, f64>) -> Result<(), DareErr
     for j in 0..m.ncols() {
         for i in 0..j {
             if (m[(i, j)] - m[(j, i)]).abs() > 1e-12 * scale {
-                return Err(DareError::Invalid { what, reason: format!("is not symmetric at ({i},{j})") });
+                return Err(DareError::Matrix { what, reason: format!("is not symmetric at ({i},{j})") });
             }
         }
     }
@@ -111,7 +108,7 @@ fn all_finite(m: MatRef<'_, f64>) -> bool {
 /// semi-definite) and R (m×m, symmetric positive definite).
 ///
 /// Errors: shapes, non-finite entries or non-symmetric/indefinite weights
-/// ([`DareError::Shape`], [`DareError::Invalid`]); no stabilizing solution
+/// ([`DareError::Input`], [`DareError::Matrix`]); no stabilizing solution
 /// ([`DareError::NotStabilizable`]).
 ///
 /// # Example
@@ -135,12 +132,12 @@ pub fn solve_dare(
 ) -> Result<DareSolution, DareError> {
     let n = a.nrows();
     if n == 0 {
-        return Err(DareError::Shape { what: "A", expected: "n×n with n ≥ 1".into(), got: "0×0".into() });
+        return Err(InputError::shape("A", "n×n with n ≥ 1", "0×0").into());
     }
     check_shape("A", a, n, n)?;
     let m = b.ncols();
     if m == 0 {
-        return Err(DareError::Shape { what: "B", expected: format!("{n}×m with m ≥ 1"), got: format!("{n}×0") });
+        return Err(InputError::shape("B", format!("{n}×m with m ≥ 1"), format!("{n}×0")).into());
     }
     check_shape("B", b, n, m)?;
     check_shape("Q", q, n, n)?;
@@ -152,10 +149,10 @@ pub fn solve_dare(
         .and_then(|ev| ev.first().copied())
         .is_none_or(|l| l < -1e-12 * fro(q))
     {
-        return Err(DareError::Invalid { what: "Q", reason: "must be positive semi-definite".into() });
+        return Err(DareError::Matrix { what: "Q", reason: "must be positive semi-definite".into() });
     }
     let r_llt =
-        r.llt(Side::Lower).map_err(|_| DareError::Invalid { what: "R", reason: "must be positive definite".into() })?;
+        r.llt(Side::Lower).map_err(|_| DareError::Matrix { what: "R", reason: "must be positive definite".into() })?;
 
     let (h, iterations) = doubling(a, b, q, r_llt.solve(b.transpose()))?;
     finish(a, b, q, r, h, iterations)

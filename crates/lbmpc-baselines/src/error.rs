@@ -1,7 +1,7 @@
 //! Errors of the baseline controllers and of the DARE solver.
 
 use lbmpc_mpc::MpcError;
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_rls::RlsError;
 
 /// Why the DARE solver refused to return a gain.
@@ -11,21 +11,16 @@ use lbmpc_rls::RlsError;
 /// instead of a gain that does not stabilize even the estimated model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DareError {
-    /// A matrix has the wrong shape.
-    #[error("{what} has shape {got}, expected {expected}")]
-    Shape {
-        /// The quantity (`"A"`, `"B"`, `"Q"`, `"R"`).
-        what: &'static str,
-        /// The required shape.
-        expected: String,
-        /// The given shape.
-        got: String,
-    },
-    /// A weight is not symmetric (positive semi-)definite, or an entry is
-    /// not finite.
+    /// A matrix has the wrong shape: the shared [`InputError`] of
+    /// `lbmpc-plant`.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// A matrix entry is not finite, or a weight is not symmetric or not
+    /// (semi-)definite as the DARE needs: Q positive semi-definite, R
+    /// positive definite (e.g. `R: must be positive definite`).
     #[error("{what}: {reason}")]
-    Invalid {
-        /// The quantity.
+    Matrix {
+        /// The quantity (`"A"`, `"B"`, `"Q"`, `"R"`).
         what: &'static str,
         /// What it must satisfy.
         reason: String,
@@ -44,16 +39,16 @@ pub enum DareError {
 /// Every variant names the offending quantity.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BaselineError {
-    /// A bad setting, shape, vector or call, as the shared [`PlantError`]
-    /// of `lbmpc-plant`, exactly as in `lbmpc-switch` (its `name`/`what`
+    /// A bad setting, shape, vector or call, as the shared [`InputError`]
+    /// of `lbmpc-plant`, exactly as in `lbmpc-switch` (its `what`
     /// names the setting or argument): a scalar setting out of range, e.g.
-    /// `c` or `lqr_every` ([`PlantError::Invalid`]), a matrix of the wrong
-    /// shape, e.g. `lqr_q` ([`PlantError::Shape`]), a vector of the wrong
-    /// length or a non-finite entry ([`PlantError::Length`],
-    /// [`PlantError::NonFinite`]), or `input` and `observe` out of order —
-    /// they must alternate, starting with `input` ([`PlantError::Order`]).
+    /// `c` or `lqr_every` ([`InputError::Invalid`]), a matrix of the wrong
+    /// shape, e.g. `lqr_q` ([`InputError::Shape`]), a vector of the wrong
+    /// length or a non-finite entry ([`InputError::Length`],
+    /// [`InputError::NonFinite`]), or `input` and `observe` out of order —
+    /// they must alternate, starting with `input` ([`InputError::Order`]).
     #[error(transparent)]
-    Plant(#[from] PlantError),
+    Input(#[from] InputError),
     /// Bad LQR weights (a DARE refusal during a run is counted, not an error).
     #[error(transparent)]
     Dare(#[from] DareError),
@@ -68,11 +63,11 @@ pub enum BaselineError {
 impl BaselineError {
     /// Whether this error of a baseline's `input`/`observe` is a numerical
     /// breakdown of the closed loop rather than a misuse (the rule of
-    /// `lbmpc-switch`: [`PlantError::is_numerical`], and every DARE, MPC and
+    /// `lbmpc-switch`: [`InputError::is_numerical`], and every DARE, MPC and
     /// estimator error).
     pub fn is_numerical(&self) -> bool {
         match self {
-            Self::Plant(e) => e.is_numerical(),
+            Self::Input(e) => e.is_numerical(),
             Self::Dare(_) | Self::Mpc(_) | Self::Rls(_) => true,
         }
     }

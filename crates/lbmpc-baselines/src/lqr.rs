@@ -2,7 +2,7 @@
 //! `ce_lqr_decaying`.
 
 use faer::{Mat, MatRef};
-use lbmpc_plant::{PlantError, Policy, PolicyError, PolicyStats};
+use lbmpc_plant::{InputError, Policy, PolicyError, PolicyStats};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
@@ -48,7 +48,7 @@ impl CeLqr {
         let (n, m) = (settings.n(), settings.m());
         for (what, mat, rows) in [("lqr_q", &lqr.q, n), ("lqr_r", &lqr.r, m)] {
             if mat.nrows() != rows || mat.ncols() != rows {
-                return Err(PlantError::shape(
+                return Err(InputError::shape(
                     what,
                     format!("{rows}×{rows}"),
                     format!("{}×{}", mat.nrows(), mat.ncols()),

@@ -3,7 +3,7 @@
 
 use faer::Mat;
 use lbmpc_mpc::{MpcCost, SolverSettings};
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_rls::RlsSettings;
 
 use crate::error::Result;
@@ -64,7 +64,7 @@ impl Default for BaselineSettings {
 
 fn positive(name: &'static str, value: f64) -> Result<()> {
     if !(value.is_finite() && value > 0.0) {
-        return Err(PlantError::invalid(name, value, "must be finite and > 0").into());
+        return Err(InputError::invalid(name, value, "must be finite and > 0").into());
     }
     Ok(())
 }
@@ -88,17 +88,17 @@ impl BaselineSettings {
     /// Checks the settings (errors name the setting) and builds the MPC weights.
     pub fn validate(&self) -> Result<MpcCost> {
         if self.kappa == 0 {
-            return Err(PlantError::invalid("kappa", 0.0, "the decision period κ must be ≥ 1").into());
+            return Err(InputError::invalid("kappa", 0.0, "the decision period κ must be ≥ 1").into());
         }
         positive("u_max", self.u_max)?;
         if !(self.c.is_finite() && self.c > 0.0 && self.c < self.u_max) {
-            return Err(PlantError::invalid("c", self.c, format!("must satisfy 0 < C < u_max = {}", self.u_max)).into());
+            return Err(InputError::invalid("c", self.c, format!("must satisfy 0 < C < u_max = {}", self.u_max)).into());
         }
         positive("c_mpc", self.c_mpc)?;
         positive("c_db", self.c_db)?;
         positive("c3", self.c3)?;
         if self.c_mpc - self.c3 < self.c_db {
-            return Err(PlantError::invalid(
+            return Err(InputError::invalid(
                 "c_db",
                 self.c_db,
                 format!("must satisfy c_mpc − c3 = {} ≥ c_db", self.c_mpc - self.c3),
@@ -108,11 +108,11 @@ impl BaselineSettings {
         let (n, m) = (self.n(), self.m());
         if n == 0 || self.a0.ncols() != n {
             return Err(
-                PlantError::shape("a0", "n×n with n ≥ 1", format!("{}×{}", self.a0.nrows(), self.a0.ncols())).into()
+                InputError::shape("a0", "n×n with n ≥ 1", format!("{}×{}", self.a0.nrows(), self.a0.ncols())).into()
             );
         }
         if m == 0 || self.b0.nrows() != n {
-            return Err(PlantError::shape(
+            return Err(InputError::shape(
                 "b0",
                 format!("{n}×m with m ≥ 1"),
                 format!("{}×{}", self.b0.nrows(), self.b0.ncols()),
@@ -179,10 +179,10 @@ impl LqrSettings {
     /// counted during the run).
     pub fn validate(&self, n: usize, m: usize) -> Result<()> {
         if self.every == 0 {
-            return Err(PlantError::invalid("lqr_every", 0.0, "must be ≥ 1").into());
+            return Err(InputError::invalid("lqr_every", 0.0, "must be ≥ 1").into());
         }
         if let Exploration::Decaying { t0: 0 } = self.exploration {
-            return Err(PlantError::invalid("decay_t0", 0.0, "the warm-up t₀ must be ≥ 1").into());
+            return Err(InputError::invalid("decay_t0", 0.0, "the warm-up t₀ must be ≥ 1").into());
         }
         // A stable test pair: any failure now is the weights' fault.
         let a = Mat::<f64>::zeros(n, n);

@@ -1,7 +1,7 @@
 //! The input/observe alternation every baseline shares: order and input
 //! checks, the pending sample (x_t, u_t) for the estimator, the time t.
 
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_plant::matrix::{check_finite_vec, check_len};
 use lbmpc_rls::Rls;
 
@@ -29,7 +29,7 @@ impl Alternation {
     /// Checks an `input(x, u)` call: order, lengths, a finite x.
     pub(crate) fn check_input(&self, x: &[f64], u: &[f64]) -> Result<()> {
         if self.pending {
-            return Err(PlantError::order("input", "observe() must report x_{t+1} first").into());
+            return Err(InputError::order("input", "observe() must report x_{t+1} first").into());
         }
         check_len("x", x, self.x_prev.len())?;
         check_finite_vec("x", x)?;
@@ -47,7 +47,7 @@ impl Alternation {
     /// estimator if there is one, advances t.
     pub(crate) fn observe(&mut self, x_next: &[f64], rls: Option<&mut Rls>) -> Result<()> {
         if !self.pending {
-            return Err(PlantError::order("observe", "input() must come first").into());
+            return Err(InputError::order("observe", "input() must come first").into());
         }
         check_len("x_next", x_next, self.x_prev.len())?;
         check_finite_vec("x_next", x_next)?;

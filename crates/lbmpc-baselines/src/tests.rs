@@ -95,7 +95,7 @@ fn an_unstabilizable_estimate_is_refused_not_given_a_wrong_gain() {
     assert!(err.to_string().contains("did not converge"), "{err}");
     // Bad weights are input errors, not refusals.
     let err = solve_dare(a.as_ref(), b.as_ref(), q.as_ref(), scalar(-1.0).as_ref()).unwrap_err();
-    assert!(matches!(err, DareError::Invalid { what: "R", .. }), "{err}");
+    assert!(matches!(err, DareError::Matrix { what: "R", .. }), "{err}");
 }
 
 #[test]
@@ -221,11 +221,11 @@ proptest! {
 }
 
 /// Algorithm 1 (`lbmpc-switch`) and the baselines refuse an out-of-order
-/// call with one and the same [`lbmpc_plant::PlantError::Order`] and message,
+/// call with one and the same [`lbmpc_plant::InputError::Order`] and message,
 /// typed and through [`Policy`].
 #[test]
 fn an_out_of_order_call_is_the_same_plant_error_in_switch_and_baselines() {
-    use lbmpc_plant::PlantError;
+    use lbmpc_plant::InputError;
     use lbmpc_switch::{Controller, ControllerConfig, SwitchError};
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let (x, mut u) = ([1.0, 1.0], [0.0; 2]);
@@ -235,9 +235,9 @@ fn an_out_of_order_call_is_the_same_plant_error_in_switch_and_baselines() {
 
     let switch = algorithm1.observe(&x).unwrap_err();
     let base = baseline.observe(&x, None).unwrap_err();
-    let expected = PlantError::order("observe", "input() must come first");
-    assert_eq!(switch, SwitchError::Plant(expected.clone()));
-    assert_eq!(base, BaselineError::Plant(expected));
+    let expected = InputError::order("observe", "input() must come first");
+    assert_eq!(switch, SwitchError::Input(expected.clone()));
+    assert_eq!(base, BaselineError::Input(expected));
     assert_eq!(switch.to_string(), base.to_string());
     assert_eq!(base.to_string(), "observe() called out of order: input() must come first");
 
@@ -246,9 +246,9 @@ fn an_out_of_order_call_is_the_same_plant_error_in_switch_and_baselines() {
     baseline.applied(&x, &u);
     let switch = algorithm1.input(&x, &mut rng, &mut u).unwrap_err();
     let base = baseline.check_input(&x, &u).unwrap_err();
-    let expected = PlantError::order("input", "observe() must report x_{t+1} first");
-    assert_eq!(switch, SwitchError::Plant(expected.clone()));
-    assert_eq!(base, BaselineError::Plant(expected));
+    let expected = InputError::order("input", "observe() must report x_{t+1} first");
+    assert_eq!(switch, SwitchError::Input(expected.clone()));
+    assert_eq!(base, BaselineError::Input(expected));
     assert_eq!(switch.to_string(), base.to_string());
     assert_eq!(base.to_string(), "input() called out of order: observe() must report x_{t+1} first");
 
@@ -263,19 +263,19 @@ fn an_out_of_order_call_is_the_same_plant_error_in_switch_and_baselines() {
 }
 
 /// A baseline's out-of-range setting and wrong LQR weight shape are the
-/// shared [`lbmpc_plant::PlantError`] variants naming the setting.
+/// shared [`lbmpc_plant::InputError`] variants naming the setting.
 #[test]
 fn bad_settings_are_plant_errors_naming_the_setting() {
-    use lbmpc_plant::PlantError;
+    use lbmpc_plant::InputError;
     let bad_c = BaselineSettings { c: 7.0, ..BaselineSettings::default() };
     let e = BlockController::deadbeat_only(&bad_c).unwrap_err();
     assert!(
-        matches!(&e, BaselineError::Plant(PlantError::Invalid { name, value, .. }) if name == "c" && value.to_bits() == 7.0_f64.to_bits()),
+        matches!(&e, BaselineError::Input(InputError::Invalid { what, value, .. }) if what == "c" && value.to_bits() == 7.0_f64.to_bits()),
         "{e}"
     );
     assert_eq!(e.to_string(), "c = 7 is invalid: must satisfy 0 < C < u_max = 6");
     let lqr = LqrSettings { q: Mat::identity(3, 3), ..LqrSettings::identity(2, 2) };
     let e = CeLqr::new(&BaselineSettings::default(), lqr).unwrap_err();
-    assert!(matches!(&e, BaselineError::Plant(PlantError::Shape { what, .. }) if what == "lqr_q"), "{e}");
+    assert!(matches!(&e, BaselineError::Input(InputError::Shape { what, .. }) if what == "lqr_q"), "{e}");
     assert_eq!(e.to_string(), "lqr_q has shape 3×3, expected 2×2");
 }

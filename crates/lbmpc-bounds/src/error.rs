@@ -1,6 +1,6 @@
 //! Errors of the bounds crate.
 
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 
 /// Everything that can be wrong with the inputs of a theorem-constant or
 /// estimation-bound computation.
@@ -9,9 +9,13 @@ use lbmpc_plant::PlantError;
 /// print it as is, e.g. `delta = 1.5 is invalid: must be in (0, 1)`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BoundsError {
-    /// The model (A, B, κ), the noise model or a vector is malformed.
+    /// A scalar parameter (or a count such as `horizon` or `samples`) out
+    /// of its admissible range or not finite, a matrix or vector of the
+    /// wrong shape, a weight that is not symmetric positive definite, or a
+    /// malformed model (A, B, κ) or noise model: the shared [`InputError`]
+    /// of `lbmpc-plant`.
     #[error(transparent)]
-    Plant(#[from] PlantError),
+    Input(#[from] InputError),
     /// The deadbeat law of a (perturbed) model could not be built.
     #[error(transparent)]
     Deadbeat(#[from] lbmpc_deadbeat::DeadbeatError),
@@ -22,35 +26,6 @@ pub enum BoundsError {
     /// The closed-loop controller of the estimation-bound check could not be built.
     #[error(transparent)]
     Switch(#[from] lbmpc_switch::SwitchError),
-    /// A scalar parameter (or a count such as `horizon` or `samples`) is
-    /// outside its admissible range, or not finite.
-    #[error("{name} = {value} is invalid: {reason}")]
-    Invalid {
-        /// The parameter, e.g. `"delta"`.
-        name: String,
-        /// Its value (counts are converted to `f64`).
-        value: f64,
-        /// What it must satisfy.
-        reason: String,
-    },
-    /// A matrix or vector has the wrong shape.
-    #[error("{what} has shape {got}, expected {expected}")]
-    Shape {
-        /// The quantity, e.g. `"R"`.
-        what: String,
-        /// The shape that was required, e.g. `"2×2"`.
-        expected: String,
-        /// The shape that was given.
-        got: String,
-    },
-    /// A weight matrix is not symmetric positive definite.
-    #[error("{what} is not symmetric positive definite: {detail}")]
-    NotPositiveDefinite {
-        /// The matrix, e.g. `"R"`.
-        what: String,
-        /// Why, with the offending numbers.
-        detail: String,
-    },
     /// (A, B) is not κ-step reachable: σ_min(R_κ(A,B)) is zero up to the rank
     /// tolerance, so p = 1 and γ = ∞ — the theorem constants do not exist.
     #[error(
@@ -65,10 +40,10 @@ pub enum BoundsError {
     },
     /// A computed quantity overflowed or is otherwise not finite (the inputs
     /// are finite but extreme, e.g. σ_min(R*)(u_max − C) ≈ 0 so γ = ∞).
-    #[error("computed {name} = {value} is not finite")]
+    #[error("computed {what} = {value} is not finite")]
     NonFinite {
         /// The computed quantity, e.g. `"gamma"`.
-        name: String,
+        what: String,
         /// Its value.
         value: f64,
     },
@@ -78,8 +53,9 @@ pub enum BoundsError {
 pub type Result<T> = std::result::Result<T, BoundsError>;
 
 impl BoundsError {
-    pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {
-        Self::Invalid { name: name.to_owned(), value, reason: reason.to_owned() }
+    /// [`InputError::Invalid`], wrapped.
+    pub(crate) fn invalid(what: &str, value: f64, reason: &str) -> Self {
+        InputError::invalid(what, value, reason).into()
     }
 }
 
@@ -100,6 +76,6 @@ pub(crate) fn check_open(name: &str, value: f64, lo: f64, hi: f64) -> Result<()>
 }
 
 /// A computed quantity must be finite.
-pub(crate) fn check_computed(name: &str, value: f64) -> Result<f64> {
-    if value.is_finite() { Ok(value) } else { Err(BoundsError::NonFinite { name: name.to_owned(), value }) }
+pub(crate) fn check_computed(what: &str, value: f64) -> Result<f64> {
+    if value.is_finite() { Ok(value) } else { Err(BoundsError::NonFinite { what: what.to_owned(), value }) }
 }

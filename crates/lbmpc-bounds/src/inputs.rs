@@ -2,7 +2,7 @@
 
 use faer::{Mat, MatRef};
 use lbmpc_plant::matrix::check_spd;
-use lbmpc_plant::{Lifted, LinearPlant, Noise, NoiseModel, PlantError};
+use lbmpc_plant::{InputError, Lifted, LinearPlant, Noise, NoiseModel};
 
 use crate::corollary::XI_CAP;
 use crate::error::{BoundsError, Result, check_open, check_positive};
@@ -106,17 +106,12 @@ impl TheoremInputs {
 /// rejects it.
 pub fn lambda_max_spd(what: &str, r: MatRef<'_, f64>, dim: usize) -> Result<f64> {
     if dim == 0 || r.nrows() != dim || r.ncols() != dim {
-        return Err(BoundsError::Shape {
-            what: what.to_owned(),
-            expected: format!("{dim}×{dim} (κm × κm, κm ≥ 1)"),
-            got: format!("{}×{}", r.nrows(), r.ncols()),
-        });
+        return Err(InputError::shape(
+            what,
+            format!("{dim}×{dim} (κm × κm, κm ≥ 1)"),
+            format!("{}×{}", r.nrows(), r.ncols()),
+        )
+        .into());
     }
-    match check_spd(what, r) {
-        Ok(eig) => Ok(eig.max),
-        Err(PlantError::NotPositiveDefinite { what, reason }) => {
-            Err(BoundsError::NotPositiveDefinite { what, detail: reason })
-        }
-        Err(other) => Err(other.into()),
-    }
+    Ok(check_spd(what, r)?.max)
 }

@@ -51,7 +51,8 @@
 //! reproducible [`Worst`] case (see the table in the [`check`] module and
 //! `docs/theory.md`).
 //!
-//! Bad input is a [`BoundsError`] naming the quantity and its value; no
+//! Bad input is a [`BoundsError`] naming the quantity and its value (the
+//! shared input errors of `lbmpc-plant` as `BoundsError::Input`); no
 //! function panics on user input. Report structs serialize with serde; every
 //! quantity that can be non-finite is an `Option` (JSON `null`).
 //!

@@ -165,7 +165,7 @@ fn bad_theorem_inputs_are_named() {
     let mut a = base.a.clone();
     a[(0, 1)] = f64::NAN;
     let e = Constants::new(&TheoremInputs { a, ..base.clone() }).unwrap_err();
-    assert!(matches!(e, BoundsError::Plant(_)) && e.to_string().contains("A[0,1] = NaN"), "{e}");
+    assert!(matches!(e, BoundsError::Input(_)) && e.to_string().contains("A[0,1] = NaN"), "{e}");
     let e = theorem_report(&base, &EwSettings { samples: 0, seed: 1 }).unwrap_err();
     assert!(e.to_string().starts_with("samples = 0 is invalid"), "{e}");
     let e = Constants::new(&TheoremInputs { kappa: 0, ..base }).unwrap_err();

@@ -91,7 +91,7 @@ impl DeadbeatLaw {
     /// unchanged) if the shape differs.
     pub fn set_model(&mut self, lifted: &Lifted) -> Result<()> {
         if (lifted.n(), lifted.input_dim()) != (self.n(), self.input_dim()) {
-            return Err(DeadbeatError::Plant(lbmpc_plant::PlantError::Shape {
+            return Err(DeadbeatError::Input(lbmpc_plant::InputError::Shape {
                 what: "lifted model (n, κm)".into(),
                 expected: format!("({}, {})", self.n(), self.input_dim()),
                 got: format!("({}, {})", lifted.n(), lifted.input_dim()),

@@ -282,7 +282,7 @@ mod tests {
         let indefinite = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
         assert!(matches!(
             cost(1.0, &indefinite, 5, 3.0),
-            Err(MpcError::Plant(lbmpc_plant::PlantError::NotPositiveDefinite { .. }))
+            Err(MpcError::Input(lbmpc_plant::InputError::NotPositiveDefinite { .. }))
         ));
         let asym = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { i as f64 * 0.1 });
         assert!(cost(1.0, &asym, 5, 3.0).unwrap_err().to_string().contains("R[1,0] = 0.1 but R[0,1] = 0"));

@@ -209,7 +209,7 @@ impl MpcProblem {
     /// ```
     pub fn from_slices(n: usize, a_hat: &[f64], b_hat: &[f64], kappa: usize, cost: MpcCost) -> Result<Self> {
         if n == 0 || b_hat.len() % n != 0 {
-            return Err(MpcError::Plant(lbmpc_plant::PlantError::Shape {
+            return Err(MpcError::Input(lbmpc_plant::InputError::Shape {
                 what: "B̂".into(),
                 expected: format!("n × m = a multiple of n = {n} entries, row-major"),
                 got: format!("{} entries", b_hat.len()),
@@ -229,7 +229,7 @@ impl MpcProblem {
         let n = lifted.a_pow().nrows();
         let p = lifted.r_b().ncols();
         if cost.r().nrows() != p {
-            return Err(MpcError::Plant(lbmpc_plant::PlantError::Shape {
+            return Err(MpcError::Input(lbmpc_plant::InputError::Shape {
                 what: "R".into(),
                 expected: format!("{p}×{p} (κm × κm, it weights the lifted input)"),
                 got: format!("{}×{}", cost.r().nrows(), cost.r().ncols()),

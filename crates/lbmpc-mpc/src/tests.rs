@@ -360,7 +360,7 @@ fn garbage_estimates_never_give_nan_or_infeasible_inputs() {
 fn bad_input_is_a_typed_error() {
     let problem = paper_problem(5);
     let mut fast = FastSolver::default();
-    assert!(matches!(fast.solve(&problem, &[1.0]), Err(MpcError::Plant(_))));
+    assert!(matches!(fast.solve(&problem, &[1.0]), Err(MpcError::Input(_))));
     let e = fast.solve(&problem, &[1.0, f64::NAN]).unwrap_err();
     assert!(e.to_string().contains("x[1]"), "{e}");
     let r3 = Mat::<f64>::identity(3, 3);

@@ -1,18 +1,33 @@
-//! Errors of the plant crate.
+//! The input errors shared by every lbmpc crate.
 
 use alloc::string::String;
 
-/// Everything that can be wrong with a plant, a noise model or a lifting
-/// request, with a scalar setting or a matrix shape of any lbmpc crate, or
-/// with the order of the calls of the `Policy` protocol.
+/// Everything a caller can get wrong with the input of an lbmpc function: a
+/// scalar setting out of range, a matrix of the wrong shape, a vector of the
+/// wrong length, a non-finite entry, a matrix that is not symmetric positive
+/// definite, or the order of the calls of the `Policy` protocol.
 ///
-/// Every variant names the offending quantity so a caller can print it as is.
-/// The controllers of `lbmpc-switch` and `lbmpc-baselines` report their
-/// out-of-range settings, wrong shapes and out-of-order calls as these
-/// variants (wrapped in their own `Plant` variant), so one mistake reads the
-/// same whichever controller it was made with.
+/// This is the one vocabulary of input errors of the workspace. The crates
+/// above `lbmpc-plant` do not repeat these variants: each crate's error enum
+/// holds only what is its own (an overflowing estimate, an unreachable
+/// model, an unavailable solver, …) and wraps this enum in a transparent
+/// `Input` variant, so one mistake reads the same whichever crate caught it.
+///
+/// Every variant names the offending quantity in `what` so a caller can
+/// print it as is.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum PlantError {
+pub enum InputError {
+    /// A scalar parameter is outside its admissible range (a count such as
+    /// `horizon` is converted to `f64`).
+    #[error("{what} = {value} is invalid: {reason}")]
+    Invalid {
+        /// The parameter, e.g. `"kappa"`.
+        what: String,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        reason: String,
+    },
     /// A matrix or vector has the wrong shape.
     #[error("{what} has shape {got}, expected {expected}")]
     Shape {
@@ -43,16 +58,6 @@ pub enum PlantError {
         /// The bad value.
         value: f64,
     },
-    /// A scalar parameter is outside its admissible range.
-    #[error("{name} = {value} is invalid: {reason}")]
-    Invalid {
-        /// The parameter, e.g. `"kappa"`.
-        name: String,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        reason: String,
-    },
     /// A matrix that must be symmetric positive definite is not.
     #[error("{what} is not symmetric positive definite: {reason}")]
     NotPositiveDefinite {
@@ -73,33 +78,33 @@ pub enum PlantError {
     },
 }
 
-/// Result with [`PlantError`].
-pub type Result<T> = core::result::Result<T, PlantError>;
+/// Result with [`InputError`].
+pub type Result<T> = core::result::Result<T, InputError>;
 
-impl PlantError {
+impl InputError {
     /// Whether this error, met by a policy during a run, is a numerical
     /// breakdown of the closed loop ([`crate::PolicyFailure::Numerical`]): a
-    /// non-finite number ([`PlantError::NonFinite`]) or an out-of-range value
-    /// ([`PlantError::Invalid`]; the settings are fixed before a run, so
+    /// non-finite number ([`InputError::NonFinite`]) or an out-of-range value
+    /// ([`InputError::Invalid`]; the settings are fixed before a run, so
     /// during one it can only come from the numbers). A wrong length, shape
-    /// or call order is a misuse.
+    /// or call order, or a matrix that is not positive definite, is a misuse.
     pub fn is_numerical(&self) -> bool {
         matches!(self, Self::NonFinite { .. } | Self::Invalid { .. })
     }
 
-    /// [`PlantError::Invalid`]: the scalar `name` = `value` does not satisfy
+    /// [`InputError::Invalid`]: the scalar `what` = `value` does not satisfy
     /// `reason`, e.g. `invalid("kappa", 0.0, "the lifting horizon κ must be ≥ 1")`.
-    pub fn invalid(name: impl Into<String>, value: f64, reason: impl Into<String>) -> Self {
-        Self::Invalid { name: name.into(), value, reason: reason.into() }
+    pub fn invalid(what: impl Into<String>, value: f64, reason: impl Into<String>) -> Self {
+        Self::Invalid { what: what.into(), value, reason: reason.into() }
     }
 
-    /// [`PlantError::Shape`]: `what` has shape `got`, `expected` was required,
+    /// [`InputError::Shape`]: `what` has shape `got`, `expected` was required,
     /// e.g. `shape("b0", "2×m with m ≥ 1", "3×2")`.
     pub fn shape(what: impl Into<String>, expected: impl Into<String>, got: impl Into<String>) -> Self {
         Self::Shape { what: what.into(), expected: expected.into(), got: got.into() }
     }
 
-    /// [`PlantError::Order`]: the `Policy` call `call` was refused; `reason`
+    /// [`InputError::Order`]: the `Policy` call `call` was refused; `reason`
     /// says what was expected instead.
     pub const fn order(call: &'static str, reason: &'static str) -> Self {
         Self::Order { call, reason }

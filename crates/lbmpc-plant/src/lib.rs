@@ -23,7 +23,11 @@
 //! `lbmpc-baselines`).
 //!
 //! This crate depends on no other lbmpc crate; its [`matrix`] helpers are
-//! shared by the others.
+//! shared by the others, and so is [`InputError`], the one vocabulary of
+//! input errors (a value out of range, a wrong shape or length, a
+//! non-finite entry, a matrix that is not symmetric positive definite, a
+//! `Policy` call out of order): every other crate's error enum wraps it in
+//! a transparent `Input` variant instead of repeating these variants.
 //!
 //! Without its default `std` feature the crate is `#![no_std]` + `alloc`:
 //! the plant, the lifting and the matrix helpers remain (math through
@@ -62,7 +66,7 @@ mod plant;
 #[cfg(feature = "std")]
 mod policy;
 
-pub use error::{PlantError, Result};
+pub use error::{InputError, Result};
 pub use lifting::{Assumption2Report, Lifted, assumption2, reachability_index};
 pub use matrix::{RowMajor, mat_from_rows, mat_to_rows};
 #[cfg(feature = "std")]

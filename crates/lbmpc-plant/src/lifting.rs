@@ -14,7 +14,7 @@ use alloc::format;
 
 use faer::{Mat, MatRef};
 
-use crate::error::{PlantError, Result};
+use crate::error::{InputError, Result};
 use crate::matrix::{
     check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add, matmul, numerical_rank, rank_tolerance,
     sigma_min, singular_values, spectral_norm,
@@ -45,7 +45,7 @@ fn check_pair(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Result<()> {
     let n = a.nrows();
     check_shape("A", a, n, n)?;
     if b.nrows() != n {
-        return Err(PlantError::Shape {
+        return Err(InputError::Shape {
             what: "B".into(),
             expected: format!("{n}×m"),
             got: format!("{}×{}", b.nrows(), b.ncols()),
@@ -60,7 +60,7 @@ impl Lifted {
     /// rows as `A`; entries must be finite. Works for any estimate (Â, B̂).
     pub fn new(a: MatRef<'_, f64>, b: MatRef<'_, f64>, kappa: usize) -> Result<Self> {
         if kappa == 0 {
-            return Err(PlantError::invalid("kappa", 0.0, "the lifting horizon κ must be ≥ 1"));
+            return Err(InputError::invalid("kappa", 0.0, "the lifting horizon κ must be ≥ 1"));
         }
         check_pair(a, b)?;
         let (n, m) = (a.nrows(), b.ncols());
@@ -82,7 +82,7 @@ impl Lifted {
         check_pair(a, b)?;
         let (n, m) = (self.a_pow.nrows(), self.r_b.ncols() / self.kappa);
         if a.nrows() != n || b.ncols() != m {
-            return Err(PlantError::Shape {
+            return Err(InputError::Shape {
                 what: "[A B]".into(),
                 expected: format!("A {n}×{n}, B {n}×{m} (the shape this lifting was built for)"),
                 got: format!("A {}×{}, B {}×{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),

@@ -11,7 +11,7 @@ use faer::{Mat, MatMut, MatRef};
 #[cfg(not(feature = "std"))]
 use crate::math::Float as _;
 
-use crate::error::{PlantError, Result};
+use crate::error::{InputError, Result};
 
 /// Builds a matrix from an array of rows (the TOML layout), checking that all
 /// rows have the same length and every entry is finite.
@@ -25,7 +25,7 @@ pub fn mat_from_rows(what: &str, rows: &[Vec<f64>]) -> Result<Mat<f64>> {
     let nrows = rows.len();
     let ncols = rows.first().map_or(0, Vec::len);
     if let Some((i, row)) = rows.iter().enumerate().find(|(_, r)| r.len() != ncols) {
-        return Err(PlantError::Shape {
+        return Err(InputError::Shape {
             what: format!("{what} row {i}"),
             expected: format!("{ncols} entries (as row 0)"),
             got: format!("{} entries", row.len()),
@@ -49,7 +49,7 @@ pub fn mat_from_rows(what: &str, rows: &[Vec<f64>]) -> Result<Mat<f64>> {
 /// ```
 pub fn mat_from_slice(what: &str, nrows: usize, ncols: usize, data: &[f64]) -> Result<Mat<f64>> {
     if data.len() != nrows * ncols {
-        return Err(PlantError::Shape {
+        return Err(InputError::Shape {
             what: what.to_owned(),
             expected: format!("{nrows}×{ncols} = {} entries, row-major", nrows * ncols),
             got: format!("{} entries", data.len()),
@@ -67,7 +67,7 @@ pub fn mat_to_rows(m: MatRef<'_, f64>) -> Vec<Vec<f64>> {
 /// Errors unless `m` is `nrows × ncols`.
 pub fn check_shape(what: &str, m: MatRef<'_, f64>, nrows: usize, ncols: usize) -> Result<()> {
     if m.nrows() != nrows || m.ncols() != ncols {
-        return Err(PlantError::Shape {
+        return Err(InputError::Shape {
             what: what.to_owned(),
             expected: format!("{nrows}×{ncols}"),
             got: format!("{}×{}", m.nrows(), m.ncols()),
@@ -79,7 +79,7 @@ pub fn check_shape(what: &str, m: MatRef<'_, f64>, nrows: usize, ncols: usize) -
 /// Errors unless `v` has length `len`.
 pub fn check_len(what: &str, v: &[f64], len: usize) -> Result<()> {
     if v.len() != len {
-        return Err(PlantError::Length { what: what.to_owned(), expected: len, got: v.len() });
+        return Err(InputError::Length { what: what.to_owned(), expected: len, got: v.len() });
     }
     Ok(())
 }
@@ -100,7 +100,7 @@ pub fn check_finite_mat(what: &str, m: MatRef<'_, f64>) -> Result<()> {
             None => (0..m.nrows()).position(|i| !m[(i, j)].is_finite()),
         };
         if let Some(i) = bad {
-            return Err(PlantError::NonFinite { what: what.to_owned(), index: format!("{i},{j}"), value: m[(i, j)] });
+            return Err(InputError::NonFinite { what: what.to_owned(), index: format!("{i},{j}"), value: m[(i, j)] });
         }
     }
     Ok(())
@@ -109,7 +109,7 @@ pub fn check_finite_mat(what: &str, m: MatRef<'_, f64>) -> Result<()> {
 /// Errors on the first non-finite entry of `v`.
 pub fn check_finite_vec(what: &str, v: &[f64]) -> Result<()> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(PlantError::NonFinite { what: what.to_owned(), index: i.to_string(), value: v[i] }),
+        Some(i) => Err(InputError::NonFinite { what: what.to_owned(), index: i.to_string(), value: v[i] }),
         None => Ok(()),
     }
 }
@@ -276,7 +276,7 @@ pub struct SpdEigenvalues {
 pub fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<SpdEigenvalues> {
     let dim = m.nrows();
     if dim == 0 || m.ncols() != dim {
-        return Err(PlantError::Shape {
+        return Err(InputError::Shape {
             what: what.to_owned(),
             expected: "square and non-empty".to_owned(),
             got: format!("{}×{}", m.nrows(), m.ncols()),
@@ -287,7 +287,7 @@ pub fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<SpdEigenvalues> {
     for i in 0..dim {
         for j in 0..i {
             if (m[(i, j)] - m[(j, i)]).abs() > SYMMETRY_RTOL * scale {
-                return Err(PlantError::NotPositiveDefinite {
+                return Err(InputError::NotPositiveDefinite {
                     what: what.to_owned(),
                     reason: format!("{what}[{i},{j}] = {} but {what}[{j},{i}] = {}", m[(i, j)], m[(j, i)]),
                 });
@@ -295,13 +295,13 @@ pub fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<SpdEigenvalues> {
         }
     }
     let sym = Mat::from_fn(dim, dim, |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
-    let eig = sym.self_adjoint_eigenvalues(faer::Side::Lower).map_err(|e| PlantError::NotPositiveDefinite {
+    let eig = sym.self_adjoint_eigenvalues(faer::Side::Lower).map_err(|e| InputError::NotPositiveDefinite {
         what: what.to_owned(),
         reason: format!("the eigenvalue decomposition failed ({e:?})"),
     })?;
     let (min, max) = (eig[0], eig[dim - 1]);
     if min.is_nan() || min <= 0.0 {
-        return Err(PlantError::NotPositiveDefinite {
+        return Err(InputError::NotPositiveDefinite {
             what: what.to_owned(),
             reason: format!("smallest eigenvalue = {min}"),
         });

@@ -10,7 +10,7 @@
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal, StudentT};
 
-use crate::error::{PlantError, Result};
+use crate::error::{InputError, Result};
 
 /// A noise model: draws w ∈ ℝⁿ from a caller-provided RNG, so runs are
 /// reproducible from the RNG's seed.
@@ -56,11 +56,11 @@ pub enum NoiseModel {
 
 fn check_scales(name: &str, v: &[f64]) -> Result<()> {
     if v.is_empty() {
-        return Err(PlantError::invalid(format!("{name} (length)"), 0.0, "needs one entry per state component"));
+        return Err(InputError::invalid(format!("{name} (length)"), 0.0, "needs one entry per state component"));
     }
     for (i, &s) in v.iter().enumerate() {
         if !s.is_finite() || s < 0.0 {
-            return Err(PlantError::invalid(format!("{name}[{i}]"), s, "must be finite and ≥ 0"));
+            return Err(InputError::invalid(format!("{name}[{i}]"), s, "must be finite and ≥ 0"));
         }
     }
     Ok(())
@@ -88,7 +88,7 @@ impl NoiseModel {
     /// Scaled Student-t noise with ν = `dof` > 0.
     pub fn student_t(dof: f64, scale: Vec<f64>) -> Result<Self> {
         if !dof.is_finite() || dof <= 0.0 {
-            return Err(PlantError::invalid("noise.dof", dof, "degrees of freedom must be finite and > 0"));
+            return Err(InputError::invalid("noise.dof", dof, "degrees of freedom must be finite and > 0"));
         }
         check_scales("noise.scale", &scale)?;
         Ok(Self::StudentT { dof, scale })

@@ -4,7 +4,7 @@ use alloc::format;
 
 use faer::{Mat, MatRef};
 
-use crate::error::{PlantError, Result};
+use crate::error::{InputError, Result};
 use crate::lifting::Lifted;
 use crate::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add};
 
@@ -32,11 +32,11 @@ impl LinearPlant {
     pub fn new(a: Mat<f64>, b: Mat<f64>) -> Result<Self> {
         let n = a.nrows();
         if n == 0 {
-            return Err(PlantError::invalid("n (rows of A)", 0.0, "the state dimension must be ≥ 1"));
+            return Err(InputError::invalid("n (rows of A)", 0.0, "the state dimension must be ≥ 1"));
         }
         check_shape("A", a.as_ref(), n, n)?;
         if b.nrows() != n || b.ncols() == 0 {
-            return Err(PlantError::Shape {
+            return Err(InputError::Shape {
                 what: "B".into(),
                 expected: format!("{n}×m with m ≥ 1 (A is {n}×{n})"),
                 got: format!("{}×{}", b.nrows(), b.ncols()),

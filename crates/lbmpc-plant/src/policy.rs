@@ -108,7 +108,7 @@ impl PolicyError {
 ///
 /// Calls alternate `input(x_0)`, `observe(x_1)`, `input(x_1)`, …; a policy may
 /// refuse calls out of order, with the message of
-/// [`PlantError::Order`](crate::PlantError::Order) ("observe() called out of
+/// [`InputError::Order`](crate::InputError::Order) ("observe() called out of
 /// order: input() must come first"). Implementations must keep ‖u‖∞ ≤ u_max for
 /// every finite x, whatever their internal estimate is.
 pub trait Policy {

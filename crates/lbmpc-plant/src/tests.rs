@@ -1,7 +1,7 @@
 use faer::Mat;
 use proptest::prelude::*;
 
-use crate::{Lifted, LinearPlant, PlantError, assumption2, mat_from_rows, reachability_index};
+use crate::{InputError, Lifted, LinearPlant, assumption2, mat_from_rows, reachability_index};
 
 fn mat(rows: &[&[f64]]) -> Mat<f64> {
     mat_from_rows("M", &rows.iter().map(|r| r.to_vec()).collect::<Vec<_>>()).unwrap()
@@ -85,11 +85,11 @@ fn assumption2_on_the_paper_system() {
 #[test]
 fn bad_input_is_a_typed_error_naming_the_quantity() {
     let e = LinearPlant::new(mat(&[&[1.0, 0.0]]), mat(&[&[1.0]])).unwrap_err();
-    assert!(matches!(&e, PlantError::Shape { what, .. } if what == "A"), "{e}");
+    assert!(matches!(&e, InputError::Shape { what, .. } if what == "A"), "{e}");
     let e = LinearPlant::new(mat(&[&[1.0]]), mat(&[&[1.0], &[2.0]])).unwrap_err();
     assert!(e.to_string().starts_with("B has shape 2×1"), "{e}");
     let e = LinearPlant::new(Mat::from_fn(1, 1, |_, _| f64::NAN), mat(&[&[1.0]])).unwrap_err();
-    assert!(matches!(e, PlantError::NonFinite { .. }), "{e}");
+    assert!(matches!(e, InputError::NonFinite { .. }), "{e}");
     let e = mat_from_rows("system.a", &[vec![1.0, 2.0], vec![3.0]]).unwrap_err();
     assert!(e.to_string().contains("system.a row 1"), "{e}");
     let e = Lifted::new(mat(&[&[1.0]]).as_ref(), mat(&[&[1.0]]).as_ref(), 0).unwrap_err();

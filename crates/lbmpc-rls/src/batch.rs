@@ -5,7 +5,7 @@ use alloc::format;
 
 use faer::{Mat, MatRef, Side, linalg::solvers::Solve};
 
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_plant::matrix::check_finite_mat;
 
 use crate::error::{Result, RlsError};
@@ -34,7 +34,7 @@ use crate::settings::check_psi;
 pub fn batch_estimate(z: MatRef<'_, f64>, x_next: MatRef<'_, f64>, psi: f64) -> Result<Mat<f64>> {
     check_psi(psi)?;
     if x_next.nrows() != z.nrows() {
-        return Err(RlsError::Plant(PlantError::Shape {
+        return Err(RlsError::Input(InputError::Shape {
             what: "x_next".into(),
             expected: format!("{}×n (one row per row of z)", z.nrows()),
             got: format!("{}×{}", x_next.nrows(), x_next.ncols()),

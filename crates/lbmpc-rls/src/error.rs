@@ -1,8 +1,7 @@
 //! Errors of the RLS crate.
 
-use alloc::borrow::ToOwned;
 use alloc::string::String;
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 
 /// Everything that can be wrong with estimator settings, an initial estimate
 /// or a sample.
@@ -10,20 +9,11 @@ use lbmpc_plant::PlantError;
 /// Every variant names the offending quantity so a caller can print it as is.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RlsError {
-    /// A scalar parameter is outside its admissible range.
-    #[error("{name} = {value} is invalid: {reason}")]
-    Invalid {
-        /// The parameter, e.g. `"psi"`.
-        name: String,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        reason: String,
-    },
-    /// A matrix or vector has the wrong shape, or an entry is not finite
-    /// (the shared checks of `lbmpc-plant`).
+    /// A setting out of range (e.g. `psi`), a matrix or vector of the wrong
+    /// shape, or a non-finite entry: the shared [`InputError`] of
+    /// `lbmpc-plant`.
     #[error(transparent)]
-    Plant(#[from] PlantError),
+    Input(#[from] InputError),
     /// A finite sample is so large that adding it would make the estimator
     /// state overflow; the state was left unchanged.
     #[error("the sample makes {what} non-finite (overflow); the estimator state was left unchanged")]
@@ -45,7 +35,8 @@ pub enum RlsError {
 pub type Result<T> = core::result::Result<T, RlsError>;
 
 impl RlsError {
-    pub(crate) fn invalid(name: &str, value: f64, reason: &str) -> Self {
-        Self::Invalid { name: name.to_owned(), value, reason: reason.to_owned() }
+    /// [`InputError::Invalid`], wrapped.
+    pub(crate) fn invalid(what: &str, value: f64, reason: &str) -> Self {
+        InputError::invalid(what, value, reason).into()
     }
 }

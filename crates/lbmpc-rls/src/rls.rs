@@ -6,7 +6,7 @@ use alloc::{format, vec};
 
 use faer::{Mat, MatRef};
 use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape};
-use lbmpc_plant::{PlantError, RowMajor};
+use lbmpc_plant::{InputError, RowMajor};
 
 use crate::chol::CholWorkspace;
 use crate::error::{Result, RlsError};
@@ -184,7 +184,7 @@ impl Rls {
         let n = a0.nrows();
         check_shape("A0", a0, n, n)?;
         if b0.nrows() != n {
-            return Err(RlsError::Plant(PlantError::Shape {
+            return Err(RlsError::Input(InputError::Shape {
                 what: "B0".into(),
                 expected: format!("{n}×m"),
                 got: format!("{}×{}", b0.nrows(), b0.ncols()),

@@ -248,21 +248,21 @@ mod tests {
 
     /// Divergence is a non-finite number, an estimator or MPC failure (and an
     /// out-of-range setting, as before the controller errors were merged
-    /// into `PlantError`); a wrong length or an out-of-order call is a misuse.
+    /// into `InputError`); a wrong length or an out-of-order call is a misuse.
     #[test]
     fn only_numerical_breakdowns_count_as_divergence() {
-        use lbmpc_plant::PlantError;
+        use lbmpc_plant::InputError;
         use lbmpc_switch::SwitchError;
-        let non_finite = PlantError::NonFinite { what: "x".into(), index: "0".into(), value: f64::NAN };
+        let non_finite = InputError::NonFinite { what: "x".into(), index: "0".into(), value: f64::NAN };
         let numerical = |e: SwitchError| e.to_policy_error("algorithm1").is_numerical();
-        assert!(numerical(SwitchError::Plant(non_finite)));
-        assert!(numerical(SwitchError::Plant(PlantError::invalid("c", 7.0, "must be < u_max"))));
-        let mpc = lbmpc_mpc::MpcError::Plant(PlantError::invalid("kappa", 0.0, "must be ≥ 1"));
+        assert!(numerical(SwitchError::Input(non_finite)));
+        assert!(numerical(SwitchError::Input(InputError::invalid("c", 7.0, "must be < u_max"))));
+        let mpc = lbmpc_mpc::MpcError::Input(InputError::invalid("kappa", 0.0, "must be ≥ 1"));
         assert!(numerical(SwitchError::Mpc(mpc)));
-        let length = PlantError::Length { what: "x".into(), expected: 2, got: 3 };
-        assert!(!numerical(SwitchError::Plant(length)));
-        assert!(!numerical(SwitchError::Plant(PlantError::order("observe", "input() must come first"))));
-        assert!(!numerical(SwitchError::Plant(PlantError::shape("r", "2×2", "3×3"))));
+        let length = InputError::Length { what: "x".into(), expected: 2, got: 3 };
+        assert!(!numerical(SwitchError::Input(length)));
+        assert!(!numerical(SwitchError::Input(InputError::order("observe", "input() must come first"))));
+        assert!(!numerical(SwitchError::Input(InputError::shape("r", "2×2", "3×3"))));
     }
 
     #[test]

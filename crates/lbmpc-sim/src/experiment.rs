@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use faer::Mat;
 use lbmpc_mpc::{MpcCost, MpcError, SolverSettings};
-use lbmpc_plant::{LinearPlant, NoiseModel, PlantError, reachability_index};
+use lbmpc_plant::{InputError, LinearPlant, NoiseModel, reachability_index};
 use lbmpc_rls::RlsSettings;
 use lbmpc_switch::{ControllerConfig, SwitchSettings};
 
@@ -361,7 +361,7 @@ impl Validator<'_> {
             b0,
         };
         mpc_cost(&spec).map_err(|e| match e {
-            MpcError::Plant(PlantError::NotPositiveDefinite { reason, .. }) => {
+            MpcError::Input(InputError::NotPositiveDefinite { reason, .. }) => {
                 self.err_key("controller.r", format!("must be symmetric positive definite: {reason}"))
             }
             other => self.err_key("controller", other.to_string()),
@@ -376,7 +376,9 @@ impl Validator<'_> {
     fn solver(&self, c: &crate::config::ControllerSection) -> Result<SolverSettings> {
         let settings = SolverSettings { kind: c.solver, fast: c.fast, clarabel: c.clarabel };
         let at = |table: &str, e: MpcError| match e {
-            MpcError::Invalid { name, value, reason } => self.err(format!("controller.{table}.{name}"), value, reason),
+            MpcError::Input(InputError::Invalid { what, value, reason }) => {
+                self.err(format!("controller.{table}.{what}"), value, reason)
+            }
             other => self.err_key(format!("controller.{table}"), other.to_string()),
         };
         settings.fast.validate().map_err(|e| at("fast", e))?;

@@ -7,7 +7,7 @@
 //! `ew_samples`, `samples`, `seed`), `[estimator]` (ψ, θ̂_0) and `run.x0`.
 
 use lbmpc_bounds::{BoundsError, CheckReport, CheckSettings, EwSettings, TheoremInputs, TheoremReport, Verdict};
-use lbmpc_plant::mat_to_rows;
+use lbmpc_plant::{InputError, mat_to_rows};
 
 use lbmpc_sim::Experiment;
 use lbmpc_sim::{Result, SimError};
@@ -26,8 +26,8 @@ fn key_of(name: &str) -> String {
 
 fn bounds_error(exp: &Experiment, e: BoundsError) -> SimError {
     match e {
-        BoundsError::Invalid { name, value, reason } => {
-            SimError::Config { file: exp.file.clone(), key: key_of(&name), value: Some(value.to_string()), reason }
+        BoundsError::Input(InputError::Invalid { what, value, reason }) => {
+            SimError::Config { file: exp.file.clone(), key: key_of(&what), value: Some(value.to_string()), reason }
         }
         other => {
             SimError::Config { file: exp.file.clone(), key: "bounds".into(), value: None, reason: other.to_string() }

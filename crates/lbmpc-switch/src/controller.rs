@@ -3,7 +3,7 @@
 
 use faer::MatRef;
 use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, Solver, SolverKind};
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_plant::matrix::{check_finite_vec, check_len};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
@@ -137,7 +137,7 @@ impl Controller {
     /// has not been followed by [`observe`](Self::observe).
     pub fn input<R: Rng + ?Sized>(&mut self, x: &[f64], rng: &mut R, u: &mut [f64]) -> Result<()> {
         if self.pending {
-            return Err(PlantError::order("input", "observe() must report x_{t+1} first").into());
+            return Err(InputError::order("input", "observe() must report x_{t+1} first").into());
         }
         check_len("x", x, self.n)?;
         check_finite_vec("x", x)?;
@@ -164,7 +164,7 @@ impl Controller {
     /// overflow, or if there is no input to pair it with.
     pub fn observe(&mut self, x_next: &[f64]) -> Result<()> {
         if !self.pending {
-            return Err(PlantError::order("observe", "input() must come first").into());
+            return Err(InputError::order("observe", "input() must come first").into());
         }
         self.rls.update(&self.x_prev, &self.u_prev, x_next)?;
         self.pending = false;

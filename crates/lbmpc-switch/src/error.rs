@@ -1,7 +1,7 @@
 //! Errors of the switching controller.
 
 use lbmpc_mpc::MpcError;
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_rls::RlsError;
 
 /// Everything that can be wrong with a controller configuration or a call.
@@ -13,17 +13,17 @@ use lbmpc_rls::RlsError;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SwitchError {
     /// A bad setting, shape, vector or call, as the shared
-    /// [`PlantError`] of `lbmpc-plant` (its `name`/`what` names the key or
+    /// [`InputError`] of `lbmpc-plant` (its `what` names the key or
     /// argument): a scalar setting out of range
-    /// ([`PlantError::Invalid`]), a configuration matrix of the wrong shape
+    /// ([`InputError::Invalid`]), a configuration matrix of the wrong shape
     /// for the others, e.g. `b0` against `a0`, `r` against κm
-    /// ([`PlantError::Shape`]), a vector of the wrong length or a non-finite
-    /// entry ([`PlantError::Length`], [`PlantError::NonFinite`]), or
+    /// ([`InputError::Shape`]), a vector of the wrong length or a non-finite
+    /// entry ([`InputError::Length`], [`InputError::NonFinite`]), or
     /// [`Controller::input`](crate::Controller::input) and
     /// [`Controller::observe`](crate::Controller::observe) out of order —
-    /// they must alternate, starting with `input` ([`PlantError::Order`]).
+    /// they must alternate, starting with `input` ([`InputError::Order`]).
     #[error(transparent)]
-    Plant(#[from] PlantError),
+    Input(#[from] InputError),
     /// Bad MPC data (R not symmetric positive definite, …) from `lbmpc-mpc`.
     #[error(transparent)]
     Mpc(#[from] MpcError),
@@ -38,10 +38,10 @@ impl SwitchError {
     /// breakdown of the closed loop (a non-finite or overflowing estimate,
     /// an MPC problem that cannot be formed), i.e. divergence, rather than a
     /// misuse of the controller (a wrong length, an out-of-order call); see
-    /// [`PlantError::is_numerical`].
+    /// [`InputError::is_numerical`].
     pub fn is_numerical(&self) -> bool {
         match self {
-            Self::Plant(e) => e.is_numerical(),
+            Self::Input(e) => e.is_numerical(),
             Self::Mpc(_) | Self::Rls(_) => true,
         }
     }

@@ -3,7 +3,7 @@
 
 use faer::Mat;
 use lbmpc_mpc::{MpcCost, SolverSettings};
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_plant::matrix::{check_finite_mat, check_shape};
 use lbmpc_rls::RlsSettings;
 
@@ -57,7 +57,7 @@ impl Default for SwitchSettings {
 
 fn positive(name: &'static str, value: f64) -> Result<()> {
     if !(value.is_finite() && value > 0.0) {
-        return Err(PlantError::invalid(name, value, "must be finite and > 0").into());
+        return Err(InputError::invalid(name, value, "must be finite and > 0").into());
     }
     Ok(())
 }
@@ -69,7 +69,7 @@ impl SwitchSettings {
     pub fn validate(&self) -> Result<()> {
         positive("u_max", self.u_max)?;
         if !(self.c.is_finite() && self.c > 0.0 && self.c < self.u_max) {
-            return Err(PlantError::invalid(
+            return Err(InputError::invalid(
                 "c",
                 self.c,
                 format!("the excitation level C must satisfy 0 < C < u_max = {}", self.u_max),
@@ -80,7 +80,7 @@ impl SwitchSettings {
         positive("c_db", self.c_db)?;
         positive("c3", self.c3)?;
         if self.c_mpc - self.c3 < self.c_db {
-            return Err(PlantError::invalid(
+            return Err(InputError::invalid(
                 "c_db",
                 self.c_db,
                 format!(
@@ -166,20 +166,20 @@ impl ControllerConfig {
     /// Validates and builds the MPC weights.
     pub(crate) fn cost(&self) -> Result<MpcCost> {
         if self.kappa == 0 {
-            return Err(PlantError::invalid("kappa", 0.0, "the decision period κ must be ≥ 1").into());
+            return Err(InputError::invalid("kappa", 0.0, "the decision period κ must be ≥ 1").into());
         }
         self.switch.validate()?;
         positive("q", self.q)?;
         if self.horizon < 2 {
-            return Err(PlantError::invalid("horizon", self.horizon as f64, "the MPC horizon N must be ≥ 2").into());
+            return Err(InputError::invalid("horizon", self.horizon as f64, "the MPC horizon N must be ≥ 2").into());
         }
         let (n, m) = (self.n(), self.m());
         if n == 0 {
-            return Err(PlantError::invalid("n", 0.0, "a0 must have at least one row (state dimension n ≥ 1)").into());
+            return Err(InputError::invalid("n", 0.0, "a0 must have at least one row (state dimension n ≥ 1)").into());
         }
         check_mat("a0", self.a0.as_ref(), n, n)?;
         if m == 0 || self.b0.nrows() != n {
-            return Err(PlantError::shape(
+            return Err(InputError::shape(
                 "b0",
                 format!("{n}×m with m ≥ 1 (a0 is {n}×{n})"),
                 format!("{}×{}", self.b0.nrows(), self.b0.ncols()),
@@ -189,7 +189,7 @@ impl ControllerConfig {
         check_mat("b0", self.b0.as_ref(), n, m)?;
         let p = self.kappa * m;
         if self.r.nrows() != p || self.r.ncols() != p {
-            return Err(PlantError::shape(
+            return Err(InputError::shape(
                 "r",
                 format!("{p}×{p} (κm × κm, it weights the lifted input)"),
                 format!("{}×{}", self.r.nrows(), self.r.ncols()),

@@ -5,7 +5,7 @@
 
 use faer::Mat;
 use lbmpc_mpc::{FastSolver, MpcCost, MpcProblem, MpcSolver, SolverKind, SolverSettings};
-use lbmpc_plant::PlantError;
+use lbmpc_plant::InputError;
 use lbmpc_plant::matrix::{norm_inf, norm2};
 use lbmpc_plant::{LinearPlant, Noise, NoiseModel, mat_from_rows};
 use lbmpc_rls::RlsSettings;
@@ -588,12 +588,12 @@ fn with_switch(f: impl FnOnce(&mut SwitchSettings)) -> ControllerConfig {
 fn invalid_constants_are_errors_naming_the_key() {
     for c in [0.0, -1.0, 6.0, 7.0, f64::NAN] {
         let e = err_of(with_switch(|s| s.c = c));
-        assert!(matches!(&e, SwitchError::Plant(PlantError::Invalid { name, .. }) if name == "c"), "C = {c}: {e}");
+        assert!(matches!(&e, SwitchError::Input(InputError::Invalid { what, .. }) if what == "c"), "C = {c}: {e}");
         assert!(e.to_string().starts_with(&format!("c = {c}")), "{e}");
     }
     let e = err_of(with_switch(|s| s.c_db = 160.0));
     assert!(
-        matches!(&e, SwitchError::Plant(PlantError::Invalid { name, value, .. }) if name == "c_db" && *value == 160.0),
+        matches!(&e, SwitchError::Input(InputError::Invalid { what, value, .. }) if what == "c_db" && *value == 160.0),
         "{e}"
     );
     assert!(e.to_string().contains("c_mpc − c3 ≥ c_db"), "{e}");
@@ -607,7 +607,7 @@ fn invalid_constants_are_errors_naming_the_key() {
         ("c3", Box::new(|s| s.c3 = 0.0)),
     ] {
         let e = err_of(with_switch(f));
-        assert!(matches!(&e, SwitchError::Plant(PlantError::Invalid { name, .. }) if name == key), "{key}: {e}");
+        assert!(matches!(&e, SwitchError::Input(InputError::Invalid { what, .. }) if what == key), "{key}: {e}");
         assert!(e.to_string().starts_with(key), "{e}");
     }
     assert!(SwitchSettings::default().validate().is_ok());
@@ -617,7 +617,7 @@ fn invalid_constants_are_errors_naming_the_key() {
 fn invalid_dimensions_and_weights_are_errors_naming_the_quantity() {
     let paper = ControllerConfig::paper;
     let shape = |e: SwitchError| match e {
-        SwitchError::Plant(PlantError::Shape { what, .. }) => what,
+        SwitchError::Input(InputError::Shape { what, .. }) => what,
         other => panic!("expected a shape error, got {other}"),
     };
     assert_eq!(shape(err_of(ControllerConfig { a0: Mat::zeros(2, 3), ..paper() })), "a0");
@@ -629,7 +629,7 @@ fn invalid_dimensions_and_weights_are_errors_naming_the_quantity() {
     let mut bad_a = Mat::identity(2, 2);
     bad_a[(1, 0)] = f64::NAN;
     assert!(
-        matches!(err_of(ControllerConfig { a0: bad_a, ..paper() }), SwitchError::Plant(PlantError::NonFinite { what, .. }) if what == "a0")
+        matches!(err_of(ControllerConfig { a0: bad_a, ..paper() }), SwitchError::Input(InputError::NonFinite { what, .. }) if what == "a0")
     );
     let indefinite = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
     let e = err_of(ControllerConfig { r: indefinite, ..paper() });
@@ -648,21 +648,21 @@ fn calls_are_checked() {
     let mut ctrl = Controller::new(ControllerConfig::paper()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut u = [0.0; 2];
-    assert!(matches!(ctrl.observe(&[0.0, 0.0]), Err(SwitchError::Plant(PlantError::Order { call: "observe", .. }))));
+    assert!(matches!(ctrl.observe(&[0.0, 0.0]), Err(SwitchError::Input(InputError::Order { call: "observe", .. }))));
     assert!(
-        matches!(ctrl.input(&[1.0], &mut rng, &mut u), Err(SwitchError::Plant(PlantError::Length { what, .. })) if what == "x")
+        matches!(ctrl.input(&[1.0], &mut rng, &mut u), Err(SwitchError::Input(InputError::Length { what, .. })) if what == "x")
     );
     assert!(
-        matches!(ctrl.input(&[1.0, f64::NAN], &mut rng, &mut u), Err(SwitchError::Plant(PlantError::NonFinite { what, .. })) if what == "x")
+        matches!(ctrl.input(&[1.0, f64::NAN], &mut rng, &mut u), Err(SwitchError::Input(InputError::NonFinite { what, .. })) if what == "x")
     );
     assert!(
-        matches!(ctrl.input(&[1.0, 1.0], &mut rng, &mut [0.0; 3]), Err(SwitchError::Plant(PlantError::Length { what, .. })) if what == "u")
+        matches!(ctrl.input(&[1.0, 1.0], &mut rng, &mut [0.0; 3]), Err(SwitchError::Input(InputError::Length { what, .. })) if what == "u")
     );
     assert_eq!(ctrl.stats().decisions, 0, "rejected calls change nothing");
     ctrl.input(&[1.0, 1.0], &mut rng, &mut u).unwrap();
     assert!(matches!(
         ctrl.input(&[1.0, 1.0], &mut rng, &mut u),
-        Err(SwitchError::Plant(PlantError::Order { call: "input", .. }))
+        Err(SwitchError::Input(InputError::Order { call: "input", .. }))
     ));
     let e = ctrl.observe(&[f64::INFINITY, 0.0]).unwrap_err();
     assert!(e.to_string().contains("x_next"), "{e}");

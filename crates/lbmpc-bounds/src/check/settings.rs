@@ -1,7 +1,7 @@
 //! Settings of the numerical verification ([`run_checks`](crate::run_checks)).
 
 use faer::Mat;
-use lbmpc_plant::mat_from_rows;
+use lbmpc_plant::{InputError, mat_from_rows};
 use serde::{Deserialize, Serialize};
 
 use crate::check::slya1::Slya1Settings;
@@ -147,11 +147,12 @@ impl CheckSettings {
         };
         for (what, mat, rows, cols) in [("a0", &a0, n, n), ("b0", &b0, n, m)] {
             if mat.nrows() != rows || mat.ncols() != cols {
-                return Err(BoundsError::Shape {
+                return Err(InputError::Shape {
                     what: what.to_owned(),
                     expected: format!("{rows}×{cols}"),
                     got: format!("{}×{}", mat.nrows(), mat.ncols()),
-                });
+                }
+                .into());
             }
         }
         Ok((a0, b0))
