@@ -96,6 +96,11 @@ fn an_unstabilizable_estimate_is_refused_not_given_a_wrong_gain() {
     // Bad weights are input errors, not refusals.
     let err = solve_dare(a.as_ref(), b.as_ref(), q.as_ref(), scalar(-1.0).as_ref()).unwrap_err();
     assert!(matches!(err, DareError::Matrix { what: "R", .. }), "{err}");
+    assert_eq!(err.to_string(), "R: must be positive definite");
+    // A wrong shape is the shared input error, with its message.
+    let err = solve_dare(a.as_ref(), b.as_ref(), q.as_ref(), Mat::<f64>::identity(2, 2).as_ref()).unwrap_err();
+    assert!(matches!(&err, DareError::Input(lbmpc_plant::InputError::Shape { what, .. }) if what == "R"), "{err}");
+    assert_eq!(err.to_string(), "R has shape 2×2, expected 1×1");
 }
 
 #[test]

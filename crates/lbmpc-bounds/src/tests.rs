@@ -1,7 +1,7 @@
 //! Paper values (docs/spec.md §6 "Paper check"), the full report and error naming.
 
 use faer::Mat;
-use lbmpc_plant::{NoiseModel, mat_from_rows};
+use lbmpc_plant::{InputError, NoiseModel, mat_from_rows};
 
 use crate::{BoundsError, Constants, EwSettings, TheoremInputs, theorem_report};
 
@@ -170,6 +170,21 @@ fn bad_theorem_inputs_are_named() {
     assert!(e.to_string().starts_with("samples = 0 is invalid"), "{e}");
     let e = Constants::new(&TheoremInputs { kappa: 0, ..base }).unwrap_err();
     assert!(e.to_string().contains("kappa"), "{e}");
+}
+
+/// One vocabulary: the same indefinite R is the same [`InputError`]
+/// whether lbmpc-bounds or lbmpc-mpc caught it.
+#[test]
+fn a_bad_weight_is_one_input_error_in_every_crate() {
+    let r = mat(&[&[0.1, 0.0], &[0.0, -0.1]]);
+    let bounds = Constants::new(&TheoremInputs { r: r.clone(), ..paper_inputs() }).unwrap_err();
+    let mpc = lbmpc_mpc::MpcCost::builder(r).build().unwrap_err();
+    let (BoundsError::Input(b), lbmpc_mpc::MpcError::Input(m)) = (&bounds, &mpc) else {
+        panic!("not both input errors: {bounds} / {mpc}");
+    };
+    assert_eq!(b, m);
+    assert!(matches!(b, InputError::NotPositiveDefinite { what, .. } if what == "R"), "{b}");
+    assert_eq!(bounds.to_string(), mpc.to_string());
 }
 
 #[test]
