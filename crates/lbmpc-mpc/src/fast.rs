@@ -77,6 +77,8 @@ use crate::error::{Result, invalid};
 use crate::isa::Isa;
 use crate::problem::{FirstStage, MpcProblem, Scale, StageCache};
 use crate::solver::{MpcInfo, MpcSolver, SolveStatus};
+#[cfg(test)]
+pub(crate) use riccati::DAMPED_CALLS;
 use start::Start;
 use tolerances::{DECREASE_TOL, DECREMENT_TOL, GAP_TOL, KKT_TOL, VALUE_RANGE};
 

@@ -422,6 +422,56 @@ fn moderately_wrong_estimates_are_solved() {
     assert!(ok * 100 >= cases * 95, "only {ok} of {cases} solved");
 }
 
+/// The damped retries of the Riccati pass (Levenberg–Marquardt with the
+/// Joseph-form update) give the bits they gave before the two undamped
+/// bodies became one: warm-started solves of nearly singular estimates
+/// (rank-one B̂, states up to 400) through compile-time n, κm and N,
+/// compile-time n and κm, and run-time sizes, hashed (inputs, values,
+/// iteration counts) and compared with the hash recorded before that
+/// change; the three monomorphizations must agree, and the retries must
+/// have run.
+#[test]
+fn damped_retries_give_the_recorded_bits() {
+    use crate::dense::{Dims, Fixed};
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let r = Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 });
+    let cost = MpcCost::builder(r).q(1.0).horizon(5).bound(3.0).build().unwrap();
+    let before = crate::fast::DAMPED_CALLS.with(std::cell::Cell::get);
+    let mut hash: u64 = 0;
+    for _ in 0..60 {
+        let a = Mat::from_fn(2, 2, |_, _| rng.random_range(-2.0..2.0));
+        let c: Vec<f64> = (0..4).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let b = Mat::from_fn(2, 2, |i, j| c[i] * c[2 + j]);
+        let problem = MpcProblem::new(a.as_ref(), b.as_ref(), 1, cost.clone()).unwrap();
+        let dynamic = problem.dims();
+        let mut solvers: [FastSolver; 3] = Default::default();
+        for k in 0..8 {
+            let scale = [0.5, 2.5, 30.0, 400.0][k % 4];
+            let x: Vec<f64> = (0..2).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+            let [s0, s1, s2] = &mut solvers;
+            let infos = [
+                s0.solve_as(&problem, &x, Fixed::<2, 2, 5> { horizon: 5 }, Isa::Baseline),
+                s1.solve_as(&problem, &x, Fixed::<2, 2, 0> { horizon: 5 }, Isa::Baseline),
+                s2.solve_as(&problem, &x, dynamic, Isa::Baseline),
+            ];
+            let bits = |s: &FastSolver| s.inputs().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            for (info, s) in infos[1..].iter().zip([&*s1, &*s2]) {
+                assert_eq!((info.status, info.iterations), (infos[0].status, infos[0].iterations), "x = {x:?}");
+                assert_eq!(info.log_value.to_bits(), infos[0].log_value.to_bits(), "x = {x:?}");
+                assert_eq!(bits(s), bits(s0), "x = {x:?}");
+            }
+            hash = hash.rotate_left(5) ^ infos[0].log_value.to_bits() ^ (infos[0].iterations as u64);
+            for v in bits(s0) {
+                hash = hash.wrapping_mul(0x100_0000_01b3) ^ v;
+            }
+        }
+        assert_eq!(dynamic.n(), 2);
+    }
+    let damped = crate::fast::DAMPED_CALLS.with(std::cell::Cell::get) - before;
+    assert!(damped >= 1000, "only {damped} damped passes");
+    assert_eq!(format!("{hash:016x}"), "05734e77d66f020b", "{damped} damped passes");
+}
+
 /// docs/errata.md I-1: an estimate ‖θ̂ − θ*‖ ≈ 1 off at |x| ≈ 4.8 used to end
 /// in `MaxIterations` (the line search chased round-off after convergence);
 /// now the round-off-level Newton decrement certifies the optimum.

@@ -45,6 +45,13 @@ struct Gains<'a> {
     kff: &'a mut [f64],
 }
 
+#[cfg(test)]
+std::thread_local! {
+    /// How often this thread's solves needed the damped retries (for the
+    /// test that they give the same bits through every monomorphization).
+    pub(crate) static DAMPED_CALLS: core::cell::Cell<usize> = const { core::cell::Cell::new(0) };
+}
+
 impl FastSolver {
     /// The Newton direction with a Levenberg–Marquardt safeguard: undamped
     /// first; if a reduced Hessian is (numerically) singular or the Riccati
@@ -75,6 +82,8 @@ impl FastSolver {
     #[cold]
     #[inline(never)]
     fn damped_retries<D: Dims>(&mut self, problem: &MpcProblem, d: D, scale: Scale, b: f64) -> Option<f64> {
+        #[cfg(test)]
+        DAMPED_CALLS.with(|c| c.set(c.get() + 1));
         DAMPED_RETRIES.into_iter().find(|&mu| self.newton_direction(problem, d, scale, b, mu))
     }
 
