@@ -23,17 +23,6 @@ pub(crate) trait Dims: Copy {
     fn n(self) -> usize;
     fn p(self) -> usize;
     fn horizon(self) -> usize;
-    /// Runs `v` with n and p as const generics when they are known at
-    /// compile time.
-    fn visit<V: SizeVisitor>(self, v: V) -> V::Out;
-}
-
-/// A computation written twice: with const-generic n and p (whose local
-/// arrays the optimizer keeps in registers), and for run-time sizes.
-pub(crate) trait SizeVisitor {
-    type Out;
-    fn fixed<const N: usize, const P: usize>(self) -> Self::Out;
-    fn dynamic(self) -> Self::Out;
 }
 
 /// Compile-time n and p, and a compile-time horizon `H` unless `H` = 0
@@ -56,10 +45,6 @@ impl<const N: usize, const P: usize, const H: usize> Dims for Fixed<N, P, H> {
     #[inline(always)]
     fn horizon(self) -> usize {
         if H > 0 { H } else { self.horizon }
-    }
-    #[inline(always)]
-    fn visit<V: SizeVisitor>(self, v: V) -> V::Out {
-        v.fixed::<N, P>()
     }
 }
 
@@ -129,10 +114,6 @@ impl Dims for Dynamic {
     #[inline(always)]
     fn horizon(self) -> usize {
         self.horizon
-    }
-    #[inline(always)]
-    fn visit<V: SizeVisitor>(self, v: V) -> V::Out {
-        v.dynamic()
     }
 }
 

@@ -12,8 +12,6 @@
 //! bit-identity test covers every shape that takes that path
 //! (`tests::every_monomorphization_gives_the_same_bits`).
 
-mod by_value;
-
 use super::tolerances::DAMPED_RETRIES;
 use super::{FastSolver, damp};
 use crate::dense::{
@@ -21,7 +19,6 @@ use crate::dense::{
     spd_factor, spd_factor_into, spd_solve_neg,
 };
 use crate::problem::{MpcProblem, Scale};
-use by_value::ByValue;
 
 /// What the recursion reads at every stage: the lifted model, R, and the
 /// constants of this pass (all slices of exact length).
@@ -108,12 +105,6 @@ impl FastSolver {
             bound: b,
             damping,
         };
-        if damping == 0.0 {
-            let by_value = ByValue { data: &data, w, qx, u, active, idx, kgain, kff: kff_all, dir };
-            if let Some(found) = dims.visit(by_value) {
-                return found;
-            }
-        }
         // The per-stage matrices: on the stack for compile-time dimensions,
         // in the workspace otherwise.
         let mut arrays = D::Stage::new();
@@ -131,7 +122,7 @@ impl FastSolver {
             let factored = if act.iter().all(|&a| a == 0) {
                 free_gains(&data, &mut st, &mut gains)
             } else {
-                constrained_gains(&data, &mut st, ui, act, idx, &mut gains)
+                held_gains::<D>(&data, &mut st, ui, act, idx, &mut gains)
             };
             if !factored {
                 return false;
@@ -141,17 +132,18 @@ impl FastSolver {
             }
             let (wi, qi) = (&w[i * n * n..(i + 1) * n * n], &qx[i * n..(i + 1) * n]);
             if damping == 0.0 {
-                riccati_update(&data, &mut st, &gains, wi, qi);
+                riccati_update(&data, &mut st, wi, qi);
             } else {
-                joseph_update(&data, &mut st, &gains, ui, wi, qi);
+                joseph_update(&data, &mut st, ui, wi, qi);
             }
             // A cost-to-go with a negative diagonal is round-off garbage (the
             // Joseph form is PSD in exact arithmetic): reject this step.
             if (0..n).any(|r| st.pm[r * n + r].is_nan() || st.pm[r * n + r] < 0.0) {
                 return false;
             }
-            // p ← the update in `tmp_n` (the old p's buffer becomes scratch).
-            core::mem::swap(&mut st.pv, &mut st.tmp_n);
+            // p ← the update in `tmp_n`: a copy, not a swap of the buffers,
+            // so that with compile-time sizes both stay registers.
+            st.pv.copy_from_slice(st.tmp_n);
         }
         forward_pass(&data, &mut st, kgain, kff_all, dir)
     }
@@ -188,9 +180,42 @@ fn free_gains(data: &StepData<'_>, st: &mut Stage<'_>, g: &mut Gains<'_>) -> boo
     let Some(factor) = factor else {
         return false;
     };
-    spd_solve_neg(st.mred, p, factor, st.hux, g.k, n);
-    spd_solve_neg(st.mred, p, factor, st.hu, g.kff, 1);
+    spd_solve_neg(st.mred, p, factor, st.hux, st.rk, n);
+    spd_solve_neg(st.mred, p, factor, st.hu, st.rf, 1);
+    g.k.copy_from_slice(st.rk);
+    g.kff.copy_from_slice(st.rf);
     true
+}
+
+/// [`constrained_gains`] for a stage with held inputs, the gains then also
+/// in the stage's `rk` and `rf`, where the cost-to-go update reads them (as
+/// [`free_gains`] leaves them). With compile-time sizes it runs on a copy of
+/// H_uu, H_ux and h_u in stack arrays of its own: its indices depend on the
+/// active set, and such indexing would keep the stage's arrays in memory
+/// instead of registers for every stage (as much as 9 % more instructions a
+/// paper solve).
+#[inline(always)]
+fn held_gains<D: Dims>(
+    data: &StepData<'_>,
+    st: &mut Stage<'_>,
+    ui: &[f64],
+    act: &[i8],
+    idx: &mut [usize],
+    g: &mut Gains<'_>,
+) -> bool {
+    let mut arrays = D::Stage::new();
+    let factored = match arrays.stage() {
+        Some(mut own) => {
+            own.huu.copy_from_slice(st.huu);
+            own.hux.copy_from_slice(st.hux);
+            own.hu.copy_from_slice(st.hu);
+            constrained_gains(data, &mut own, ui, act, idx, g)
+        }
+        None => constrained_gains(data, st, ui, act, idx, g),
+    };
+    st.rk.copy_from_slice(g.k);
+    st.rf.copy_from_slice(g.kff);
+    factored
 }
 
 /// Some inputs held at a bound: their moves d_A onto it are fixed, and the
@@ -246,9 +271,10 @@ fn constrained_gains(
 /// P ← W_i + ĀᵀPĀ + Hux_Fᵀ K_F (symmetrized),
 /// p ← q_i + Āᵀp + Hux_Aᵀ d_A + Hux_Fᵀ k_F.
 #[inline(always)]
-fn riccati_update(data: &StepData<'_>, st: &mut Stage<'_>, g: &Gains<'_>, wi: &[f64], qi: &[f64]) {
-    let (n, p, k, kff) = (data.n, data.p, &*g.k, &*g.kff);
-    let Stage { pm, pv, pa, tmp_nn, tmp_n, hux, .. } = st;
+fn riccati_update(data: &StepData<'_>, st: &mut Stage<'_>, wi: &[f64], qi: &[f64]) {
+    let (n, p) = (data.n, data.p);
+    let Stage { pm, pv, pa, tmp_nn, tmp_n, hux, rk, rf, .. } = st;
+    let (k, kff) = (&**rk, &**rf);
     // Each entry finished in a register: ĀᵀPĀ + Hux_Fᵀ K_F and
     // q_i + Āᵀp + Hux_Fᵀ k_F, summed over j after the product.
     let hux = &**hux;
@@ -280,10 +306,10 @@ fn riccati_update(data: &StepData<'_>, st: &mut Stage<'_>, g: &Gains<'_>, wi: &[
 /// indefinite through cancellation when Huu is nearly singular (tiny
 /// e^{−2h}R with rank-deficient R̄ at large states).
 #[inline(always)]
-fn joseph_update(data: &StepData<'_>, st: &mut Stage<'_>, g: &Gains<'_>, ui: &[f64], wi: &[f64], qi: &[f64]) {
+fn joseph_update(data: &StepData<'_>, st: &mut Stage<'_>, ui: &[f64], wi: &[f64], qi: &[f64]) {
     let (n, p, two_e, r_w) = (data.n, data.p, data.two_e, data.r_w);
-    let (k, kff) = (&*g.k, &*g.kff);
-    let Stage { pm, pv, pa, pb, tmp_nn, tmp_n, hu, dx, dx_next, .. } = st;
+    let Stage { pm, pv, pa, pb, tmp_nn, tmp_n, hu, dx, dx_next, rk, rf, .. } = st;
+    let (k, kff) = (&**rk, &**rf);
     mat_mat(data.rbar, k, n, p, n, tmp_nn); // R̄K
     for (t, a) in tmp_nn.iter_mut().zip(data.abar.iter()) {
         *t += a; // A_cl = Ā + R̄K
@@ -323,7 +349,7 @@ fn joseph_update(data: &StepData<'_>, st: &mut Stage<'_>, g: &Gains<'_>, ui: &[f
 #[inline(always)]
 fn forward_pass(data: &StepData<'_>, st: &mut Stage<'_>, kgain: &[f64], kff: &[f64], dir: &mut [f64]) -> bool {
     let (n, p) = (data.n, data.p);
-    let (mut dx, mut dx_next) = (&mut *st.dx, &mut *st.dx_next);
+    let (dx, dx_next) = (&mut *st.dx, &mut *st.dx_next);
     dx.fill(0.0);
     for i in 0..data.horizon {
         let (di, gain, ff) =
@@ -334,7 +360,9 @@ fn forward_pass(data: &StepData<'_>, st: &mut Stage<'_>, kgain: &[f64], kff: &[f
         for (r, next) in dx_next[..n].iter_mut().enumerate() {
             *next = row_dot(&data.abar[r * n..(r + 1) * n], dx) + row_dot(&data.rbar[r * p..(r + 1) * p], di);
         }
-        core::mem::swap(&mut dx, &mut dx_next);
+        // A copy, not a swap of the buffers: with compile-time sizes both
+        // stay registers.
+        dx.copy_from_slice(dx_next);
     }
     dir.iter().all(|v| v.is_finite())
 }
