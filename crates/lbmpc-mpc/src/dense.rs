@@ -145,11 +145,10 @@ pub(crate) trait StageStorage {
     fn stage(&mut self) -> Option<Stage<'_>>;
 }
 
-/// A [`Stage`] as separate stack arrays, for compile-time sizes: ≈ 30 %
-/// fewer instructions in the Riccati step than heap buffers for
-/// n = κm = 2. (The undamped pass, the common one, keeps its matrices as
-/// array values instead, `fast/riccati/by_value.rs`; these arrays serve
-/// the damped retries and a stage with held inputs.)
+/// A [`Stage`] as separate stack arrays, for compile-time sizes: the
+/// optimizer keeps them in registers as long as every index into them is a
+/// compile-time constant after unrolling (≈ 30 % fewer instructions in the
+/// Riccati step than heap buffers for n = κm = 2).
 pub(crate) struct StageArrays<const N: usize, const P: usize> {
     pm: [[f64; N]; N],
     pv: [f64; N],

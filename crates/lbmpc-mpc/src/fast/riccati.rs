@@ -5,12 +5,17 @@
 //! forward pass. O(N(n³ + n²κm + (κm)³)); no condensed Hessian is formed.
 //!
 //! Layout: every matrix is a row-major slice (`m[r * cols + c]`), every
-//! per-stage block of a sequence stage-major, as in [`crate::dense`]. For
-//! compile-time n and κm the undamped pass runs in `by_value` instead, the
-//! same arithmetic on array values that stay in registers (a single slice
-//! body for every pass costs 4 % more instructions a paper solve); the
-//! bit-identity test covers every shape that takes that path
-//! (`tests::every_monomorphization_gives_the_same_bits`).
+//! per-stage block of a sequence stage-major, as in [`crate::dense`]. One
+//! body serves every size and both the undamped pass and the damped
+//! retries: for compile-time n and κm its per-stage matrices are stack
+//! arrays the optimizer keeps in registers, provided every index into them
+//! is a compile-time constant after unrolling — so buffers are copied, not
+//! swapped, and a stage with held inputs solves on arrays of its own
+//! ([`held_gains`]). The bit-identity test compares every monomorphized
+//! shape with the run-time one
+//! (`tests::every_monomorphization_gives_the_same_bits`), and
+//! `tests::damped_retries_give_the_recorded_bits` the damped retries with
+//! their recorded results.
 
 use super::tolerances::DAMPED_RETRIES;
 use super::{FastSolver, damp};
