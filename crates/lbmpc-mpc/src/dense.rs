@@ -23,17 +23,6 @@ pub(crate) trait Dims: Copy {
     fn n(self) -> usize;
     fn p(self) -> usize;
     fn horizon(self) -> usize;
-    /// Runs `v` with n and p as const generics when they are known at
-    /// compile time.
-    fn visit<V: SizeVisitor>(self, v: V) -> V::Out;
-}
-
-/// A computation written twice: with const-generic n and p (whose local
-/// arrays the optimizer keeps in registers), and for run-time sizes.
-pub(crate) trait SizeVisitor {
-    type Out;
-    fn fixed<const N: usize, const P: usize>(self) -> Self::Out;
-    fn dynamic(self) -> Self::Out;
 }
 
 /// Compile-time n and p, and a compile-time horizon `H` unless `H` = 0
@@ -56,10 +45,6 @@ impl<const N: usize, const P: usize, const H: usize> Dims for Fixed<N, P, H> {
     #[inline(always)]
     fn horizon(self) -> usize {
         if H > 0 { H } else { self.horizon }
-    }
-    #[inline(always)]
-    fn visit<V: SizeVisitor>(self, v: V) -> V::Out {
-        v.fixed::<N, P>()
     }
 }
 
@@ -130,10 +115,6 @@ impl Dims for Dynamic {
     fn horizon(self) -> usize {
         self.horizon
     }
-    #[inline(always)]
-    fn visit<V: SizeVisitor>(self, v: V) -> V::Out {
-        v.dynamic()
-    }
 }
 
 /// The per-stage matrices of the Riccati step (all row-major, exact
@@ -164,11 +145,10 @@ pub(crate) trait StageStorage {
     fn stage(&mut self) -> Option<Stage<'_>>;
 }
 
-/// A [`Stage`] as separate stack arrays, for compile-time sizes: ≈ 30 %
-/// fewer instructions in the Riccati step than heap buffers for
-/// n = κm = 2. (The undamped pass, the common one, keeps its matrices as
-/// array values instead, `fast/riccati/by_value.rs`; these arrays serve
-/// the damped retries and a stage with held inputs.)
+/// A [`Stage`] as separate stack arrays, for compile-time sizes: the
+/// optimizer keeps them in registers as long as every index into them is a
+/// compile-time constant after unrolling (≈ 30 % fewer instructions in the
+/// Riccati step than heap buffers for n = κm = 2).
 pub(crate) struct StageArrays<const N: usize, const P: usize> {
     pm: [[f64; N]; N],
     pv: [f64; N],
