@@ -19,9 +19,10 @@ pub enum BoundsError {
     /// (bad input only; non-convergence is reported in the check items).
     #[error(transparent)]
     Mpc(#[from] lbmpc_mpc::MpcError),
-    /// The closed-loop controller of the estimation-bound check could not be built.
+    /// The controller of a closed-loop item's episodes was misused or could
+    /// not be built ([`Episodes`](crate::Episodes), run by the caller).
     #[error(transparent)]
-    Switch(#[from] lbmpc_switch::SwitchError),
+    Policy(#[from] lbmpc_plant::PolicyError),
     /// A scalar parameter (or a count such as `horizon` or `samples`) is
     /// outside its admissible range, or not finite.
     #[error("{name} = {value} is invalid: {reason}")]

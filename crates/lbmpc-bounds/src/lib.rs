@@ -99,8 +99,8 @@ mod inputs;
 mod report;
 
 pub use check::{
-    CheckItem, CheckReport, CheckSettings, DRIFT_Z, PeConstants, PeSource, ROUND_OFF_RTOL, Slya1Settings, Verdict,
-    Worst, run_checks, sample_seed,
+    CheckItem, CheckReport, CheckSettings, DRIFT_Z, EpisodeState, Episodes, PeConstants, PeSource, ROUND_OFF_RTOL,
+    Slya1Settings, Verdict, Worst, run_checks, sample_seed,
 };
 pub use constants::{
     ConditionIss, Constants, HorizonLemma, IssTerms, condition_iss_lhs, deadbeat_gain_norm, gamma, l_constant, m2_sq,

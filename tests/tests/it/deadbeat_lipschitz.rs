@@ -11,10 +11,11 @@
 
 use crate::common;
 use faer::Mat;
-use lbmpc_bounds::{CheckSettings, TheoremInputs, Verdict, run_checks};
+use lbmpc_bounds::{CheckSettings, TheoremInputs, Verdict};
 use lbmpc_deadbeat::DeadbeatLaw;
 use lbmpc_plant::matrix::{norm2, sigma_min, spectral_norm};
 use lbmpc_plant::{NoiseModel, mat_from_rows};
+use lbmpc_studies::theorem::run_checks;
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 use rand::SeedableRng;

@@ -6,6 +6,8 @@
 mod common;
 
 mod architecture;
+mod check_episodes;
+mod check_report;
 mod corollary_premise;
 mod deadbeat_lipschitz;
 mod fuzz_corpus;

@@ -2,31 +2,24 @@
 //! the fraction of episodes with $\|\hat\theta_t - \theta^*\|_2 \le \epsilon_t$ for
 //! all checked $t \ge T_{\text{burn-in}}$ must be at least $1-\delta$.
 //!
-//! Each episode runs Algorithm 1 ([`lbmpc_switch::Controller`], fast
-//! solver) on the true plant from x_0 with its own RNG (seeded by
-//! [`sample_seed`](crate::sample_seed) with item 7 and the episode index),
-//! for `steps` steps; ε_t and T_burn-in are [`EstimationBound`] as printed
-//! (see its docs for the literal readings). The proposition speaks of all
-//! t ≥ T_burn-in; only t ≤ `steps` can be checked.
+//! Episode e is episode e of the caller's closed loop ([`Episodes`]: Algorithm 1
+//! on the true plant from x_0 with the episode's noise and excitation
+//! streams), for `steps` steps; ε_t and T_burn-in are [`EstimationBound`] as
+//! printed (see its docs for the literal readings). The proposition speaks
+//! of all t ≥ T_burn-in; only t ≤ `steps` can be checked.
 
-use faer::Mat;
-use lbmpc_mpc::SolverSettings;
+use faer::{Mat, MatRef};
+use lbmpc_plant::Noise;
 use lbmpc_plant::matrix::singular_values;
-use lbmpc_plant::{LinearPlant, Noise};
-use lbmpc_rls::RlsSettings;
-use lbmpc_switch::{Controller, ControllerConfig, SwitchSettings};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
 use crate::check::bmsb::PeConstants;
+use crate::check::episodes::{EpisodeState, Episodes};
 use crate::check::model::TrueModel;
 use crate::check::report::{CheckItem, Verdict, Worst, WorstTracker, context, num};
-use crate::check::sampling::{item, sample_seed};
 use crate::check::settings::CheckSettings;
 use crate::error::Result;
 use crate::estimation::{EstimationBound, EstimationInputs};
-use crate::inputs::TheoremInputs;
 
 /// $P(\mathrm{Bin}(n, q) \le k)$, by summing the pmf in log form.
 pub(crate) fn binomial_cdf(k: usize, n: usize, q: f64) -> f64 {
@@ -49,29 +42,6 @@ fn not_applicable(premise: String, detail: String) -> CheckItem {
     }
 }
 
-/// The controller of Algorithm 1 for the true model's settings: the fast
-/// solver, ψ and θ̂_0 from `settings` (shared by the closed-loop items).
-pub(crate) fn controller_config(inputs: &TheoremInputs, settings: &CheckSettings) -> Result<ControllerConfig> {
-    let (a0, b0) = settings.theta0(inputs)?;
-    Ok(ControllerConfig {
-        kappa: inputs.kappa,
-        switch: SwitchSettings {
-            u_max: inputs.u_max,
-            c: inputs.c,
-            c_mpc: inputs.c_mpc,
-            c_db: inputs.c_db,
-            c3: inputs.c3,
-        },
-        q: inputs.q,
-        r: inputs.r.clone(),
-        horizon: inputs.horizon,
-        solver: SolverSettings::default(),
-        rls: RlsSettings { psi: settings.psi, ..RlsSettings::default() },
-        a0,
-        b0,
-    })
-}
-
 /// Result of one episode.
 struct Episode {
     /// max over checked t of ‖θ̂_t − θ*‖₂ / ε_t, with its t and error.
@@ -87,6 +57,7 @@ pub(crate) fn check_estimation_bound(
     model: &TrueModel<'_>,
     settings: &CheckSettings,
     pe: PeConstants,
+    episodes: &mut dyn Episodes,
 ) -> Result<CheckItem> {
     let inputs = model.inputs;
     let premise = |extra: &str| {
@@ -136,21 +107,18 @@ pub(crate) fn check_estimation_bound(
     }
     let eps: Vec<f64> = (t_burn..=steps).map(|t| bound.epsilon(t)).collect::<Result<_>>()?;
 
-    let config = controller_config(inputs, settings)?;
-    let mut controller = match Controller::new(config) {
-        Ok(c) => c,
-        Err(e) => return Ok(not_applicable(premise(""), format!("the controller cannot be built: {e}"))),
-    };
-    let plant = LinearPlant::new(inputs.a.clone(), inputs.b.clone())?;
-    let theta_star = plant.theta();
+    let n = inputs.n();
+    let theta_star =
+        Mat::from_fn(n, n + inputs.m(), |i, j| if j < n { inputs.a[(i, j)] } else { inputs.b[(i, j - n)] });
 
     let mut worst = WorstTracker::default();
     let mut ok = 0usize;
     let mut errors = 0usize;
     for e in 0..settings.episodes {
-        let seed = sample_seed(settings.seed, item::ESTIMATION, e as u64);
-        let window = Window { t_burn, steps, eps: &eps, theta_star: &theta_star };
-        let ep = run_episode(&mut controller, &plant, model, &x0, seed, &window);
+        let mut window = Window::new(t_burn, &eps, theta_star.as_ref());
+        let ended = episodes.run(e, steps, &mut |s| window.visit(s))?;
+        let mut ep = window.ep;
+        ep.error = ended.map(|t| format!("the closed loop broke down at t = {t}"));
         ok += usize::from(ep.first_violation.is_none() && ep.error.is_none());
         errors += usize::from(ep.error.is_some());
         let key = if ep.error.is_some() { f64::INFINITY } else { ep.max_ratio };
@@ -159,7 +127,7 @@ pub(crate) fn check_estimation_bound(
             value: ep.max_ratio,
             bound: Some(1.0),
             sample: e,
-            sample_seed: seed,
+            sample_seed: settings.seed,
             state: x0.clone(),
             context: context([
                 ("t_at_max", num(ep.t_at_max as f64)),
@@ -221,70 +189,52 @@ pub(crate) fn check_estimation_bound(
     })
 }
 
-/// What an episode is checked against: ε_t for t = T_burn-in..=steps and θ*.
+/// What an episode is checked against (ε_t for t = T_burn-in..=steps and
+/// θ*), and what it found so far.
 struct Window<'a> {
     t_burn: u64,
-    steps: u64,
     /// ε_t, indexed from t = T_burn-in.
     eps: &'a [f64],
-    theta_star: &'a Mat<f64>,
+    theta_star: MatRef<'a, f64>,
+    diff: Mat<f64>,
+    ep: Episode,
 }
 
-/// One episode from x_0; checks t = T_burn-in..=steps.
-fn run_episode(
-    controller: &mut Controller,
-    plant: &LinearPlant,
-    model: &TrueModel<'_>,
-    x0: &[f64],
-    seed: u64,
-    window: &Window<'_>,
-) -> Episode {
-    let Window { t_burn, steps, eps, theta_star } = *window;
-    let (n, m) = (plant.n(), plant.m());
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    controller.reset();
-    let (mut x, mut x_next, mut u, mut w) = (x0.to_vec(), vec![0.0; n], vec![0.0; m], vec![0.0; n]);
-    let mut ep = Episode { max_ratio: 0.0, t_at_max: t_burn, err_at_max: f64::NAN, first_violation: None, error: None };
-    let mut diff = Mat::<f64>::zeros(n, n + m);
-    for t in 0..steps {
-        let step = controller.input(&x, &mut rng, &mut u).and_then(|()| {
-            model.inputs.noise.sample(&mut rng, &mut w);
-            plant.step_unchecked(&x, &u, &w, &mut x_next);
-            controller.observe(&x_next)
-        });
-        if let Err(e) = step {
-            ep.error = Some(format!("t = {t}: {e}"));
-            return ep;
+impl<'a> Window<'a> {
+    fn new(t_burn: u64, eps: &'a [f64], theta_star: MatRef<'a, f64>) -> Self {
+        let ep = Episode { max_ratio: 0.0, t_at_max: t_burn, err_at_max: f64::NAN, first_violation: None, error: None };
+        Self { t_burn, eps, theta_star, diff: Mat::zeros(theta_star.nrows(), theta_star.ncols()), ep }
+    }
+
+    /// Checks θ̂_t at t = max(1, T_burn-in), …, steps.
+    fn visit(&mut self, state: &EpisodeState<'_>) {
+        let (t, ep) = (state.t, &mut self.ep);
+        if t == 0 || t < self.t_burn {
+            return;
         }
-        std::mem::swap(&mut x, &mut x_next);
-        let t1 = t + 1;
-        if t1 < t_burn {
-            continue;
-        }
-        let eps_t = eps[(t1 - t_burn) as usize];
-        let theta = controller.theta_hat();
+        let eps_t = self.eps[(t - self.t_burn) as usize];
+        let (theta, theta_star) = (state.theta_hat, self.theta_star);
         let mut fro = 0.0;
-        for i in 0..n {
-            for j in 0..n + m {
+        for i in 0..theta.nrows() {
+            for j in 0..theta.ncols() {
                 let d = theta[(i, j)] - theta_star[(i, j)];
-                diff[(i, j)] = d;
+                self.diff[(i, j)] = d;
                 fro += d * d;
             }
         }
         // ‖Δ‖₂ ≤ ‖Δ‖_F: the SVD is only needed when the Frobenius bound could matter.
         let fro = fro.sqrt();
         if fro / eps_t <= ep.max_ratio && fro <= eps_t {
-            continue;
+            return;
         }
-        let err = singular_values(diff.as_ref()).first().copied().unwrap_or(0.0);
+        let err = singular_values(self.diff.as_ref()).first().copied().unwrap_or(0.0);
         let ratio = err / eps_t;
         if ratio > ep.max_ratio || ep.err_at_max.is_nan() {
-            (ep.max_ratio, ep.t_at_max, ep.err_at_max) = (ratio, t1, err);
+            (ep.max_ratio, ep.t_at_max, ep.err_at_max) = (ratio, t, err);
         }
         let within = err <= eps_t;
         if !within && ep.first_violation.is_none() {
-            ep.first_violation = Some(t1);
+            ep.first_violation = Some(t);
         }
     }
-    ep
 }

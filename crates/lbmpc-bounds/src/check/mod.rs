@@ -34,6 +34,7 @@
 mod bmsb;
 mod contraction;
 mod ensemble;
+mod episodes;
 mod lipschitz;
 mod lyapunov;
 mod model;
@@ -43,27 +44,45 @@ mod settings;
 mod slya1;
 
 pub use bmsb::{PeConstants, PeSource};
+pub use episodes::{EpisodeState, Episodes};
 pub use report::{CheckItem, CheckReport, ROUND_OFF_RTOL, Verdict, Worst};
 pub use sampling::sample_seed;
-pub use settings::CheckSettings;
-pub use slya1::{DRIFT_Z, Slya1Settings};
+pub use settings::{CheckSettings, Slya1Settings};
+pub use slya1::DRIFT_Z;
 
 use crate::error::Result;
 use crate::inputs::TheoremInputs;
 use model::TrueModel;
 
 /// Runs every check of the table of [`check`](crate::check) on `inputs` (the
-/// true model and the controller's parameters) with `settings`.
+/// true model and the controller's parameters) with `settings`; items
+/// `non_asymp_bound` and `slya1` see the closed-loop episodes of
+/// `episodes` (lbmpc-studies' `theorem::run_checks` supplies Algorithm 1
+/// through the workspace's closed loop).
 ///
 /// Errors on invalid `inputs` or `settings` (a typed [`BoundsError`](crate::BoundsError)
-/// naming the quantity); a failing statement is a verdict, not an error.
-/// The estimation-bound item uses c_PE, p_PE from `settings` when given,
-/// else the estimate of item `bmsb` (its `premise` says which).
+/// naming the quantity), or when `episodes` errs; a failing statement is a
+/// verdict, not an error. The estimation-bound item uses c_PE, p_PE from
+/// `settings` when given, else the estimate of item `bmsb` (its `premise`
+/// says which).
 ///
 /// # Example
+/// The closed loop here is a stand-in that never leaves x_0 = 0 with θ̂ = θ*
+/// (lbmpc-studies runs Algorithm 1 instead).
 /// ```
-/// use lbmpc_bounds::{CheckSettings, TheoremInputs, Verdict, run_checks};
+/// use lbmpc_bounds::{CheckSettings, EpisodeState, Episodes, TheoremInputs, Verdict, run_checks};
 /// use lbmpc_plant::{NoiseModel, mat_from_rows};
+///
+/// struct AtRest(faer::Mat<f64>);
+/// impl Episodes for AtRest {
+///     fn run(&mut self, _e: usize, steps: u64, visit: &mut dyn FnMut(&EpisodeState<'_>))
+///         -> lbmpc_bounds::Result<Option<u64>> {
+///         for t in 0..=steps {
+///             visit(&EpisodeState { t, x: &[0.0, 0.0], mpc: false, theta_hat: self.0.as_ref() });
+///         }
+///         Ok(None)
+///     }
+/// }
 /// let c = std::f64::consts::FRAC_1_SQRT_2;
 /// let inputs = TheoremInputs {
 ///     a: mat_from_rows("A", &[vec![c, c], vec![-c, c]]).unwrap(),
@@ -73,15 +92,20 @@ use model::TrueModel;
 ///     horizon: 5, c_mpc: 200.0, c_db: 100.0, c3: 50.0,
 ///     noise: NoiseModel::gaussian(vec![1.0, 1.0]).unwrap(), xi: None,
 /// };
+/// let theta = mat_from_rows("theta", &[vec![c, c, 1.0, 0.2], vec![-c, c, -0.3, 1.0]]).unwrap();
 /// let settings = CheckSettings {
 ///     samples: 2, scales: vec![0.1, 10.0], bmsb_draws: 16, episodes: 1, steps: Some(50),
 ///     c_pe: Some(0.5), p_pe: Some(0.3), ..CheckSettings::default()
 /// };
-/// let report = run_checks(&inputs, &settings).unwrap();
+/// let report = run_checks(&inputs, &settings, &mut AtRest(theta)).unwrap();
 /// assert_eq!(report.item("temp2").unwrap().verdict, Verdict::Holds);
 /// println!("{}", serde_json::to_string_pretty(&report).unwrap());
 /// ```
-pub fn run_checks(inputs: &TheoremInputs, settings: &CheckSettings) -> Result<CheckReport> {
+pub fn run_checks(
+    inputs: &TheoremInputs,
+    settings: &CheckSettings,
+    episodes: &mut dyn Episodes,
+) -> Result<CheckReport> {
     settings.validate()?;
     let model = TrueModel::new(inputs)?;
     settings.theta0(inputs)?;
@@ -93,11 +117,7 @@ pub fn run_checks(inputs: &TheoremInputs, settings: &CheckSettings) -> Result<Ch
     items.push(lipschitz::check_lipschitz_mpc(&model, settings)?);
     let (bmsb_item, pe) = bmsb::check_bmsb(&model, settings)?;
     items.push(bmsb_item);
-    items.push(ensemble::check_estimation_bound(&model, settings, pe)?);
-    items.push(slya1::check_slya1(&model, settings)?);
+    items.push(ensemble::check_estimation_bound(&model, settings, pe, episodes)?);
+    items.push(slya1::check_slya1(&model, settings, episodes)?);
     Ok(CheckReport { seed: settings.seed, round_off_rtol: ROUND_OFF_RTOL, items })
 }
-
-#[cfg(test)]
-#[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
-mod tests;

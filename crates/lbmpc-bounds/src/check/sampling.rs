@@ -16,8 +16,8 @@ pub(crate) mod item {
     pub(crate) const LIPSCHITZ_MPC: u64 = 4;
     pub(crate) const BMSB: u64 = 5;
     pub(crate) const BMSB_RECHECK: u64 = 6;
-    pub(crate) const ESTIMATION: u64 = 7;
-    pub(crate) const SLYA1: u64 = 8;
+    // 7 and 8 seeded the episodes of `non_asymp_bound` and `slya1` before
+    // those became the closed loop's episodes (crate::Episodes).
     pub(crate) const SLYA1_DRAWS: u64 = 9;
 }
 
@@ -35,9 +35,10 @@ fn splitmix64(mut z: u64) -> u64 {
 ///
 /// Item numbers: 1 `temp2`, 2 `sandwich`/`decrease_db`/`decrease_mpc`,
 /// 3 `lipschitz_db`, 4 `lipschitz_mpc`, 5 `bmsb` (6: its re-estimate),
-/// 7 `non_asymp_bound` (one sample = one closed-loop episode), 8 `slya1`
-/// (one sample = one closed-loop episode), 9 its noise draws (one sample =
-/// one point).
+/// 9 the noise draws of `slya1` (one sample = one point). The closed-loop
+/// episodes of `non_asymp_bound` and `slya1` are not seeded here: episode e
+/// has the noise and excitation streams of the closed loop's episode e
+/// under the master seed ([`Episodes`](crate::Episodes)).
 pub fn sample_seed(seed: u64, item: u64, index: u64) -> u64 {
     splitmix64(splitmix64(splitmix64(seed) ^ item) ^ index)
 }

@@ -4,7 +4,6 @@ use faer::Mat;
 use lbmpc_plant::mat_from_rows;
 use serde::{Deserialize, Serialize};
 
-use crate::check::slya1::Slya1Settings;
 use crate::error::{BoundsError, Result, check_open, check_positive};
 use crate::inputs::TheoremInputs;
 
@@ -164,5 +163,54 @@ impl CheckSettings {
         lbmpc_plant::matrix::check_len("x0", &x0, n)?;
         lbmpc_plant::matrix::check_finite_vec("x0", &x0)?;
         Ok(x0)
+    }
+}
+
+/// How the `slya1` item samples. Users write
+/// `Slya1Settings { episodes: 8, ..Default::default() }`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Slya1Settings {
+    /// Closed-loop episodes whose histories supply the points (≥ 1).
+    pub episodes: usize,
+    /// Steps per episode (≥ 1); the points are decision times in it.
+    pub steps: u64,
+    /// Points per episode (≥ 1): decision indices τ_j = ⌊(D−1)(j/(P−1))²⌋
+    /// (D decisions, P points, duplicates dropped), dense in the transient.
+    pub points: usize,
+    /// Draws of (v̄, w̄) per point (≥ 2).
+    pub noise_draws: usize,
+    /// The threshold c₄ ∈ (0, c₃/2) of ρ (eq. `eq:rhodefinition`); `None`:
+    /// c₃/16 (small enough that ρ meets eq. `eq:lemma2_2` on the shipped
+    /// configs; c₃/4 does not, docs/errata.md T-3).
+    pub c4: Option<f64>,
+    /// Monte Carlo draws of Ē_w (≥ 2; seed = the check's seed).
+    pub ew_samples: usize,
+}
+
+impl Default for Slya1Settings {
+    fn default() -> Self {
+        Self { episodes: 4, steps: 2000, points: 24, noise_draws: 400, c4: None, ew_samples: 100_000 }
+    }
+}
+
+impl Slya1Settings {
+    /// Checks the counts (c₄ needs c₃ and is checked by the item).
+    pub fn validate(&self) -> Result<()> {
+        for (name, value, min) in [
+            ("slya1.episodes", self.episodes as u64, 1),
+            ("slya1.steps", self.steps, 1),
+            ("slya1.points", self.points as u64, 1),
+            ("slya1.noise_draws", self.noise_draws as u64, 2),
+            ("slya1.ew_samples", self.ew_samples as u64, 2),
+        ] {
+            if value < min {
+                return Err(BoundsError::invalid(name, value as f64, &format!("must be ≥ {min}")));
+            }
+        }
+        if let Some(c4) = self.c4 {
+            check_positive("slya1.c4", c4)?;
+        }
+        Ok(())
     }
 }

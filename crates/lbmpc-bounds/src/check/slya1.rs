@@ -38,7 +38,7 @@
 //! consistent only when $c_{\mathrm{MPC}} - c_3 + c_4 < c_{\mathrm{MPC}} - c_4$,
 //! i.e. $c_4 < c_3/2$ — the opposite of the premise $c_3/2 < c_4$ printed
 //! with Lemma `lem:rho_nesic` (docs/errata.md, T-2). The check uses
-//! $c_4 \in (0, c_3/2)$ ([`Slya1Settings::c4`], default $c_3/16$) and
+//! $c_4 \in (0, c_3/2)$ ([`Slya1Settings::c4`](crate::Slya1Settings::c4), default $c_3/16$) and
 //! $\rho(0) = 0$, and requires (premise) that this ρ meets eq. `eq:lemma2_2`,
 //! $\rho(s) \ge 2\gamma s$ for $s \ge c_{\mathrm{MPC}} - c_4$, which fails for
 //! larger $c_4$ (docs/errata.md T-3).
@@ -48,21 +48,19 @@
 //! standard errors is above it (beyond [`ROUND_OFF_RTOL`](crate::ROUND_OFF_RTOL)
 //! relative to the magnitudes involved).
 
-use faer::{Mat, MatRef};
+use faer::Mat;
 use lbmpc_mpc::{FastSolver, MpcProblem, MpcSolver};
 use lbmpc_plant::{Lifted, Noise};
-use lbmpc_switch::Mode;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::check::ensemble::controller_config;
+use crate::check::episodes::Episodes;
 use crate::check::model::TrueModel;
 use crate::check::report::{CheckItem, Verdict, Worst, WorstTracker, context, leq, num};
 use crate::check::sampling::{item, sample_seed};
 use crate::check::settings::CheckSettings;
-use crate::error::{BoundsError, Result, check_positive};
+use crate::error::{BoundsError, Result};
 use crate::ew::{EwEstimate, EwSettings, estimate_ew};
 
 /// Standard errors subtracted from a point's Monte Carlo drift before it
@@ -70,52 +68,20 @@ use crate::ew::{EwEstimate, EwSettings, estimate_ew};
 /// inequality is reported violated at one point with probability ≈ 0.13 %.
 pub const DRIFT_Z: f64 = 3.0;
 
-/// How the `slya1` item samples. Users write
-/// `Slya1Settings { episodes: 8, ..Default::default() }`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Slya1Settings {
-    /// Closed-loop episodes whose histories supply the points (≥ 1).
-    pub episodes: usize,
-    /// Steps per episode (≥ 1); the points are decision times in it.
-    pub steps: u64,
-    /// Points per episode (≥ 1): decision indices τ_j = ⌊(D−1)(j/(P−1))²⌋
-    /// (D decisions, P points, duplicates dropped), dense in the transient.
-    pub points: usize,
-    /// Draws of (v̄, w̄) per point (≥ 2).
-    pub noise_draws: usize,
-    /// The threshold c₄ ∈ (0, c₃/2) of ρ (eq. `eq:rhodefinition`); `None`:
-    /// c₃/16 (small enough that ρ meets eq. `eq:lemma2_2` on the shipped
-    /// configs; c₃/4 does not, docs/errata.md T-3).
-    pub c4: Option<f64>,
-    /// Monte Carlo draws of Ē_w (≥ 2; seed = the check's seed).
-    pub ew_samples: usize,
+/// The mode s of eq. `eq:switch` (lbmpc-switch's `Mode`; this crate
+/// decides it with the true-model costs and does not depend on the switch).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Mode {
+    Deadbeat,
+    Mpc,
 }
 
-impl Default for Slya1Settings {
-    fn default() -> Self {
-        Self { episodes: 4, steps: 2000, points: 24, noise_draws: 400, c4: None, ew_samples: 100_000 }
-    }
-}
-
-impl Slya1Settings {
-    /// Checks the counts (c₄ needs c₃ and is checked by the item).
-    pub fn validate(&self) -> Result<()> {
-        for (name, value, min) in [
-            ("slya1.episodes", self.episodes as u64, 1),
-            ("slya1.steps", self.steps, 1),
-            ("slya1.points", self.points as u64, 1),
-            ("slya1.noise_draws", self.noise_draws as u64, 2),
-            ("slya1.ew_samples", self.ew_samples as u64, 2),
-        ] {
-            if value < min {
-                return Err(BoundsError::invalid(name, value as f64, &format!("must be ≥ {min}")));
-            }
+impl Mode {
+    fn as_str(self) -> &'static str {
+        match self {
+            Self::Deadbeat => "deadbeat",
+            Self::Mpc => "mpc",
         }
-        if let Some(c4) = self.c4 {
-            check_positive("slya1.c4", c4)?;
-        }
-        Ok(())
     }
 }
 
@@ -340,45 +306,30 @@ pub(crate) fn point_times(decisions: u64, points: usize) -> Vec<u64> {
     taus
 }
 
-/// Runs one closed-loop episode and returns the points at `taus`
-/// (x̄_τ, s_τ, θ̂_{κτ}), or the error that stopped it.
+/// The points of episode `episode` at `taus` (x̄_τ, s_τ, θ̂_{κτ}), or the
+/// step at which its closed loop broke down.
 fn history(
-    model: &TrueModel<'_>,
+    episodes: &mut dyn Episodes,
+    episode: usize,
     settings: &CheckSettings,
-    seed: u64,
+    kappa: u64,
     taus: &[u64],
-) -> Result<std::result::Result<Vec<DriftPoint>, String>> {
-    let inputs = model.inputs;
-    let mut controller = lbmpc_switch::Controller::new(controller_config(inputs, settings)?)?;
-    let plant = lbmpc_plant::LinearPlant::new(inputs.a.clone(), inputs.b.clone())?;
-    let (n, m, kappa) = (inputs.n(), inputs.m(), inputs.kappa as u64);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut x = settings.initial_state(inputs)?;
-    let (mut x_next, mut u, mut w) = (vec![0.0; n], vec![0.0; m], vec![0.0; n]);
+) -> Result<std::result::Result<Vec<DriftPoint>, u64>> {
     let mut points = Vec::with_capacity(taus.len());
     let mut wanted = taus.iter().peekable();
-    for t in 0..settings.slya1.steps {
-        if t % kappa == 0 && wanted.peek().is_some_and(|&&tau| tau == t / kappa) {
+    let ended = episodes.run(episode, settings.slya1.steps, &mut |s| {
+        if s.t % kappa == 0 && wanted.peek().is_some_and(|&&tau| tau == s.t / kappa) {
             wanted.next();
-            let theta: MatRef<'_, f64> = controller.theta_hat();
+            let n = s.x.len();
             points.push(DriftPoint {
-                x: x.clone(),
-                mode: controller.mode(),
-                a_hat: theta.subcols(0, n).to_owned(),
-                b_hat: theta.subcols(n, m).to_owned(),
+                x: s.x.to_vec(),
+                mode: if s.mpc { Mode::Mpc } else { Mode::Deadbeat },
+                a_hat: s.theta_hat.subcols(0, n).to_owned(),
+                b_hat: s.theta_hat.subcols(n, s.theta_hat.ncols() - n).to_owned(),
             });
         }
-        let step = controller.input(&x, &mut rng, &mut u).and_then(|()| {
-            inputs.noise.sample(&mut rng, &mut w);
-            plant.step_unchecked(&x, &u, &w, &mut x_next);
-            controller.observe(&x_next)
-        });
-        if let Err(e) = step {
-            return Ok(Err(format!("t = {t}: {e}")));
-        }
-        std::mem::swap(&mut x, &mut x_next);
-    }
-    Ok(Ok(points))
+    })?;
+    Ok(ended.map_or(Ok(points), Err))
 }
 
 /// Tally of one family of points (history θ̂, or θ*).
@@ -458,7 +409,11 @@ pub(crate) fn rho_for(model: &TrueModel<'_>, settings: &CheckSettings) -> Result
 }
 
 /// Item `slya1`.
-pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Result<CheckItem> {
+pub(crate) fn check_slya1(
+    model: &TrueModel<'_>,
+    settings: &CheckSettings,
+    episodes: &mut dyn Episodes,
+) -> Result<CheckItem> {
     let s = &settings.slya1;
     s.validate()?;
     let inputs = model.inputs;
@@ -481,11 +436,10 @@ pub(crate) fn check_slya1(model: &TrueModel<'_>, settings: &CheckSettings) -> Re
     let (mut hist, mut star) = (Tally::new(), Tally::new());
     let mut episode_errors = Vec::new();
     for e in 0..s.episodes {
-        let seed = sample_seed(settings.seed, item::SLYA1, e as u64);
-        let points = match history(model, settings, seed, &taus)? {
+        let points = match history(episodes, e, settings, inputs.kappa as u64, &taus)? {
             Ok(p) => p,
-            Err(msg) => {
-                episode_errors.push(format!("episode {e}: {msg}"));
+            Err(t) => {
+                episode_errors.push(format!("episode {e}: the closed loop broke down at t = {t}"));
                 continue;
             }
         };
@@ -729,60 +683,6 @@ mod tests {
         // The printed premise c₃/2 < c₄ makes the pieces overlap: refused, with the reason.
         let e = Rho::new(gamma, q2, 100.0, 50.0, 30.0).unwrap_err().to_string();
         assert!(e.contains("slya1.c4 = 30 is invalid: must be in (0, c3/2) = (0, 25)"), "{e}");
-    }
-
-    fn settings() -> CheckSettings {
-        CheckSettings {
-            x0: Some(vec![5.0]),
-            slya1: Slya1Settings { episodes: 2, steps: 300, points: 8, noise_draws: 200, c4: None, ew_samples: 20_000 },
-            ..CheckSettings::default()
-        }
-    }
-
-    #[test]
-    fn the_certified_scalar_system_holds_and_is_reproducible() {
-        let inputs = scalar(35);
-        let model = TrueModel::new(&inputs).unwrap();
-        let item = check_slya1(&model, &settings()).unwrap();
-        assert_eq!(item.verdict, Verdict::Holds, "{item:#?}");
-        assert_eq!(item.samples, 2 * 2 * 8);
-        let again = check_slya1(&model, &settings()).unwrap();
-        assert_eq!(format!("{item:?}"), format!("{again:?}"));
-        assert!(item.detail.contains("at theta*: 0 of 16 points above the bound"), "{}", item.detail);
-        assert!(item.detail.contains("not in the verdict"), "{}", item.detail);
-        assert!(!item.detail.contains(">= 0.0000;"), "a history estimate is never θ*: {}", item.detail);
-        let w = item.worst.unwrap();
-        assert!(w.context.contains_key("estimation_error"), "{w:?}");
-    }
-
-    /// The integrator x⁺ = x + u + w from θ̂₀ = [1 0]: at τ = 0 the prior's
-    /// deadbeat law is zero, V cannot decrease, and the history point
-    /// exceeds the bound at ‖θ̂₀ − θ*‖₂ = 1 — reported, not in the verdict.
-    #[test]
-    fn the_prior_estimate_exceeds_the_bound_and_is_reported_not_judged() {
-        let inputs = TheoremInputs { a: mat_from_rows("A", &[vec![1.0]]).unwrap(), ..scalar(35) };
-        let model = TrueModel::new(&inputs).unwrap();
-        let item = check_slya1(&model, &settings()).unwrap();
-        assert_eq!(item.verdict, Verdict::Holds, "{item:#?}");
-        assert!(item.detail.contains("at theta*: 0 of 16 points above the bound"), "{}", item.detail);
-        assert!(item.detail.contains("all at ||theta_hat - theta*||_2 >= 1.0000;"), "{}", item.detail);
-        let w = item.worst.unwrap();
-        assert_eq!(w.context["tau"], 0.0);
-        assert_eq!(w.context["estimate"], "theta_hat");
-        assert!(w.value > 0.0, "{w:?}");
-    }
-
-    /// N = 3: ineq:1 fails (ℓ₁ > 0). The drifts are still measured, but the
-    /// verdict must be `not_applicable`, never `holds`.
-    #[test]
-    fn a_broken_premise_is_not_applicable() {
-        let inputs = scalar(3);
-        let model = TrueModel::new(&inputs).unwrap();
-        let item = check_slya1(&model, &settings()).unwrap();
-        assert_eq!(item.verdict, Verdict::NotApplicable, "{item:#?}");
-        assert!(item.premise.contains("ineq:1") && item.premise.contains("(fails)"), "{}", item.premise);
-        assert!(item.detail.contains("the premise fails"), "{}", item.detail);
-        assert!(item.samples > 0 && item.worst.is_some());
     }
 
     #[test]

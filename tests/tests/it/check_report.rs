@@ -1,11 +1,30 @@
-//! The numerical verification on the paper's example and on systems built to
-//! violate or leave premises unmet.
+//! The numerical verification (lbmpc-bounds' items, with Algorithm 1's
+//! episodes from lbmpc-studies) on the paper's example and on systems built
+//! to violate or leave premises unmet.
 
 use faer::Mat;
+use lbmpc_bounds::{CheckReport, CheckSettings, Slya1Settings, TheoremInputs, Verdict};
 use lbmpc_plant::{NoiseModel, mat_from_rows};
+use lbmpc_studies::theorem::run_checks;
 
-use crate::tests::paper_inputs;
-use crate::{CheckReport, CheckSettings, Slya1Settings, TheoremInputs, Verdict, run_checks};
+fn paper_inputs() -> TheoremInputs {
+    let (c, s) = (std::f64::consts::FRAC_PI_4.cos(), std::f64::consts::FRAC_PI_4.sin());
+    TheoremInputs {
+        a: mat(&[&[c, s], &[-s, c]]),
+        b: mat(&[&[1.0, 0.2], &[-0.3, 1.0]]),
+        kappa: 1,
+        u_max: 6.0,
+        c: 3.0,
+        q: 1.0,
+        r: mat(&[&[0.1, 0.0], &[0.0, 0.1]]),
+        horizon: 5,
+        c_mpc: 200.0,
+        c_db: 100.0,
+        c3: 50.0,
+        noise: NoiseModel::gaussian(vec![1.0, 1.0]).unwrap(),
+        xi: None,
+    }
+}
 
 fn mat(rows: &[&[f64]]) -> Mat<f64> {
     mat_from_rows("M", &rows.iter().map(|r| r.to_vec()).collect::<Vec<_>>()).unwrap()
@@ -206,4 +225,92 @@ fn settings_deserialize_with_defaults_and_reject_unknown_keys() {
     let s: CheckSettings = serde_json::from_str(r#"{"samples": 5, "c_pe": 0.3}"#).unwrap();
     assert_eq!((s.samples, s.c_pe, s.seed), (5, Some(0.3), 1));
     assert!(serde_json::from_str::<CheckSettings>(r#"{"sample": 5}"#).is_err());
+}
+
+/// x⁺ = 0.5x + u + w, w ~ N(0, 0.01²), tuned so that every computable
+/// premise of Proposition `SLya1` holds (N = 35, u_max = 9, C = 0.05,
+/// R = 1e-5, c_MPC = 2c₃ = 100, c_DB = 40).
+fn scalar(horizon: usize) -> TheoremInputs {
+    TheoremInputs {
+        a: mat(&[&[0.5]]),
+        b: mat(&[&[1.0]]),
+        kappa: 1,
+        u_max: 9.0,
+        c: 0.05,
+        q: 1.0,
+        r: mat(&[&[1e-5]]),
+        horizon,
+        c_mpc: 100.0,
+        c_db: 40.0,
+        c3: 50.0,
+        noise: NoiseModel::gaussian(vec![0.01]).unwrap(),
+        xi: None,
+    }
+}
+
+/// Item `slya1` of [`run_checks`] on `inputs`, the other items sampled
+/// as little as they allow.
+fn slya1(inputs: &TheoremInputs) -> lbmpc_bounds::CheckItem {
+    let settings = CheckSettings {
+        samples: 1,
+        scales: vec![1.0],
+        bmsb_draws: 2,
+        episodes: 1,
+        steps: Some(2),
+        c_pe: Some(0.5),
+        p_pe: Some(0.3),
+        ..slya1_settings()
+    };
+    run_checks(inputs, &settings).unwrap().item("slya1").unwrap().clone()
+}
+
+fn slya1_settings() -> CheckSettings {
+    CheckSettings {
+        x0: Some(vec![5.0]),
+        slya1: Slya1Settings { episodes: 2, steps: 300, points: 8, noise_draws: 200, c4: None, ew_samples: 20_000 },
+        ..CheckSettings::default()
+    }
+}
+
+#[test]
+fn the_certified_scalar_system_holds_and_is_reproducible() {
+    let inputs = scalar(35);
+    let item = slya1(&inputs);
+    assert_eq!(item.verdict, Verdict::Holds, "{item:#?}");
+    assert_eq!(item.samples, 2 * 2 * 8);
+    let again = slya1(&inputs);
+    assert_eq!(format!("{item:?}"), format!("{again:?}"));
+    assert!(item.detail.contains("at theta*: 0 of 16 points above the bound"), "{}", item.detail);
+    assert!(item.detail.contains("not in the verdict"), "{}", item.detail);
+    assert!(!item.detail.contains(">= 0.0000;"), "a history estimate is never θ*: {}", item.detail);
+    let w = item.worst.unwrap();
+    assert!(w.context.contains_key("estimation_error"), "{w:?}");
+}
+
+/// The integrator x⁺ = x + u + w from θ̂₀ = [1 0]: at τ = 0 the prior's
+/// deadbeat law is zero, V cannot decrease, and the history point
+/// exceeds the bound at ‖θ̂₀ − θ*‖₂ = 1 — reported, not in the verdict.
+#[test]
+fn the_prior_estimate_exceeds_the_bound_and_is_reported_not_judged() {
+    let inputs = TheoremInputs { a: mat(&[&[1.0]]), ..scalar(35) };
+    let item = slya1(&inputs);
+    assert_eq!(item.verdict, Verdict::Holds, "{item:#?}");
+    assert!(item.detail.contains("at theta*: 0 of 16 points above the bound"), "{}", item.detail);
+    assert!(item.detail.contains("all at ||theta_hat - theta*||_2 >= 1.0000;"), "{}", item.detail);
+    let w = item.worst.unwrap();
+    assert_eq!(w.context["tau"], 0.0);
+    assert_eq!(w.context["estimate"], "theta_hat");
+    assert!(w.value > 0.0, "{w:?}");
+}
+
+/// N = 3: ineq:1 fails (ℓ₁ > 0). The drifts are still measured, but the
+/// verdict must be `not_applicable`, never `holds`.
+#[test]
+fn a_broken_premise_is_not_applicable() {
+    let inputs = scalar(3);
+    let item = slya1(&inputs);
+    assert_eq!(item.verdict, Verdict::NotApplicable, "{item:#?}");
+    assert!(item.premise.contains("ineq:1") && item.premise.contains("(fails)"), "{}", item.premise);
+    assert!(item.detail.contains("the premise fails"), "{}", item.detail);
+    assert!(item.samples > 0 && item.worst.is_some());
 }

@@ -1,13 +1,22 @@
 //! The theorem commands: `lbmpc bounds` (the constants of docs/spec.md §6 for the
 //! config's true θ*) and `lbmpc check` (the numerical verification of the
-//! paper's lemmas), both from crate `lbmpc-bounds`.
+//! paper's lemmas), both from crate `lbmpc-bounds`; the closed-loop
+//! episodes of the check's items `non_asymp_bound` and `slya1` run here,
+//! through the one closed loop ([`Algorithm1Episodes`]).
 //!
 //! Inputs come from the validated [`Experiment`]: the true (A, B), κ, the
 //! controller constants, the noise model, `[bounds]` (δ, ξ, c_PE, p_PE,
 //! `ew_samples`, `samples`, `seed`), `[estimator]` (ψ, θ̂_0) and `run.x0`.
+//! The check's episode e is `lbmpc run`'s episode e with `run.seed` = the
+//! check's seed (both default to 1): the same controller, x_0, noise and
+//! excitation streams.
+
+mod episodes;
+
+pub use episodes::{Algorithm1Episodes, controller_config};
 
 use lbmpc_bounds::{BoundsError, CheckReport, CheckSettings, EwSettings, TheoremInputs, TheoremReport, Verdict};
-use lbmpc_plant::mat_to_rows;
+use lbmpc_plant::{LinearPlant, mat_to_rows};
 
 use lbmpc_sim::Experiment;
 use lbmpc_sim::{Result, SimError};
@@ -92,13 +101,55 @@ pub fn check_settings(exp: &Experiment, samples: Option<usize>, seed: Option<u64
     }
 }
 
+/// The closed-loop episodes of `lbmpc check` for `exp`: `exp`'s plant,
+/// noise, x_0 and controller (those of `lbmpc run`), base seed
+/// `settings.seed`.
+pub fn check_episodes<'a>(exp: &'a Experiment, settings: &CheckSettings) -> Algorithm1Episodes<'a> {
+    Algorithm1Episodes::new(&exp.plant, &exp.noise, &exp.run.x0, settings.seed, exp.controller.clone())
+}
+
 /// `lbmpc check`: the numerical verification, one item per lemma.
 pub fn check_report(exp: &Experiment, samples: Option<usize>, seed: Option<u64>) -> Result<CheckReport> {
     if samples == Some(0) {
         return Err(SimError::Usage { option: "--samples".into(), reason: "must be ≥ 1".into() });
     }
     let settings = check_settings(exp, samples, seed);
-    lbmpc_bounds::run_checks(&theorem_inputs(exp), &settings).map_err(|e| bounds_error(exp, e))
+    let mut episodes = check_episodes(exp, &settings);
+    lbmpc_bounds::run_checks(&theorem_inputs(exp), &settings, &mut episodes).map_err(|e| bounds_error(exp, e))
+}
+
+/// [`lbmpc_bounds::run_checks`] with Algorithm 1 of [`controller_config`]
+/// in the closed loop (episode e with the streams of `settings.seed` and e).
+///
+/// # Errors
+/// As [`lbmpc_bounds::run_checks`].
+///
+/// # Example
+/// ```
+/// use lbmpc_bounds::{CheckSettings, TheoremInputs, Verdict};
+/// use lbmpc_plant::{NoiseModel, mat_from_rows};
+/// let c = std::f64::consts::FRAC_1_SQRT_2;
+/// let inputs = TheoremInputs {
+///     a: mat_from_rows("A", &[vec![c, c], vec![-c, c]]).unwrap(),
+///     b: mat_from_rows("B", &[vec![1.0, 0.2], vec![-0.3, 1.0]]).unwrap(),
+///     kappa: 1, u_max: 6.0, c: 3.0, q: 1.0,
+///     r: faer::Mat::from_fn(2, 2, |i, j| if i == j { 0.1 } else { 0.0 }),
+///     horizon: 5, c_mpc: 200.0, c_db: 100.0, c3: 50.0,
+///     noise: NoiseModel::gaussian(vec![1.0, 1.0]).unwrap(), xi: None,
+/// };
+/// let settings = CheckSettings {
+///     samples: 2, scales: vec![0.1, 10.0], bmsb_draws: 16, episodes: 1, steps: Some(50),
+///     c_pe: Some(0.5), p_pe: Some(0.3), ..CheckSettings::default()
+/// };
+/// let report = lbmpc_studies::theorem::run_checks(&inputs, &settings).unwrap();
+/// assert_eq!(report.item("non_asymp_bound").unwrap().samples, 1);
+/// ```
+pub fn run_checks(inputs: &TheoremInputs, settings: &CheckSettings) -> lbmpc_bounds::Result<CheckReport> {
+    let plant = LinearPlant::new(inputs.a.clone(), inputs.b.clone())?;
+    let x0 = settings.x0.clone().unwrap_or_else(|| vec![0.0; inputs.n()]);
+    let config = controller_config(inputs, settings)?;
+    let mut episodes = Algorithm1Episodes::new(&plant, &inputs.noise, &x0, settings.seed, config);
+    lbmpc_bounds::run_checks(inputs, settings, &mut episodes)
 }
 
 fn yes(b: bool) -> &'static str {

@@ -2,13 +2,14 @@
 //! (built by hand here; the CLI reads them from `configs/*.toml`) and prints
 //! the report as JSON:
 //!
-//! `cargo run --release -p lbmpc-bounds --example check_config -- [paper|integrator|rotation3|heavy_tail] [samples] [seed]`
+//! `cargo run --release -p lbmpc-studies --example check_config -- [paper|integrator|rotation3|heavy_tail] [samples] [seed]`
 
 use std::time::Instant;
 
 use faer::Mat;
-use lbmpc_bounds::{CheckSettings, TheoremInputs, run_checks};
+use lbmpc_bounds::{CheckSettings, TheoremInputs};
 use lbmpc_plant::{NoiseModel, mat_from_rows};
+use lbmpc_studies::theorem::run_checks;
 
 fn config(name: &str) -> Result<(TheoremInputs, Vec<f64>), Box<dyn std::error::Error>> {
     let c = std::f64::consts::FRAC_1_SQRT_2;
