@@ -46,10 +46,12 @@
 //! $Q\sigma \le Y_{\mathrm{MPC}} \le Y_{\mathrm{DB}} \le \gamma Q\sigma$, the decrease of
 //! Lemmas `lem:lyasat` and `MPCwithoutterminal`, the empirical Lipschitz
 //! constants of Lemmas `lem:loballipschitzDB` and `localxlipschitzMPC`, p_PE of
-//! Lemma `lemma_BMSB`, and Proposition `non-asymp bound` over closed-loop
-//! episodes; each item is a [`CheckItem`] with a [`Verdict`] and its seeded,
-//! reproducible [`Worst`] case (see the table in the [`check`] module and
-//! `docs/theory.md`).
+//! Lemma `lemma_BMSB`, and Propositions `non-asymp bound` and `SLya1` over
+//! closed-loop episodes; each item is a [`CheckItem`] with a [`Verdict`] and
+//! its seeded, reproducible [`Worst`] case (see the table in the [`check`]
+//! module and `docs/theory.md`). This crate steps no closed loop: the
+//! episodes come through the [`Episodes`] trait, which `lbmpc-studies`
+//! implements with the workspace's one closed loop (`lbmpc_studies::theorem::run_checks`).
 //!
 //! Bad input is a [`BoundsError`] naming the quantity and its value; no
 //! function panics on user input. Report structs serialize with serde; every

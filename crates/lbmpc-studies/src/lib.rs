@@ -11,7 +11,8 @@
 //! - [`tube`]: the (1 − 3δ)-quantile of |x_t| across episodes over t with a
 //!   confidence band (`lbmpc tube`), the measurable shape of the theorem's tube.
 //! - [`theorem`]: the theorem constants (`lbmpc bounds`) and the numerical
-//!   checks of the lemmas (`lbmpc check`) of lbmpc-bounds for a config.
+//!   checks of the lemmas (`lbmpc check`) of lbmpc-bounds for a config, with
+//!   the checks' closed-loop episodes run through the one closed loop.
 //! - [`evaluate()`]: π_DB, Y_DB and the MPC solution at one state (docs/spec.md §9).
 //!
 //! The studies write their data files; the figures come from a

@@ -51,7 +51,9 @@ pub struct Worst {
     pub bound: Option<f64>,
     /// Index of the sample within the item.
     pub sample: usize,
-    /// The seed of that sample's RNG ([`sample_seed`](crate::sample_seed)).
+    /// The seed of that sample's RNG ([`sample_seed`](crate::sample_seed));
+    /// for item `non_asymp_bound`, whose samples are closed-loop episodes,
+    /// the base seed of the episode streams (`sample` is the episode).
     pub sample_seed: u64,
     /// The state x of the worst sample (empty where none applies).
     pub state: Vec<f64>,

@@ -25,7 +25,10 @@ pub struct CheckSettings {
     /// Master seed. Sample k of item i uses the RNG
     /// `ChaCha8Rng::seed_from_u64(sample_seed(seed, i, k))`
     /// ([`sample_seed`](crate::sample_seed)), so every reported worst case is
-    /// reproducible from this seed and its `sample` index.
+    /// reproducible from this seed and its `sample` index. It is also the
+    /// base seed of the closed-loop episodes ([`Episodes`](crate::Episodes)):
+    /// episode e has the noise and excitation streams of `lbmpc run`'s
+    /// episode e with `run.seed` = this seed.
     pub seed: u64,
     /// The norms |x| at which states are drawn (directions uniform on the
     /// sphere); finite and > 0.
@@ -52,7 +55,8 @@ pub struct CheckSettings {
     pub b0: Option<Vec<Vec<f64>>>,
     /// Initial state of the closed-loop episodes; `None`: the origin.
     pub x0: Option<Vec<f64>>,
-    /// Closed-loop episodes of the estimation-bound item (≥ 1).
+    /// Closed-loop episodes of the estimation-bound item (≥ 1): episodes
+    /// 0, …, `episodes` − 1 of the closed loop.
     pub episodes: usize,
     /// Steps per episode (≥ 2); `None`: 2·T_burn-in.
     pub steps: Option<u64>,
