@@ -142,7 +142,8 @@ pub fn check_report(exp: &Experiment, samples: Option<usize>, seed: Option<u64>)
 ///     c_pe: Some(0.5), p_pe: Some(0.3), ..CheckSettings::default()
 /// };
 /// let report = lbmpc_studies::theorem::run_checks(&inputs, &settings).unwrap();
-/// assert_eq!(report.item("non_asymp_bound").unwrap().samples, 1);
+/// assert_eq!(report.items.len(), 9);
+/// assert!(report.item("slya1").unwrap().samples > 0); // points of the closed-loop episodes
 /// ```
 pub fn run_checks(inputs: &TheoremInputs, settings: &CheckSettings) -> lbmpc_bounds::Result<CheckReport> {
     let plant = LinearPlant::new(inputs.a.clone(), inputs.b.clone())?;
