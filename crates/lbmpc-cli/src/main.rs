@@ -93,7 +93,8 @@ enum Command {
     /// Numerical verification of the paper's lemmas with the true model:
     /// one item per statement with a verdict (holds / violated /
     /// not_applicable), the worst case found (reproducible from the seed)
-    /// and the sample count.
+    /// and the sample count. The closed-loop items run `lbmpc run`'s
+    /// episodes: episode e is episode e of `lbmpc run --seed <the check's seed>`.
     Check(CheckArgs),
     /// Run a parameter sweep: every combination of the config's [sweep]
     /// table (key path = [values]; sorted by path, the last varying fastest)
@@ -208,7 +209,8 @@ pub(crate) struct CheckArgs {
     /// Samples per state scale (overrides [bounds] samples; ≥ 1).
     #[arg(long, value_name = "N")]
     samples: Option<u64>,
-    /// Seed of the Monte Carlo samples (overrides [bounds] seed).
+    /// Seed of the Monte Carlo samples and base seed of the closed-loop
+    /// episodes (overrides [bounds] seed).
     #[arg(long, value_name = "S")]
     seed: Option<u64>,
 }
