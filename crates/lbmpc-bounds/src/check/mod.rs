@@ -25,6 +25,12 @@
 //! $Q\sigma(x)$). Each inequality is accepted up to the relative round-off
 //! allowance [`ROUND_OFF_RTOL`] = 1e-9 and nothing more.
 //!
+//! Items `non_asymp_bound` and `slya1` look at closed-loop episodes of
+//! Algorithm 1, which this crate does not run: [`run_checks`] takes them as
+//! an [`Episodes`] (lbmpc-studies runs them through the workspace's closed
+//! loop, so the check's episode e is `lbmpc run`'s episode e). Everything
+//! else here samples states and noise with no closed loop.
+//!
 //! Verdicts: `holds` (no sample contradicts it), `violated` (the worst case
 //! is reported and reproducible from `seed` and its `sample`/`sample_seed`),
 //! `not_applicable` (a premise fails, e.g. N ≤ 1 + γ², or — for the two
