@@ -23,9 +23,10 @@ pub enum BoundsError {
     /// (bad input only; non-convergence is reported in the check items).
     #[error(transparent)]
     Mpc(#[from] lbmpc_mpc::MpcError),
-    /// The closed-loop controller of the estimation-bound check could not be built.
+    /// The controller of a closed-loop item's episodes was misused or could
+    /// not be built ([`Episodes`](crate::Episodes), run by the caller).
     #[error(transparent)]
-    Switch(#[from] lbmpc_switch::SwitchError),
+    Policy(#[from] lbmpc_plant::PolicyError),
     /// (A, B) is not κ-step reachable: σ_min(R_κ(A,B)) is zero up to the rank
     /// tolerance, so p = 1 and γ = ∞ — the theorem constants do not exist.
     #[error(
