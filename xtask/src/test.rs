@@ -5,7 +5,7 @@
 //! `python3`, ≥ 3.9) once, pip-installs `crates/lbmpc-py` with its `[test]`
 //! extra (numpy, pytest, gymnasium, python-control) from the package
 //! registry — pip fetches maturin as the build requirement and the wheel is
-//! built in the `wheel` profile of the workspace — and runs pytest against
+//! built in the dev profile, reusing the test build's dependencies — and runs pytest against
 //! the `lbmpc` CLI that `cargo test` built (`<target dir>/debug/lbmpc`). The
 //! last line sums both: `tests: N passed, N failed`.
 
@@ -100,10 +100,17 @@ pub fn test(args: &[String], root: &Path, cargo: &dyn Fn() -> Command) -> Result
         cmd.current_dir(root).args(["-m", "pip", "install", "--disable-pip-version-check", "--quiet"]).args(extra);
         cmd
     };
-    eprintln!("xtask test: pip install {PACKAGE}[test] (builds the extension with maturin)");
+    eprintln!("xtask test: pip install {PACKAGE}[test] (builds the extension with maturin, dev profile)");
     // pip rebuilds and reinstalls a directory requirement every time (cargo
     // makes that an incremental build); the dependencies it installs once.
-    crate::run(&mut pip(&[&format!("./{PACKAGE}[test]")]))?;
+    // The extension is built in the dev profile of the test build above, not
+    // in the `wheel` profile a user's `pip install` uses: the same numbers
+    // (no profile changes floating-point semantics), and with the features
+    // of lbmpc-workspace-hack it reuses every compiled dependency, so only
+    // pyo3, numpy and lbmpc-py itself are compiled here.
+    let mut install = pip(&[&format!("./{PACKAGE}[test]")]);
+    install.env("MATURIN_PEP517_ARGS", "--profile dev");
+    crate::run(&mut install)?;
 
     // The CLI the Python tests compare against: the `lbmpc` binary that
     // `cargo test` above built for the CLI's integration tests (dev
