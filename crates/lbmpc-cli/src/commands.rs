@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use lbmpc_plots::Svg;
-use lbmpc_sim::outdir::Staging;
+use lbmpc_sim::outdir::{OutputKind, Staging};
 use lbmpc_sim::{Experiment, RunOptions, run_ensemble, write_outputs_into};
 
 use crate::text::{diverged_note, print_run};
@@ -30,7 +30,7 @@ pub(crate) fn run(RunArgs { config, out, size, seed, threads, shard, traces, qui
     let estimate = lbmpc_sim::resources::estimate(&exp, block, workers, shard.is_some(), traces);
     lbmpc_sim::resources::check(&estimate, &dir, workers)?;
     // Before the first step: an unusable --out is refused now.
-    let staging = Staging::begin(&dir)?;
+    let staging = Staging::begin(&dir, if shard.is_some() { OutputKind::Shard } else { OutputKind::Run })?;
     let options = RunOptions { threads, progress: !quiet && std::io::stderr().is_terminal() };
     if let Some(s) = shard {
         let done = lbmpc_sim::shard::run_shard_with(&exp, s, &options, staging)?;
@@ -114,12 +114,34 @@ pub(crate) fn compare(CompareArgs { config, out, size, seed, threads, quiet }: C
     let mut exp = Experiment::load(&config)?;
     exp.apply(&size.overrides(seed))?;
     let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("compare"));
-    print!("{}", compare_outputs(&exp, &dir, threads.get(), quiet)?);
+    // Before the first step: an unusable --out is refused now.
+    let staging = Staging::begin(&dir, OutputKind::Compare)?;
+    print!("{}", compare_outputs(&exp, staging, threads.get(), quiet)?);
     Ok(())
 }
 
 /// `lbmpc merge`.
 pub(crate) fn merge(MergeArgs { dirs, out, metric, quiet, allow_mixed_platforms }: MergeArgs) -> anyhow::Result<()> {
+    // An explicit --out is a new folder: never one of the inputs (a run's
+    // merge would replace it; a sweep merges into its first folder when
+    // --out is left out).
+    if let Some(out) = &out {
+        if let Some(dir) = dirs.iter().find(|d| lbmpc_sim::outdir::same_folder(d, out)) {
+            return Err(lbmpc_sim::SimError::OutputFolder {
+                dir: out.clone(),
+                reason: format!(
+                    "is {}, one of the folders being merged; choose a new output folder{}",
+                    dir.display(),
+                    if lbmpc_sim::shard::is_shard_dir(dir) {
+                        ""
+                    } else {
+                        " (or leave --out out to merge a sweep into its first folder)"
+                    }
+                ),
+            }
+            .into());
+        }
+    }
     if dirs.first().is_some_and(|d| lbmpc_sim::shard::is_shard_dir(d)) {
         let out = match out {
             Some(out) => out,
@@ -161,13 +183,15 @@ pub(crate) fn region(RegionArgs { config, out, rtol, threads, quiet }: RegionArg
     }
     let grid = lbmpc_studies::sweep::SweepGrid::load(&config)?;
     let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(grid.name()).join("region"));
+    let staging = Staging::begin(&dir, OutputKind::Region)?;
     let (pool, _) = lbmpc_sim::thread_pool(threads.get())?;
     let (rows, bounds) = pool.install(|| -> anyhow::Result<_> {
         let rows = lbmpc_studies::sweep::region_rows(&grid)?;
         let bounds = lbmpc_studies::sweep::boundaries(&grid, &rows, &lbmpc_studies::sweep::BoundaryOptions { rtol })?;
         Ok((rows, bounds))
     })?;
-    let files = lbmpc_studies::sweep::write_region(&grid, &rows, &bounds, &dir, &Svg)?;
+    let files = lbmpc_studies::sweep::write_region(&grid, &rows, &bounds, staging.path(), &Svg)?;
+    let files = committed(staging, &files)?;
     if !quiet {
         let all = rows.iter().filter(|r| r.get(lbmpc_studies::sweep::Premise::All)).count();
         println!(
@@ -189,9 +213,12 @@ pub(crate) fn tube(TubeArgs { config, out, size, delta, threads, quiet }: TubeAr
     exp.apply(&size.overrides(None))?;
     let delta = delta.or(exp.config.bounds.as_ref().and_then(|b| b.delta)).unwrap_or(0.05);
     let options = lbmpc_studies::tube::TubeOptions { delta, threads: threads.get(), ..Default::default() };
-    let tube = lbmpc_studies::tube::measure_tube(&exp, &options)?;
     let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("tube"));
-    let files = lbmpc_studies::tube::write_tube(&tube, &exp.name, &dir, &Svg)?;
+    // Before the first step: an unusable --out is refused now.
+    let staging = Staging::begin(&dir, OutputKind::Tube)?;
+    let tube = lbmpc_studies::tube::measure_tube(&exp, &options)?;
+    let files = lbmpc_studies::tube::write_tube(&tube, &exp.name, staging.path(), &Svg)?;
+    let files = committed(staging, &files)?;
     if !quiet {
         print!("{}", tube.text(&exp.name));
     }
@@ -219,13 +246,21 @@ pub(crate) fn evaluate(EvaluateArgs { config, state, solver, json }: EvaluateArg
     Ok(())
 }
 
+/// Commits `staging` and returns where its `files` (written into the
+/// staging folder) are now.
+fn committed(staging: Staging, files: &[PathBuf]) -> lbmpc_sim::Result<Vec<PathBuf>> {
+    let tmp = staging.path().to_owned();
+    let dir = staging.commit()?;
+    Ok(files.iter().map(|f| f.strip_prefix(&tmp).map_or_else(|_| f.clone(), |rel| dir.join(rel))).collect())
+}
+
 /// What `lbmpc compare` does after loading: the notes (printed to stderr
 /// before anything runs), the comparison, the optional C sweep, the
 /// outputs; returns the text for stdout (the table unless `quiet`, then
 /// the output paths).
 fn compare_outputs(
     exp: &lbmpc_sim::Experiment,
-    dir: &std::path::Path,
+    staging: Staging,
     threads: Option<usize>,
     quiet: bool,
 ) -> lbmpc_sim::Result<String> {
@@ -241,11 +276,13 @@ fn compare_outputs(
     }
     let options = CompareOptions { threads, progress: !quiet && std::io::stderr().is_terminal() };
     let cmp = run_compare(exp, &settings, &options)?;
-    let mut files = write_compare(exp, &settings, &cmp, dir, &Svg)?;
+    let mut files = write_compare(exp, &settings, &cmp, staging.path(), &Svg)?;
     let points = run_c_sweep(exp, &settings, &options)?;
     if !points.is_empty() {
-        files.extend(write_c_sweep(exp, &points, dir, &Svg)?);
+        files.extend(write_c_sweep(exp, &points, staging.path(), &Svg)?);
     }
+    let dir = staging.target().to_owned();
+    let files = committed(staging, &files)?;
     let mut out = String::new();
     if !quiet {
         let total = (cmp.episodes * cmp.steps * settings.run_order().len()) as f64;

@@ -75,6 +75,31 @@ pub enum SimError {
         /// What is wrong.
         reason: String,
     },
+    /// An output folder lbmpc would replace or write into holds something it
+    /// did not write (files of its own, another command's outputs, a link),
+    /// or is one of the inputs of the same command. Refused before anything
+    /// runs; the reason names the entries at fault and what to do.
+    #[error("{}: {reason}", dir.display())]
+    OutputFolder {
+        /// The output folder.
+        dir: PathBuf,
+        /// What is in the way.
+        reason: String,
+    },
+    /// A folder name taken from data (a config's `name`, its file stem, the
+    /// `name` of a shard's `shard.json`) is not one plain folder name.
+    /// Displayed as `FILE: FIELD = "VALUE": REASON`.
+    #[error("{}: {field} = {value:?}: {reason}", file.display())]
+    FolderName {
+        /// The file the name comes from.
+        file: PathBuf,
+        /// The field, e.g. `name` or `file stem`.
+        field: String,
+        /// The name as found.
+        value: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A command-line argument is malformed (e.g. `--state` of the wrong length).
     #[error("{option}: {reason}")]
     Usage {

@@ -83,16 +83,15 @@ impl Experiment {
         let v = Validator { file };
         let name = match &config.name {
             Some(name) => {
-                if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
-                    return Err(v.err(
-                        "name",
-                        format!("{name:?}"),
-                        "must be a non-empty file name (it names runs/<name>/)",
-                    ));
-                }
+                crate::outdir::check_folder_name(file, "name", name)?;
                 name.clone()
             }
-            None => file.file_stem().map_or_else(|| "experiment".to_owned(), |s| s.to_string_lossy().into_owned()),
+            None => {
+                let stem =
+                    file.file_stem().map_or_else(|| "experiment".to_owned(), |s| s.to_string_lossy().into_owned());
+                crate::outdir::check_folder_name(file, "file stem (no `name` given)", &stem)?;
+                stem
+            }
         };
 
         let a = v.matrix("system.a", &config.system.a)?;

@@ -1,72 +1,378 @@
-//! Output folders that never mix two runs: a run writes into a fresh
-//! staging folder beside `--out` (`.NAME.tmp-PID-N`), created before the
-//! first step (so an unusable `--out` is refused at once), and puts it in
-//! place as a whole when every file is written. On Linux that is one atomic
-//! exchange of the two folders (`renameat2(RENAME_EXCHANGE)`), then the old
-//! folder is deleted; a kill at any moment leaves either the previous
-//! complete folder or the new one at `--out`. Two concurrent runs into one
-//! `--out` each stage their own folder; the last to finish is left there,
-//! complete.
+//! Output folders that never mix two runs and never lose a file lbmpc did
+//! not write.
+//!
+//! A command writes into a fresh staging folder beside `--out`
+//! (`.NAME.tmp-PID-N`, holding a [`STAGING_MARKER`] until the commit),
+//! created before the first step, and puts it in place as a whole when every
+//! file is written. On Linux that is one atomic exchange of the two folders
+//! (`renameat2(RENAME_EXCHANGE)`); a kill at any moment leaves either the
+//! previous complete folder or the new one at `--out`. Two concurrent runs
+//! into one `--out` each stage their own folder; the last to finish is left
+//! there, complete.
+//!
+//! Every folder lbmpc commits carries a [`MARKER`] file naming the command
+//! and every file it wrote. A folder is replaced only when
+//! - it does not exist or is empty, or
+//! - its marker names the same kind of output ([`OutputKind`]) and it holds
+//!   nothing but the files that marker lists,
+//!
+//! and in either case subfolders with a marker of their own (another
+//! command's outputs nested in it, such as `runs/<name>/compare/` in
+//! `runs/<name>/`) are carried over into the new folder, never deleted. Of
+//! the previous folder only the files its marker lists are deleted.
+//! Anything else — files of the user's, another command's outputs, a
+//! symbolic link, a file — is refused by [`Staging::begin`], before
+//! anything runs, with the entries named. Links are never followed: `--out`
+//! must be a real folder (or not exist yet).
+//!
+//! A staging folder is removed when its [`Staging`] is dropped without a
+//! commit; one left by a killed process is removed by the next
+//! [`Staging::begin`] for the same `--out` if its staging marker names this
+//! host and a process id that is no longer running.
 
-use std::path::{Path, PathBuf};
+use std::collections::BTreeSet;
+use std::path::{Component, Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
 
-/// The longest accepted final component of `--out`, in bytes (file systems
-/// allow 255; the staging folder's name adds up to 40).
+/// The longest accepted final component of `--out` and the longest folder
+/// name taken from data, in bytes (file systems allow 255; the staging
+/// folder's name adds up to 40).
 pub const MAX_NAME_BYTES: usize = 200;
+
+/// The file in every folder lbmpc commits: JSON naming the command and
+/// every file it wrote (relative paths).
+pub const MARKER: &str = ".lbmpc-output";
+
+/// The file in a staging folder while it is written: `PID HOST`.
+pub const STAGING_MARKER: &str = ".lbmpc-staging";
+
+/// The version of the [`MARKER`] format.
+const MARKER_FORMAT: u32 = 1;
+
+/// How many entries a refusal names before `… and N more`.
+const NAMED_ENTRIES: usize = 8;
 
 static SERIAL: AtomicU64 = AtomicU64::new(0);
 
-/// A staging folder for the outputs destined for `target`.
-#[derive(Debug)]
-pub struct Staging {
-    target: PathBuf,
-    tmp: PathBuf,
-    committed: bool,
+/// Which command's outputs a folder holds; a folder is only ever replaced
+/// by outputs of the same kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutputKind {
+    /// `lbmpc run` (and `lbmpc merge` of a run's shards, and each
+    /// combination's `runs/<index>/` of a sweep).
+    Run,
+    /// `lbmpc run --shard i/K`.
+    Shard,
+    /// `lbmpc compare`.
+    Compare,
+    /// `lbmpc tube`.
+    Tube,
+    /// `lbmpc region`.
+    Region,
+}
+
+impl OutputKind {
+    /// The command that writes it, for messages.
+    pub fn command(self) -> &'static str {
+        match self {
+            Self::Run => "lbmpc run",
+            Self::Shard => "lbmpc run --shard",
+            Self::Compare => "lbmpc compare",
+            Self::Tube => "lbmpc tube",
+            Self::Region => "lbmpc region",
+        }
+    }
+}
+
+/// The contents of [`MARKER`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Marker {
+    lbmpc_output: u32,
+    command: OutputKind,
+    files: Vec<String>,
+}
+
+/// Checks that `name`, taken from data (`field` of `file`), is one plain
+/// folder name: not empty, not `.` or `..`, no path separator, no control
+/// character, at most [`MAX_NAME_BYTES`] bytes.
+///
+/// # Errors
+/// [`SimError::FolderName`] naming `field`.
+pub fn check_folder_name(file: &Path, field: &str, name: &str) -> Result<()> {
+    let reason = if name.is_empty() {
+        Some("is empty".to_owned())
+    } else if name == "." || name == ".." {
+        Some("is not a folder name".to_owned())
+    } else if name.contains(['/', '\\']) {
+        Some("contains a path separator".to_owned())
+    } else if name.chars().any(char::is_control) {
+        Some("contains a control character".to_owned())
+    } else if name.len() > MAX_NAME_BYTES {
+        Some(format!("is {} bytes long, at most {MAX_NAME_BYTES} are accepted", name.len()))
+    } else {
+        None
+    };
+    match reason {
+        None => Ok(()),
+        Some(reason) => Err(SimError::FolderName {
+            file: file.to_owned(),
+            field: field.to_owned(),
+            value: name.to_owned(),
+            reason: format!("{reason}; it names the output folder runs/<name>/: give one plain folder name"),
+        }),
+    }
+}
+
+fn refuse(dir: &Path, reason: impl Into<String>) -> SimError {
+    SimError::OutputFolder { dir: dir.to_owned(), reason: reason.into() }
 }
 
 fn usage(reason: String) -> SimError {
     SimError::Usage { option: "--out".into(), reason }
 }
 
+/// `target` without a trailing `.`, with its parent folder and final name;
+/// refuses a target that does not end in a folder name.
+fn split(target: &Path) -> Result<(PathBuf, PathBuf, String)> {
+    let normal: PathBuf = target.components().collect();
+    let name = match normal.components().next_back() {
+        Some(Component::Normal(name)) => name.to_string_lossy().into_owned(),
+        _ => return Err(usage(format!("{}: must end in a folder name", target.display()))),
+    };
+    if name.len() > MAX_NAME_BYTES {
+        return Err(usage(format!(
+            "{}: the folder name is {} bytes long, at most {MAX_NAME_BYTES} are accepted",
+            target.display(),
+            name.len()
+        )));
+    }
+    let parent = match normal.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    Ok((normal, parent, name))
+}
+
+/// Refuses `dir` if it is a symbolic link or exists and is not a folder;
+/// returns whether it exists.
+///
+/// # Errors
+/// [`SimError::OutputFolder`].
+pub fn refuse_link_or_file(dir: &Path) -> Result<bool> {
+    match std::fs::symlink_metadata(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(SimError::io(dir, "cannot inspect the output folder", e)),
+        Ok(m) if m.file_type().is_symlink() => Err(refuse(
+            dir,
+            "is a symbolic link; lbmpc neither writes through nor replaces links: give the folder it points to",
+        )),
+        Ok(m) if !m.is_dir() => Err(refuse(dir, "exists and is not a folder; choose another output folder")),
+        Ok(_) => Ok(true),
+    }
+}
+
+/// Whether `dir` is a real folder with a [`MARKER`] file: another lbmpc
+/// output, nested in the folder being replaced.
+fn is_output(dir: &Path) -> bool {
+    std::fs::symlink_metadata(dir).is_ok_and(|m| m.is_dir())
+        && std::fs::symlink_metadata(dir.join(MARKER)).is_ok_and(|m| m.is_file())
+}
+
+fn read_marker(dir: &Path) -> Option<Marker> {
+    let text = std::fs::read_to_string(dir.join(MARKER)).ok()?;
+    serde_json::from_str::<Marker>(&text).ok().filter(|m| m.lbmpc_output == MARKER_FORMAT)
+}
+
+/// The kind of output a folder's [`MARKER`] names, if it has a readable one.
+pub fn output_kind(dir: &Path) -> Option<OutputKind> {
+    read_marker(dir).map(|m| m.command)
+}
+
+fn sorted_entries(dir: &Path) -> Result<Vec<std::fs::DirEntry>> {
+    let list = std::fs::read_dir(dir).map_err(|e| SimError::io(dir, "cannot list the output folder", e))?;
+    let mut entries = Vec::new();
+    for entry in list {
+        entries.push(entry.map_err(|e| SimError::io(dir, "cannot list the output folder", e))?);
+    }
+    entries.sort_by_key(std::fs::DirEntry::file_name);
+    Ok(entries)
+}
+
+/// The entries of the existing folder `dir` that an output of `kind`
+/// (`None`: a folder that is not replaced whole, e.g. a sweep's) would
+/// have to delete although lbmpc did not write them, as relative paths
+/// (folders end in `/`). Nested lbmpc outputs are never among them.
+///
+/// # Errors
+/// [`SimError::OutputFolder`] if `dir` holds the outputs of another
+/// command; [`SimError::Io`] if it cannot be listed.
+pub fn foreign_entries(dir: &Path, kind: Option<OutputKind>) -> Result<Vec<String>> {
+    let marker = read_marker(dir);
+    if let Some(m) = &marker {
+        if Some(m.command) != kind {
+            return Err(refuse(
+                dir,
+                format!(
+                    "holds the outputs of `{}`, which this command does not replace; choose another output \
+                     folder or delete this one",
+                    m.command.command()
+                ),
+            ));
+        }
+    }
+    let listed: BTreeSet<&str> = marker.iter().flat_map(|m| m.files.iter().map(String::as_str)).collect();
+    let mut foreign = Vec::new();
+    walk(dir, "", &listed, marker.is_some(), &mut foreign)?;
+    Ok(foreign)
+}
+
+fn walk(dir: &Path, prefix: &str, listed: &BTreeSet<&str>, marked: bool, foreign: &mut Vec<String>) -> Result<()> {
+    for entry in sorted_entries(dir)? {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let rel = format!("{prefix}{name}");
+        let file_type = entry.file_type().map_err(|e| SimError::io(&entry.path(), "cannot inspect", e))?;
+        let top = prefix.is_empty();
+        if top && marked && name == MARKER {
+            continue;
+        }
+        if top && file_type.is_dir() && is_output(&entry.path()) {
+            continue;
+        }
+        if file_type.is_file() && listed.contains(rel.as_str()) {
+            continue;
+        }
+        let inner = format!("{rel}/");
+        if file_type.is_dir() && listed.iter().any(|l| l.starts_with(&inner)) {
+            walk(&entry.path(), &inner, listed, marked, foreign)?;
+            continue;
+        }
+        foreign.push(if file_type.is_dir() { inner } else { rel });
+    }
+    Ok(())
+}
+
+/// Refuses `dir` if [`foreign_entries`] finds any, naming them.
+///
+/// # Errors
+/// [`SimError::OutputFolder`].
+pub fn refuse_foreign(dir: &Path, kind: Option<OutputKind>) -> Result<()> {
+    let foreign = foreign_entries(dir, kind)?;
+    if foreign.is_empty() {
+        return Ok(());
+    }
+    let mut named = foreign.iter().take(NAMED_ENTRIES).cloned().collect::<Vec<_>>().join(", ");
+    if foreign.len() > NAMED_ENTRIES {
+        named.push_str(&format!(" and {} more", foreign.len() - NAMED_ENTRIES));
+    }
+    let what = match kind {
+        Some(kind) => format!("`{}` would replace this folder", kind.command()),
+        None => "this command writes into this folder".to_owned(),
+    };
+    Err(refuse(
+        dir,
+        format!(
+            "holds entries lbmpc did not write there ({named}); {what} and deletes only what it wrote: move them \
+             away, delete them or choose another output folder"
+        ),
+    ))
+}
+
+/// Checks that an output of `kind` may replace `target`: the up-front
+/// check of [`Staging::begin`], without creating anything.
+///
+/// # Errors
+/// [`SimError::Usage`] for a target that does not end in a folder name,
+/// [`SimError::OutputFolder`] for a link, a file or foreign entries.
+pub fn check_target(target: &Path, kind: OutputKind) -> Result<()> {
+    let (target, _, _) = split(target)?;
+    if refuse_link_or_file(&target)? {
+        refuse_foreign(&target, Some(kind))?;
+    }
+    Ok(())
+}
+
+/// Whether two paths name the same existing folder (or file).
+pub fn same_folder(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// This host's name, if known (staging markers from other hosts sharing
+/// a file system are never cleaned here).
+fn host() -> Option<String> {
+    let name = std::fs::read_to_string("/proc/sys/kernel/hostname").ok()?;
+    let name = name.trim();
+    (!name.is_empty()).then(|| name.to_owned())
+}
+
+/// Whether process `pid` of this host may still be running (unknown:
+/// yes).
+fn alive(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    !proc.join("self").exists() || proc.join(pid.to_string()).exists()
+}
+
+/// Removes staging folders of `name` in `parent` that a killed process of
+/// this host left behind (their [`STAGING_MARKER`] names this host and a
+/// process id that is not running). Best effort: errors are ignored.
+fn clean_stale(parent: &Path, name: &str) {
+    let Some(here) = host() else { return };
+    let Ok(list) = std::fs::read_dir(parent) else { return };
+    let prefix = format!(".{name}.tmp-");
+    for entry in list.flatten() {
+        if !entry.file_name().to_string_lossy().starts_with(&prefix) || !entry.file_type().is_ok_and(|t| t.is_dir()) {
+            continue;
+        }
+        let Ok(text) = std::fs::read_to_string(entry.path().join(STAGING_MARKER)) else { continue };
+        let mut words = text.split_whitespace();
+        let (Some(Ok(pid)), Some(owner)) = (words.next().map(str::parse::<u32>), words.next()) else { continue };
+        if owner == here && pid != std::process::id() && !alive(pid) {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+/// A staging folder for the outputs destined for `target`.
+#[derive(Debug)]
+pub struct Staging {
+    target: PathBuf,
+    tmp: PathBuf,
+    kind: OutputKind,
+    committed: bool,
+}
+
 impl Staging {
-    /// Checks that `target` can be written and creates its staging folder
-    /// (and `target`'s parent folders).
-    pub fn begin(target: &Path) -> Result<Self> {
-        let name = match target.file_name() {
-            Some(name)
-                if target.components().next_back().is_some_and(|c| matches!(c, std::path::Component::Normal(_))) =>
-            {
-                name.to_string_lossy().into_owned()
-            }
-            _ => return Err(usage(format!("{}: must end in a folder name", target.display()))),
-        };
-        if name.len() > MAX_NAME_BYTES {
-            return Err(usage(format!(
-                "{}: the folder name is {} bytes long, at most {MAX_NAME_BYTES} are accepted",
-                target.display(),
-                name.len()
-            )));
+    /// Checks that an output of `kind` may replace `target` (see the
+    /// module docs), removes stale staging folders of `target`, and creates
+    /// its staging folder (and `target`'s parent folders).
+    ///
+    /// # Errors
+    /// [`SimError::Usage`] for a target that does not end in a folder name,
+    /// [`SimError::OutputFolder`] for a link, a file or foreign entries,
+    /// [`SimError::Io`] when the staging folder cannot be written.
+    pub fn begin(target: &Path, kind: OutputKind) -> Result<Self> {
+        let (target, parent, name) = split(target)?;
+        if refuse_link_or_file(&target)? {
+            refuse_foreign(&target, Some(kind))?;
         }
-        if target.exists() && !target.is_dir() {
-            return Err(usage(format!("{}: exists and is not a folder", target.display())));
-        }
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
-            _ => PathBuf::from("."),
-        };
         std::fs::create_dir_all(&parent)
             .map_err(|e| SimError::io(&parent, "cannot create the output's parent folder", e))?;
+        clean_stale(&parent, &name);
         let serial = SERIAL.fetch_add(1, Ordering::Relaxed);
         let tmp = parent.join(format!(".{name}.tmp-{}-{serial}", std::process::id()));
         std::fs::create_dir(&tmp)
             .map_err(|e| SimError::io(&tmp, "cannot create the staging folder beside --out", e))?;
-        let staging = Self { target: target.to_owned(), tmp, committed: false };
-        let probe = staging.tmp.join(".probe");
-        std::fs::write(&probe, b"").map_err(|e| SimError::io(&probe, "cannot write into the output folder", e))?;
-        std::fs::remove_file(&probe).map_err(|e| SimError::io(&probe, "cannot remove", e))?;
+        let staging = Self { target, tmp, kind, committed: false };
+        let marker = staging.tmp.join(STAGING_MARKER);
+        let owner = format!("{} {}\n", std::process::id(), host().unwrap_or_else(|| "-".to_owned()));
+        std::fs::write(&marker, owner).map_err(|e| SimError::io(&marker, "cannot write into the output folder", e))?;
         Ok(staging)
     }
 
@@ -80,15 +386,56 @@ impl Staging {
         &self.target
     }
 
-    /// Puts the staging folder in place of the target (atomically on Linux)
-    /// and removes the previous target folder.
+    /// Writes the [`MARKER`], puts the staging folder in place of the
+    /// target (atomically on Linux), carries the target's nested outputs
+    /// over and deletes the files of the previous output that its marker
+    /// lists (whatever else is left stays in the previous folder, then
+    /// named `.NAME.tmp-PID-N`).
+    ///
+    /// # Errors
+    /// [`SimError::OutputFolder`] when the target gained foreign entries
+    /// since [`begin`](Self::begin), or a nested output has the name of one
+    /// of the new files; [`SimError::Io`] when the files cannot be moved.
     pub fn commit(mut self) -> Result<PathBuf> {
-        swap_into_place(&self.tmp, &self.target)?;
+        let mut files = Vec::new();
+        list_files(&self.tmp, "", &mut files)?;
+        files.retain(|f| f != STAGING_MARKER);
+        files.sort();
+        let marker = Marker { lbmpc_output: MARKER_FORMAT, command: self.kind, files };
+        let path = self.tmp.join(MARKER);
+        let mut json = serde_json::to_string_pretty(&marker)
+            .map_err(|e| SimError::Render { path: path.clone(), message: e.to_string() })?;
+        json.push('\n');
+        std::fs::write(&path, json).map_err(|e| SimError::io(&path, "cannot write", e))?;
+        let nested = if refuse_link_or_file(&self.target)? {
+            refuse_foreign(&self.target, Some(self.kind))?;
+            nested_outputs(&self.target)?
+        } else {
+            Vec::new()
+        };
+        for name in &nested {
+            if std::fs::symlink_metadata(self.tmp.join(name)).is_ok() {
+                return Err(refuse(
+                    &self.target.join(name),
+                    format!(
+                        "an lbmpc output folder of its own is in the way of this command's `{name}`; move it \
+                         elsewhere, then run again"
+                    ),
+                ));
+            }
+        }
+        let staging_marker = self.tmp.join(STAGING_MARKER);
+        std::fs::remove_file(&staging_marker).map_err(|e| SimError::io(&staging_marker, "cannot remove", e))?;
+        let old = swap_into_place(&self.tmp, &self.target)?;
         self.committed = true;
-        // After an exchange the old folder sits at the staging path.
-        if self.tmp.exists() {
-            std::fs::remove_dir_all(&self.tmp)
-                .map_err(|e| SimError::io(&self.tmp, "cannot remove the previous output", e))?;
+        if let Some(old) = old {
+            for name in &nested {
+                let (from, to) = (old.join(name), self.target.join(name));
+                if std::fs::symlink_metadata(&to).is_err() {
+                    let _ = std::fs::rename(from, to);
+                }
+            }
+            remove_owned(&old);
         }
         Ok(self.target.clone())
     }
@@ -97,19 +444,69 @@ impl Staging {
 impl Drop for Staging {
     fn drop(&mut self) {
         if !self.committed {
+            // Everything in it was written by this process.
             let _ = std::fs::remove_dir_all(&self.tmp);
         }
     }
 }
 
+/// The files under `dir` as relative paths (links are listed, not followed).
+fn list_files(dir: &Path, prefix: &str, files: &mut Vec<String>) -> Result<()> {
+    for entry in sorted_entries(dir)? {
+        let rel = format!("{prefix}{}", entry.file_name().to_string_lossy());
+        if entry.file_type().is_ok_and(|t| t.is_dir()) {
+            list_files(&entry.path(), &format!("{rel}/"), files)?;
+        } else {
+            files.push(rel);
+        }
+    }
+    Ok(())
+}
+
+/// The names of the subfolders of `dir` that are lbmpc outputs.
+fn nested_outputs(dir: &Path) -> Result<Vec<String>> {
+    Ok(sorted_entries(dir)?
+        .into_iter()
+        .filter(|e| is_output(&e.path()))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect())
+}
+
+/// Deletes from the previous output `old` the files its marker lists, the
+/// marker, the folders that are then empty and `old` itself if it is
+/// empty. Best effort: the new output is in place already.
+fn remove_owned(old: &Path) {
+    if let Some(marker) = read_marker(old) {
+        for file in &marker.files {
+            let _ = std::fs::remove_file(old.join(file));
+        }
+        let _ = std::fs::remove_file(old.join(MARKER));
+        let mut dirs: BTreeSet<PathBuf> = BTreeSet::new();
+        for file in &marker.files {
+            let mut p = Path::new(file).parent();
+            while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
+                dirs.insert(old.join(d));
+                p = d.parent();
+            }
+        }
+        // Deepest first (longer paths sort after their parents).
+        for dir in dirs.iter().rev() {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+    let _ = std::fs::remove_dir(old);
+}
+
+/// Moves `tmp` to `target`; returns where the previous target folder is
+/// now, if there was one.
 #[cfg(target_os = "linux")]
-fn swap_into_place(tmp: &Path, target: &Path) -> Result<()> {
+fn swap_into_place(tmp: &Path, target: &Path) -> Result<Option<PathBuf>> {
     use rustix::fs::{CWD, RenameFlags, renameat_with};
     loop {
         // No target yet: a plain rename that refuses to replace one that a
         // concurrent run put there meanwhile.
         match renameat_with(CWD, tmp, CWD, target, RenameFlags::NOREPLACE) {
-            Ok(()) => return Ok(()),
+            Ok(()) => return Ok(None),
             Err(e) if e == rustix::io::Errno::EXIST || e == rustix::io::Errno::NOTEMPTY => {}
             Err(e) if e == rustix::io::Errno::INVAL || e == rustix::io::Errno::NOSYS => {
                 return swap_portable(tmp, target);
@@ -117,7 +514,8 @@ fn swap_into_place(tmp: &Path, target: &Path) -> Result<()> {
             Err(e) => return Err(SimError::io(target, "cannot move the outputs into place", e.into())),
         }
         match renameat_with(CWD, tmp, CWD, target, RenameFlags::EXCHANGE) {
-            Ok(()) => return Ok(()),
+            // After an exchange the old folder sits at the staging path.
+            Ok(()) => return Ok(Some(tmp.to_owned())),
             Err(e) if e == rustix::io::Errno::NOENT => continue,
             Err(e) if e == rustix::io::Errno::INVAL || e == rustix::io::Errno::NOSYS => {
                 return swap_portable(tmp, target);
@@ -128,22 +526,23 @@ fn swap_into_place(tmp: &Path, target: &Path) -> Result<()> {
 }
 
 #[cfg(not(target_os = "linux"))]
-fn swap_into_place(tmp: &Path, target: &Path) -> Result<()> {
+fn swap_into_place(tmp: &Path, target: &Path) -> Result<Option<PathBuf>> {
     swap_portable(tmp, target)
 }
 
 /// Without an atomic exchange: move the old folder aside, then the new one
 /// in (a kill between the two renames leaves the old one at `.NAME.old-…`).
-fn swap_portable(tmp: &Path, target: &Path) -> Result<()> {
+fn swap_portable(tmp: &Path, target: &Path) -> Result<Option<PathBuf>> {
     if target.exists() {
         let mut old = tmp.as_os_str().to_owned();
         old.push(".old");
         let old = PathBuf::from(old);
         std::fs::rename(target, &old).map_err(|e| SimError::io(target, "cannot move the previous output aside", e))?;
         std::fs::rename(tmp, target).map_err(|e| SimError::io(target, "cannot move the outputs into place", e))?;
-        std::fs::remove_dir_all(&old).map_err(|e| SimError::io(&old, "cannot remove the previous output", e))
+        Ok(Some(old))
     } else {
-        std::fs::rename(tmp, target).map_err(|e| SimError::io(target, "cannot move the outputs into place", e))
+        std::fs::rename(tmp, target).map_err(|e| SimError::io(target, "cannot move the outputs into place", e))?;
+        Ok(None)
     }
 }
 

@@ -15,7 +15,7 @@ use crate::ensemble::Ensemble;
 use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
-use crate::outdir::Staging;
+use crate::outdir::{OutputKind, Staging};
 
 /// Writes `bytes` to `path` atomically: an interrupted run leaves either the
 /// old file or the new one, never a truncated one.
@@ -366,7 +366,7 @@ pub struct Outputs {
 /// a staging folder and puts it in place of `dir` as a whole
 /// ([`crate::outdir`]).
 pub fn write_outputs(exp: &Experiment, ens: &Ensemble, dir: &Path, figures: &dyn Figures) -> Result<Outputs> {
-    let staging = Staging::begin(dir)?;
+    let staging = Staging::begin(dir, OutputKind::Run)?;
     let names = write_outputs_into(exp, ens, staging.path(), dir, figures)?;
     let dir = staging.commit()?;
     Ok(Outputs { files: names.iter().map(|n| dir.join(n)).collect(), dir })

@@ -40,7 +40,7 @@ use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
 use crate::outdir::Staging;
-use crate::output::{Figures, Outputs, write_outputs};
+use crate::output::{Figures, Outputs};
 
 /// `--shard i/K`: the combinations with index ≡ i (mod K), 0 ≤ i < K.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -287,7 +287,9 @@ pub fn run_shard_with(
 pub fn default_merge_dir(dirs: &[PathBuf]) -> Result<PathBuf> {
     let first =
         dirs.first().ok_or_else(|| SimError::Usage { option: "merge".into(), reason: "no folders given".into() })?;
-    Ok(PathBuf::from("runs").join(read_manifest(first)?.name))
+    let name = read_manifest(first)?.name;
+    crate::outdir::check_folder_name(&first.join(MANIFEST), "name", &name)?;
+    Ok(PathBuf::from("runs").join(name))
 }
 
 /// Whether `dir` is a shard folder of an ensemble (it has a `shard.json`).
@@ -422,7 +424,20 @@ pub struct Merged {
 
 /// Merges the shard folders `dirs` into the outputs of the whole run in
 /// `out` (written like `lbmpc run`'s: staged, then put in place whole).
+/// `out` is checked first ([`Staging::begin`]) and must not be one of
+/// `dirs`.
 pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms, figures: &dyn Figures) -> Result<Merged> {
+    if let Some(dir) = dirs.iter().find(|d| crate::outdir::same_folder(d, out)) {
+        return Err(SimError::OutputFolder {
+            dir: out.to_owned(),
+            reason: format!(
+                "is the shard folder {} being merged, which the merged outputs would replace; choose a new \
+                 output folder",
+                dir.display()
+            ),
+        });
+    }
+    let staging = Staging::begin(out, crate::outdir::OutputKind::Run)?;
     let shards = collect(dirs, mixed)?;
     let platforms = crate::platform::distinct(shards.iter().map(|(_, m)| m.platform.as_str()));
     let (first_dir, first) = &shards[0];
@@ -474,7 +489,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms, figures: &dyn 
     }
     agg.folded = total;
     let ens = Ensemble { series: agg.series(), episodes, stats, steps, wall_s, threads };
-    let outputs = write_outputs(&exp, &ens, out, figures)?;
+    let names = crate::output::write_outputs_into(&exp, &ens, staging.path(), staging.target(), figures)?;
+    let dir = staging.commit()?;
+    let outputs = Outputs { files: names.iter().map(|n| dir.join(n)).collect(), dir };
     Ok(Merged { experiment: exp, ensemble: ens, outputs, platforms })
 }
 

@@ -57,6 +57,13 @@ impl SweepGrid {
 
     /// The grid of a parsed config table (the contents of `file`).
     pub fn from_table(mut base: toml::Table, file: &Path) -> Result<Self> {
+        match base.get("name") {
+            Some(toml::Value::String(name)) => lbmpc_sim::outdir::check_folder_name(file, "name", name)?,
+            _ => {
+                let stem = file.file_stem().map_or_else(|| "sweep".to_owned(), |s| s.to_string_lossy().into_owned());
+                lbmpc_sim::outdir::check_folder_name(file, "file stem (no `name` given)", &stem)?;
+            }
+        }
         let mut parameters = Vec::new();
         match base.remove("sweep") {
             None => {}

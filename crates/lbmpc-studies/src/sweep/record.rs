@@ -304,9 +304,17 @@ pub struct CombinationResult {
 
 /// Creates `dir` and records the sweep's manifest there, or checks that the
 /// manifest already there is the same (resuming or sharing the directory).
+/// A sweep folder is never replaced whole (shards share it, runs resume
+/// in it), so instead of a marker its `sweep.json` marks it: an existing
+/// folder without one must hold nothing but other lbmpc outputs (such as
+/// `region/`), and a link is refused, as everywhere
+/// ([`lbmpc_sim::outdir`]).
 pub(crate) fn claim_dir(dir: &Path, manifest_text: &str) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
     let path = manifest_path(dir);
+    if lbmpc_sim::outdir::refuse_link_or_file(dir)? && !path.is_file() {
+        lbmpc_sim::outdir::refuse_foreign(dir, None)?;
+    }
+    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
     match std::fs::read_to_string(&path) {
         Ok(existing) if existing == manifest_text => Ok(()),
         Ok(_) => Err(SimError::SweepDir {

@@ -158,6 +158,10 @@ pub fn run_sweep(grid: &SweepGrid, dir: &Path, options: &SweepOptions, figures: 
     let pending = pool.install(|| prepare(grid, &options.overrides, &keep))?;
     let manifest = Manifest::new(grid, &options.overrides)?;
     claim_dir(dir, &manifest.to_text())?;
+    // Each combination's folder is replaced whole when it runs: checked now.
+    for p in &pending {
+        lbmpc_sim::outdir::check_target(&run_dir(dir, p.index), lbmpc_sim::outdir::OutputKind::Run)?;
+    }
 
     let total_steps: usize = pending.iter().map(|p| p.exp.run.episodes * p.exp.run.steps).sum();
     let progress = SweepProgress::new(pending.len() as u64, total_steps as u64, options.progress);
