@@ -549,6 +549,7 @@ fn swap_portable(tmp: &Path, target: &Path) -> Result<Option<PathBuf>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
 
     fn scratch(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("lbmpc-outdir-{name}-{}", std::process::id()));
@@ -557,19 +558,34 @@ mod tests {
         dir
     }
 
+    /// A committed output of `kind` at `dir` holding `files`.
+    fn output(dir: &Path, kind: OutputKind, files: &[&str]) {
+        let s = Staging::begin(dir, kind).unwrap();
+        for f in files {
+            let path = s.path().join(f);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, format!("{kind:?} {f}")).unwrap();
+        }
+        s.commit().unwrap();
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    }
+
     #[test]
-    fn a_commit_replaces_the_whole_folder_and_leaves_no_staging() {
+    fn a_commit_replaces_its_own_output_and_leaves_no_staging() {
         let root = scratch("commit");
         let out = root.join("run");
-        std::fs::create_dir_all(&out).unwrap();
-        std::fs::write(out.join("stale.csv"), "old").unwrap();
-        let s = Staging::begin(&out).unwrap();
-        std::fs::write(s.path().join("new.csv"), "new").unwrap();
-        s.commit().unwrap();
-        assert!(!out.join("stale.csv").exists());
-        assert_eq!(std::fs::read_to_string(out.join("new.csv")).unwrap(), "new");
-        let left: Vec<_> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().file_name()).collect();
-        assert_eq!(left, vec![std::ffi::OsString::from("run")]);
+        output(&out, OutputKind::Run, &["stale.csv", "traces/x.npy"]);
+        output(&out, OutputKind::Run, &["new.csv"]);
+        assert!(!out.join("stale.csv").exists() && !out.join("traces").exists());
+        assert_eq!(std::fs::read_to_string(out.join("new.csv")).unwrap(), "Run new.csv");
+        assert_eq!(output_kind(&out), Some(OutputKind::Run));
+        assert_eq!(names(&root), vec!["run"]);
         let _ = std::fs::remove_dir_all(&root);
     }
 
@@ -577,14 +593,13 @@ mod tests {
     fn an_abandoned_run_leaves_the_previous_output() {
         let root = scratch("abandon");
         let out = root.join("run");
-        std::fs::create_dir_all(&out).unwrap();
-        std::fs::write(out.join("summary.json"), "{}").unwrap();
+        output(&out, OutputKind::Run, &["summary.json"]);
         {
-            let s = Staging::begin(&out).unwrap();
+            let s = Staging::begin(&out, OutputKind::Run).unwrap();
             std::fs::write(s.path().join("ensemble.csv"), "partial").unwrap();
         }
         assert!(out.join("summary.json").exists() && !out.join("ensemble.csv").exists());
-        assert_eq!(std::fs::read_dir(&root).unwrap().count(), 1);
+        assert_eq!(names(&root), vec!["run"]);
         let _ = std::fs::remove_dir_all(&root);
     }
 
@@ -592,11 +607,238 @@ mod tests {
     fn bad_targets_are_refused_before_anything_runs() {
         let root = scratch("bad");
         let long = root.join("x".repeat(MAX_NAME_BYTES + 1));
-        assert!(Staging::begin(&long).unwrap_err().to_string().contains("at most 200"));
+        assert!(Staging::begin(&long, OutputKind::Run).unwrap_err().to_string().contains("at most 200"));
         std::fs::write(root.join("file"), "").unwrap();
-        assert!(Staging::begin(&root.join("file")).unwrap_err().to_string().contains("not a folder"));
-        assert!(Staging::begin(&root.join("file").join("sub")).is_err());
-        assert!(Staging::begin(Path::new("..")).is_err());
+        let e = Staging::begin(&root.join("file"), OutputKind::Run).unwrap_err();
+        assert!(matches!(e, SimError::OutputFolder { .. }) && e.to_string().contains("not a folder"), "{e}");
+        assert!(Staging::begin(&root.join("file").join("sub"), OutputKind::Run).is_err());
+        assert!(Staging::begin(Path::new(".."), OutputKind::Run).is_err());
+        assert_eq!(names(&root), vec!["file"]);
         let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_trailing_dot_names_the_folder_itself() {
+        let root = scratch("dot");
+        let s = Staging::begin(&root.join("out").join("."), OutputKind::Tube).unwrap();
+        std::fs::write(s.path().join("tube.csv"), "t").unwrap();
+        assert_eq!(s.commit().unwrap(), root.join("out"));
+        assert!(root.join("out/tube.csv").is_file());
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn foreign_entries_are_refused_up_front_and_named() {
+        let root = scratch("foreign");
+        let out = root.join("out");
+        std::fs::create_dir_all(out.join("notes")).unwrap();
+        std::fs::write(out.join("thesis.tex"), "mine").unwrap();
+        let e = Staging::begin(&out, OutputKind::Run).unwrap_err();
+        let text = e.to_string();
+        assert!(matches!(e, SimError::OutputFolder { .. }), "{e:?}");
+        assert!(text.contains("notes/") && text.contains("thesis.tex") && text.contains("choose another"), "{text}");
+        // A file beside an lbmpc output of the same kind is foreign too.
+        let run = root.join("run");
+        output(&run, OutputKind::Run, &["summary.json", "traces/x.npy"]);
+        std::fs::write(run.join("traces/mine.txt"), "mine").unwrap();
+        let text = Staging::begin(&run, OutputKind::Run).unwrap_err().to_string();
+        assert!(text.contains("traces/mine.txt") && !text.contains("summary.json"), "{text}");
+        assert_eq!(names(&root), vec!["out", "run"]);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn another_commands_output_is_never_replaced() {
+        let root = scratch("kind");
+        let out = root.join("out");
+        output(&out, OutputKind::Compare, &["compare.csv"]);
+        for kind in [OutputKind::Run, OutputKind::Shard, OutputKind::Tube, OutputKind::Region] {
+            let text = Staging::begin(&out, kind).unwrap_err().to_string();
+            assert!(text.contains("`lbmpc compare`"), "{text}");
+        }
+        assert!(refuse_foreign(&out, None).unwrap_err().to_string().contains("`lbmpc compare`"));
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn nested_outputs_of_other_commands_are_carried_over() {
+        let root = scratch("nested");
+        let run = root.join("paper");
+        output(&run.join("compare"), OutputKind::Compare, &["compare.csv"]);
+        // A folder holding only other outputs counts as empty.
+        output(&run, OutputKind::Run, &["summary.json"]);
+        output(&run.join("tube"), OutputKind::Tube, &["tube.csv"]);
+        output(&run, OutputKind::Run, &["ensemble.csv"]);
+        assert_eq!(names(&run), vec![".lbmpc-output", "compare", "ensemble.csv", "tube"]);
+        assert_eq!(std::fs::read_to_string(run.join("compare/compare.csv")).unwrap(), "Compare compare.csv");
+        assert_eq!(std::fs::read_to_string(run.join("tube/tube.csv")).unwrap(), "Tube tube.csv");
+        assert_eq!(names(&root), vec!["paper"]);
+        // A new file in the way of a nested output: refused, nothing lost.
+        let s = Staging::begin(&run, OutputKind::Run).unwrap();
+        std::fs::write(s.path().join("tube"), "in the way").unwrap();
+        assert!(s.commit().unwrap_err().to_string().contains("in the way of this command's `tube`"));
+        assert!(run.join("tube/tube.csv").is_file() && run.join("ensemble.csv").is_file());
+        assert_eq!(names(&root), vec!["paper"]);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn links_are_refused_not_followed() {
+        let root = scratch("link");
+        std::fs::create_dir_all(root.join("real")).unwrap();
+        std::os::unix::fs::symlink(root.join("real"), root.join("link")).unwrap();
+        let e = Staging::begin(&root.join("link"), OutputKind::Compare).unwrap_err();
+        assert!(e.to_string().contains("symbolic link"), "{e}");
+        assert!(refuse_link_or_file(&root.join("link")).is_err());
+        assert!(std::fs::symlink_metadata(root.join("link")).unwrap().file_type().is_symlink());
+        assert_eq!(names(&root), vec!["link", "real"]);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn stale_staging_of_a_dead_process_is_cleaned_and_others_are_kept() {
+        let Some(here) = host() else { return };
+        if !alive(std::process::id()) {
+            return; // no /proc: nothing is ever cleaned
+        }
+        let root = scratch("stale");
+        let dead = u32::MAX - 7; // above any pid_max
+        let make = |name: &str, marker: Option<String>| {
+            let dir = root.join(name);
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(dir.join("ensemble.csv"), "partial").unwrap();
+            if let Some(m) = marker {
+                std::fs::write(dir.join(STAGING_MARKER), m).unwrap();
+            }
+        };
+        make(".out.tmp-1-0", Some(format!("{dead} {here}\n")));
+        make(".out.tmp-2-0", Some(format!("{} {here}\n", std::process::id())));
+        make(".out.tmp-3-0", Some(format!("{dead} another-host\n")));
+        make(".out.tmp-4-0", None);
+        make(".other.tmp-5-0", Some(format!("{dead} {here}\n")));
+        let s = Staging::begin(&root.join("out"), OutputKind::Run).unwrap();
+        let left = names(&root);
+        assert!(!left.contains(&".out.tmp-1-0".to_owned()), "{left:?}");
+        for kept in [".out.tmp-2-0", ".out.tmp-3-0", ".out.tmp-4-0", ".other.tmp-5-0"] {
+            assert!(left.contains(&kept.to_owned()), "{kept} in {left:?}");
+        }
+        drop(s);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn folder_names_from_data_are_one_plain_name() {
+        let file = Path::new("c.toml");
+        for bad in ["", ".", "..", "a/b", "/abs", "..\\up", "tab\there", &"x".repeat(MAX_NAME_BYTES + 1)] {
+            let e = check_folder_name(file, "name", bad).unwrap_err();
+            assert!(matches!(&e, SimError::FolderName { field, .. } if field == "name"), "{bad:?}: {e}");
+        }
+        for good in ["paper", "dean.laplacian", "π-run", "a b"] {
+            check_folder_name(file, "name", good).unwrap();
+        }
+    }
+
+    /// What an output folder holds before a command writes there.
+    #[derive(Debug, Clone)]
+    enum State {
+        Missing,
+        Empty,
+        Foreign,
+        Older(OutputKind),
+        Link,
+        File,
+    }
+
+    fn kinds() -> impl Strategy<Value = OutputKind> {
+        prop_oneof![
+            Just(OutputKind::Run),
+            Just(OutputKind::Shard),
+            Just(OutputKind::Compare),
+            Just(OutputKind::Tube),
+            Just(OutputKind::Region),
+        ]
+    }
+
+    fn states() -> impl Strategy<Value = State> {
+        prop_oneof![
+            Just(State::Missing),
+            Just(State::Empty),
+            Just(State::Foreign),
+            kinds().prop_map(State::Older),
+            Just(State::Link),
+            Just(State::File),
+        ]
+    }
+
+    /// Every file under `dir` (links not followed) with its bytes.
+    fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+        let mut files = Vec::new();
+        list_files(dir, "", &mut files).unwrap();
+        files.into_iter().map(|f| (f.clone(), std::fs::read(dir.join(&f)).unwrap_or_default())).collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Whatever the output folder holds, a command deletes or changes
+        /// no file it did not write: only the files listed by a marker of
+        /// its own kind may go.
+        #[test]
+        fn no_command_deletes_a_file_it_did_not_write(
+            state in states(),
+            nested in proptest::option::of(kinds()),
+            stray in any::<bool>(),
+            kind in kinds(),
+            commit in any::<bool>(),
+        ) {
+            let root = scratch("prop");
+            let out = root.join("out");
+            std::fs::create_dir_all(root.join("elsewhere")).unwrap();
+            std::fs::write(root.join("elsewhere/keep.txt"), "keep").unwrap();
+            match &state {
+                State::Missing => {}
+                State::Empty => std::fs::create_dir_all(&out).unwrap(),
+                State::Foreign => {
+                    std::fs::create_dir_all(out.join("data")).unwrap();
+                    std::fs::write(out.join("data/raw.csv"), "raw").unwrap();
+                }
+                State::Older(k) => output(&out, *k, &["summary.json", "traces/x.npy"]),
+                #[cfg(unix)]
+                State::Link => std::os::unix::fs::symlink(root.join("elsewhere"), &out).unwrap(),
+                #[cfg(not(unix))]
+                State::Link => {}
+                State::File => std::fs::write(&out, "a file").unwrap(),
+            }
+            if let (Some(k), true) = (nested, out.is_dir() && !matches!(state, State::Link)) {
+                output(&out.join("nested"), k, &["n.csv"]);
+            }
+            if stray && out.is_dir() && !matches!(state, State::Link) {
+                std::fs::write(out.join("stray.txt"), "mine").unwrap();
+            }
+            let ours: BTreeSet<String> = match (&state, output_kind(&out)) {
+                (State::Older(_), Some(k)) if k == kind => {
+                    read_marker(&out).unwrap().files.into_iter().chain([MARKER.to_owned()]).collect()
+                }
+                _ => BTreeSet::new(),
+            };
+            let before = snapshot(&root);
+            if let Ok(s) = Staging::begin(&out, kind) {
+                std::fs::write(s.path().join("new.csv"), "new").unwrap();
+                if commit {
+                    let _ = s.commit();
+                }
+            }
+            let after: std::collections::BTreeMap<String, Vec<u8>> = snapshot(&root).into_iter().collect();
+            for (file, bytes) in before {
+                let own = file.strip_prefix("out/").is_some_and(|f| ours.contains(f));
+                if !own {
+                    prop_assert_eq!(after.get(&file), Some(&bytes), "{} changed or lost ({:?})", file, state);
+                }
+            }
+            let stale = names(&root).into_iter().filter(|n| n.contains(".tmp-")).count();
+            prop_assert_eq!(stale, 0);
+            let _ = std::fs::remove_dir_all(&root);
+        }
     }
 }
