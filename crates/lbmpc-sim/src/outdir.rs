@@ -171,7 +171,7 @@ pub fn refuse_link_or_file(dir: &Path) -> Result<bool> {
             dir,
             "is a symbolic link; lbmpc neither writes through nor replaces links: give the folder it points to",
         )),
-        Ok(m) if !m.is_dir() => Err(refuse(dir, "exists and is not a folder; choose another output folder")),
+        Ok(m) if !m.is_dir() => Err(refuse(dir, "exists and is not a folder; choose another output folder (--out)")),
         Ok(_) => Ok(true),
     }
 }

@@ -6,6 +6,7 @@ mod common;
 
 mod cli;
 mod compare_cli;
+mod outdir;
 mod shard;
 mod sweep;
 mod theorem_cli;
