@@ -30,8 +30,9 @@ pub fn config_error(py: Python<'_>, message: String, key: Option<&str>, file: &s
     err
 }
 
-/// Maps a simulator error: configuration errors become [`ConfigError`],
-/// I/O errors `OSError` (`FileNotFoundError` for a missing file), bad
+/// Maps a simulator error: configuration errors (and folder names from a
+/// config that are not one plain name) become [`ConfigError`], I/O errors
+/// and refused output folders `OSError` (`FileNotFoundError` for a missing file), bad
 /// options `ValueError` naming the Python argument, run failures
 /// `RuntimeError`.
 pub fn sim_error(e: SimError) -> PyErr {
@@ -43,7 +44,12 @@ pub fn sim_error(e: SimError) -> PyErr {
         SimError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
             PyFileNotFoundError::new_err(e.to_string())
         }
-        SimError::Io { .. } | SimError::Render { .. } | SimError::SweepDir { .. } => PyOSError::new_err(e.to_string()),
+        SimError::FolderName { file, field, .. } => {
+            config_error(py, e.to_string(), Some(field), &file.display().to_string())
+        }
+        SimError::Io { .. } | SimError::Render { .. } | SimError::SweepDir { .. } | SimError::OutputFolder { .. } => {
+            PyOSError::new_err(e.to_string())
+        }
         SimError::Usage { option, reason } => {
             value_error(format!("{}: {reason}", option.trim_start_matches('-').replace('-', "_")))
         }

@@ -220,7 +220,10 @@ def sweep(
     """Runs the ``[sweep]`` grid of ``config`` into ``out`` (default
     ``runs/<name>/``) — ``lbmpc sweep CONFIG --out OUT [--shard i/K] …``,
     with the same files, resumable and shardable (docs/sweeps.md). GIL
-    released. Returns the directory and, once complete, ``sweep.csv``."""
+    released. Returns the directory and, once complete, ``sweep.csv``.
+    ``out`` follows the CLI's output-folder rules: a symbolic link, or an
+    existing folder holding anything but this sweep or other lbmpc
+    outputs, raises ``OSError`` before anything runs."""
     report, directory, text = _lbmpc.sweep(
         config,
         None if out is None else str(out),
