@@ -312,7 +312,11 @@ pub struct CombinationResult {
 pub(crate) fn claim_dir(dir: &Path, manifest_text: &str) -> Result<()> {
     let path = manifest_path(dir);
     if lbmpc_sim::outdir::refuse_link_or_file(dir)? && !path.is_file() {
-        lbmpc_sim::outdir::refuse_foreign(dir, None)?;
+        // A shard sharing the folder may be writing its sweep.json now.
+        let foreign = lbmpc_sim::outdir::foreign_entries(dir, None)?;
+        if foreign.iter().any(|f| !(f.starts_with("sweep.json.") && f.ends_with(".tmp"))) {
+            lbmpc_sim::outdir::refuse_foreign(dir, None)?;
+        }
     }
     std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
     match std::fs::read_to_string(&path) {

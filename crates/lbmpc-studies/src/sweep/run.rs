@@ -158,8 +158,10 @@ pub fn run_sweep(grid: &SweepGrid, dir: &Path, options: &SweepOptions, figures: 
     let pending = pool.install(|| prepare(grid, &options.overrides, &keep))?;
     let manifest = Manifest::new(grid, &options.overrides)?;
     claim_dir(dir, &manifest.to_text())?;
-    // Each combination's folder is replaced whole when it runs: checked now.
+    // Each combination's folder is replaced whole when it runs: checked now,
+    // after removing what the sweep itself left in it when it was killed.
     for p in &pending {
+        forget_partial_result(dir, p.index);
         lbmpc_sim::outdir::check_target(&run_dir(dir, p.index), lbmpc_sim::outdir::OutputKind::Run)?;
     }
 
@@ -203,6 +205,27 @@ impl SweepRun {
         }
         out.push_str(&self.completion.text(&self.dir, self.combinations));
         out
+    }
+}
+
+/// Removes the unreadable `result.json` and the `result.json.tmp-…` files
+/// of an incomplete combination, which the sweep writes beside a run's
+/// outputs (only in a folder that carries lbmpc's run marker, so only
+/// files the sweep wrote there go). Best effort: what stays is refused.
+fn forget_partial_result(dir: &Path, index: usize) {
+    let run = run_dir(dir, index);
+    if lbmpc_sim::outdir::output_kind(&run) != Some(lbmpc_sim::outdir::OutputKind::Run) {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(&run) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if (name == "result.json" || name.starts_with("result.json.tmp-"))
+            && entry.file_type().is_ok_and(|t| t.is_file())
+        {
+            let _ = std::fs::remove_file(entry.path());
+        }
     }
 }
 
