@@ -358,7 +358,7 @@ proptest! {
         };
         let before = files(&dir);
         let done = run(&[]);
-        let should_work = matches!(state, State::Missing | State::Empty) || (matches!(state, State::Older) && !stray);
+        let should_work = matches!(state, State::Missing) || (matches!(state, State::Empty | State::Older) && !stray);
         prop_assert_eq!(done.status.success(), should_work, "{:?}: {}", state, stderr(&done));
         let after = files(&dir);
         for (path, bytes) in before {

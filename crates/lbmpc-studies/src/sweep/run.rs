@@ -208,7 +208,7 @@ impl SweepRun {
     }
 }
 
-/// Removes the unreadable `result.json` and the `result.json.tmp-…` files
+/// Removes the unreadable `result.json` and the `result.json.tmp…` files
 /// of an incomplete combination, which the sweep writes beside a run's
 /// outputs (only in a folder that carries lbmpc's run marker, so only
 /// files the sweep wrote there go). Best effort: what stays is refused.
@@ -221,7 +221,7 @@ fn forget_partial_result(dir: &Path, index: usize) {
     for entry in entries.flatten() {
         let name = entry.file_name();
         let name = name.to_string_lossy();
-        if (name == "result.json" || name.starts_with("result.json.tmp-"))
+        if (name == "result.json" || name.starts_with("result.json.tmp"))
             && entry.file_type().is_ok_and(|t| t.is_file())
         {
             let _ = std::fs::remove_file(entry.path());
