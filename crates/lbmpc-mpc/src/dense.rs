@@ -49,15 +49,24 @@ impl<const N: usize, const P: usize, const H: usize> Dims for Fixed<N, P, H> {
 }
 
 /// Passes the shapes the solver is monomorphized for to the macro `$mac`
-/// (after the tokens `$prefix`): the (n, p, N) of the shipped configs with
-/// a compile-time horizon — the paper's (2, 2, 5), (3, 3, 5) and
-/// (1, 1, 5) — and the common small (n, p) with the run-time horizon. The
-/// one list [`with_dims`] dispatches on and the bit-identity test
+/// (after the tokens `$prefix`). The rule: a shape is listed only if a
+/// benchmark or a shipped config or sweep (configs/, configs/sweeps/)
+/// solves it, since every entry is one more copy of the solver and the
+/// Y_DB rollout (about 7 CPU-seconds of a release build each,
+/// docs/performance.md); any other shape takes the run-time [`Dynamic`]
+/// path, which gives the same bits. With a compile-time horizon, the
+/// (n, κm, N) of the shipped configs at N = 5: the paper's (2, 2, 5)
+/// (paper, heavy_tail, the compare and paper-tuning sweeps, the
+/// `paper_closed_loop` bench), (3, 3, 5) (rotation3, dean_*) and (1, 1, 5)
+/// (integrator). With the run-time horizon, the (n, κm): (2, 2) (the paper
+/// system at the other horizons of the sweeps and the certified configs),
+/// (3, 3) (certified_rotation3, N = 35), and (2, 1) and (4, 2) (the
+/// `scaling` bench at n = 2 and 4; its n = 8 runs on the run-time path).
+/// The one list [`with_dims`] dispatches on and the bit-identity test
 /// (`tests::every_monomorphization_gives_the_same_bits`) walks.
 macro_rules! fixed_shapes {
     ($mac:ident!($($prefix:tt)*)) => {
-        $mac!($($prefix)* [(2, 2, 5), (3, 3, 5), (1, 1, 5)],
-            [(1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2)])
+        $mac!($($prefix)* [(2, 2, 5), (3, 3, 5), (1, 1, 5)], [(2, 1), (2, 2), (3, 3), (4, 2)])
     };
 }
 pub(crate) use fixed_shapes;

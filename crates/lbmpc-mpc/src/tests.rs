@@ -571,7 +571,9 @@ fn the_kept_deadbeat_rollout_changes_no_bit_of_a_solve() {
 /// states where the box binds and J overflows — on random problems of the
 /// shape (every split κm = κ·m, several horizons), the paper problem at
 /// N = 5 and 7, and a three-state one; and so do the baseline and the AVX2
-/// code (`crate::isa`) where this CPU runs both.
+/// code (`crate::isa`) where this CPU runs both. Small shapes the list
+/// leaves out (it keeps only those a bench or a shipped config uses) run on
+/// the run-time path: `runtime_same_bits` checks that path for them.
 #[test]
 fn every_monomorphization_gives_the_same_bits() {
     let a3 = Mat::from_fn(3, 3, |i, j| {
@@ -609,7 +611,41 @@ fn every_monomorphization_gives_the_same_bits() {
         };
     }
     crate::dense::fixed_shapes!(every_shape!());
-    assert_eq!(checked.len(), 12, "{checked:?}");
+    assert_eq!(checked.len(), 7, "{checked:?}");
+    // Shapes that were monomorphized before the list kept only the used ones.
+    for (n, p) in [(1, 1), (1, 2), (2, 4), (3, 1), (3, 2)] {
+        assert!(!checked.iter().any(|&(cn, cp, _)| (cn, cp) == (n, p)), "({n}, {p}) is listed");
+        runtime_same_bits(&shape_problems(&mut rng, n, p, &[2, 5, 7]));
+    }
+}
+
+/// For a shape `dense::fixed_shapes` does not list: the public
+/// `FastSolver::solve` (its dispatch, on this CPU's instruction set) and
+/// the run-time dimensions on every instruction set this CPU runs give the
+/// same bits on warm-started sequences of solves of each problem.
+fn runtime_same_bits(problems: &[MpcProblem]) {
+    let isas = Isa::available();
+    let mut rng = ChaCha8Rng::seed_from_u64(37);
+    let bits = |s: &FastSolver| s.inputs().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    let states = 300 / problems.len();
+    for problem in problems {
+        let dynamic = problem.dims();
+        let mut public = FastSolver::default();
+        let mut solvers: Vec<FastSolver> = isas.iter().map(|_| FastSolver::default()).collect();
+        for k in 0..states {
+            let scale = [0.3, 1.0, 2.5, 30.0, 400.0][k % 5];
+            let x: Vec<f64> =
+                (0..problem.n()).map(|_| scale * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+            let a = public.solve(problem, &x).unwrap();
+            let shape = (problem.n(), problem.input_dim(), problem.horizon());
+            for (&isa, s) in isas.iter().zip(&mut solvers) {
+                let b = s.solve_as(problem, &x, dynamic, isa);
+                assert_eq!((a.status, a.iterations), (b.status, b.iterations), "{shape:?} {isa:?}, x = {x:?}");
+                assert_eq!(a.log_value.to_bits(), b.log_value.to_bits(), "{shape:?} {isa:?}, x = {x:?}");
+                assert_eq!(bits(&public), bits(s), "{shape:?} {isa:?}, x = {x:?}");
+            }
+        }
+    }
 }
 
 /// Random problems with n states and κm = `p` lifted inputs, one for every
