@@ -1,6 +1,6 @@
 //! Monte Carlo estimate of the noise constant $\bar E_w$ (eq. `eq:Ew`).
 
-use lbmpc_plant::matrix::{mat_vec, norm2};
+use lbmpc_plant::matrix::{mat_vec_accumulate, norm2};
 use lbmpc_plant::{Lifted, Noise, NoiseModel};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -163,7 +163,8 @@ pub fn estimate_ew(lifted: &Lifted, c: f64, noise: &NoiseModel, settings: &EwSet
     let mut acc_v = LogMeanExp::default();
     for _ in 0..settings.samples {
         v.iter_mut().for_each(|vi| *vi = c * (2.0 * rng.random::<f64>() - 1.0));
-        mat_vec(r_b, &v, &mut out);
+        out.fill(0.0);
+        mat_vec_accumulate(r_b, &v, &mut out);
         acc_v.push(norm2(&out));
     }
 
@@ -173,7 +174,8 @@ pub fn estimate_ew(lifted: &Lifted, c: f64, noise: &NoiseModel, settings: &EwSet
         for block in w.chunks_exact_mut(n) {
             noise.sample(&mut rng, block);
         }
-        mat_vec(r_i, &w, &mut out);
+        out.fill(0.0);
+        mat_vec_accumulate(r_i, &w, &mut out);
         acc_w.push(norm2(&out));
     }
 

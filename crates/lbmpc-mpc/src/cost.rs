@@ -71,13 +71,13 @@ impl CostValue {
 
 /// σ(x) = (e^{|x|} − 1)² (+∞ beyond |x| ≈ 354).
 pub fn sigma(x: &[f64]) -> f64 {
-    let e = crate::dense::norm(x).exp_m1();
+    let e = lbmpc_plant::matrix::norm2_unscaled(x).exp_m1();
     e * e
 }
 
 /// ln σ(x) = 2 ln(e^{|x|} − 1), finite for every finite nonzero x.
 pub fn ln_sigma(x: &[f64]) -> f64 {
-    2.0 * ln_expm1(crate::dense::norm(x))
+    2.0 * ln_expm1(lbmpc_plant::matrix::norm2_unscaled(x))
 }
 
 /// ln(e^r − 1) without overflow.

@@ -1,13 +1,22 @@
-//! Tiny row-major dense kernels for the solver's hot loop.
+//! The solver's own dense kernels, on the row-major buffers of
+//! `lbmpc_plant::matrix` (its module docs give the layout and the
+//! summation order of the shared kernels `mat_vec`, `mat_vec_add`,
+//! `row_dot`, `col_dot`, …, which the solver uses too).
 //!
 //! The matrices here are a few rows wide (n, κm ≤ ~10), where a generic
 //! library's dispatch costs more than the arithmetic; these loops allocate
-//! nothing. [`Dims`] lets the solver be monomorphized for the common small
-//! sizes: with compile-time n and κm the loops below unroll completely and
-//! most bounds checks vanish (about 3× faster for the paper problem); with
-//! the horizon N = 5 of the shipped configs at compile time as well, the loops over the
-//! stages have fixed trip counts and every per-stage slice a known length
-//! (13 % fewer instructions a solve, docs/performance.md).
+//! nothing. What stays here has no user but the Riccati step: the products
+//! with an update fused into each entry (`mat_t_mat_then`, generic over
+//! that closure), the Cholesky and explicit-inverse solves of its small SPD
+//! systems, and the box clamp.
+//!
+//! [`Dims`] lets the solver be monomorphized for the small sizes that a
+//! benchmark or a shipped config uses ([`fixed_shapes`]): with compile-time
+//! n and κm the loops unroll completely and most bounds checks vanish
+//! (about 3× faster for the paper problem); with the horizon N = 5 of the
+//! shipped configs at compile time as well, the loops over the stages have
+//! fixed trip counts and every per-stage slice a known length (13 % fewer
+//! instructions a solve, docs/performance.md).
 
 use alloc::vec;
 use alloc::vec::Vec;
@@ -270,59 +279,6 @@ impl StageVecs {
     }
 }
 
-/// y = A x, A is `rows × cols` row-major.
-#[inline(always)]
-pub(crate) fn matvec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
-    let (a, x, y) = (&a[..rows * cols], &x[..cols], &mut y[..rows]);
-    for i in 0..rows {
-        let row = &a[i * cols..(i + 1) * cols];
-        y[i] = row.iter().zip(x).map(|(r, v)| r * v).sum();
-    }
-}
-
-/// y += A x.
-#[inline(always)]
-pub(crate) fn matvec_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
-    let (a, x, y) = (&a[..rows * cols], &x[..cols], &mut y[..rows]);
-    for i in 0..rows {
-        let row = &a[i * cols..(i + 1) * cols];
-        y[i] += row.iter().zip(x).map(|(r, v)| r * v).sum::<f64>();
-    }
-}
-
-/// y += Aᵀ x, A is `rows × cols` (so x has `rows` entries, y has `cols`):
-/// y_j = (…((y_j + a_0j x_0) + a_1j x_1) …), summed in a local.
-#[inline(always)]
-pub(crate) fn matvec_t_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
-    let (a, x, y) = (&a[..rows * cols], &x[..rows], &mut y[..cols]);
-    for (j, yj) in y.iter_mut().enumerate() {
-        *yj = col_dot(a, cols, j, x, *yj);
-    }
-}
-
-/// rowᵀx, the sum of [`matvec`]'s rows (the same bits).
-#[inline(always)]
-pub(crate) fn row_dot(row: &[f64], x: &[f64]) -> f64 {
-    row.iter().zip(x).map(|(r, v)| r * v).sum()
-}
-
-/// `init` + (column j of the `x.len() × cols` A)ᵀx, summed in order as
-/// [`matvec_t_add`] sums y_j: (…((init + a_0j x_0) + a_1j x_1) …).
-///
-/// The fused forms below compute in registers what a chain of the kernels
-/// above computes through the output buffer, with the same operations in the
-/// same order: a store followed by a wider load of the same bytes (a vector
-/// copy of entries just stored one by one) cannot be forwarded and stalls
-/// the serial Riccati and adjoint recursions.
-#[inline(always)]
-pub(crate) fn col_dot(a: &[f64], cols: usize, j: usize, x: &[f64], init: f64) -> f64 {
-    let mut s = init;
-    for (i, xi) in x.iter().enumerate() {
-        s += a[i * cols + j] * xi;
-    }
-    s
-}
-
 /// C = Aᵀ B with A `k × m`, B `k × n`, C `m × n`.
 #[inline(always)]
 pub(crate) fn mat_t_mat(a: &[f64], b: &[f64], k: usize, m: usize, n: usize, c: &mut [f64]) {
@@ -571,17 +527,11 @@ pub(crate) fn clamp(mut x: f64, lo: f64, hi: f64) -> f64 {
     x
 }
 
-/// Euclidean norm (the states the solver sees are finite; squares of
-/// |x| ≤ 1e150 do not overflow, and larger states overflow σ long before).
-#[inline(always)]
-pub(crate) fn norm(x: &[f64]) -> f64 {
-    x.iter().map(|v| v * v).sum::<f64>().sqrt()
-}
-
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests {
     use super::*;
+    use lbmpc_plant::matrix::{mat_t_vec_add, mat_vec};
 
     #[test]
     fn cholesky_solves_a_small_spd_system() {
@@ -591,7 +541,7 @@ mod tests {
         let mut b = [1.0, 2.0, 3.0];
         cholesky_solve(&l, 3, &mut b, 1);
         let mut r = [0.0; 3];
-        matvec(&a, 3, 3, &b, &mut r);
+        mat_vec(&a, 3, 3, &b, &mut r);
         for (ri, bi) in r.iter().zip([1.0, 2.0, 3.0]) {
             assert!((ri - bi).abs() < 1e-14);
         }
@@ -666,7 +616,7 @@ mod tests {
         mat_mat(&b, &a, 2, 2, 3, &mut d); // B A: 2×3
         assert_eq!(d, [1.0, 2.0, 3.0, 6.0, 9.0, 12.0]);
         let mut y = [1.0, 1.0, 1.0];
-        matvec_t_add(&a, 2, 3, &[1.0, -1.0], &mut y);
+        mat_t_vec_add(&a, 2, 3, &[1.0, -1.0], &mut y);
         assert_eq!(y, [-2.0, -2.0, -2.0]);
     }
 }

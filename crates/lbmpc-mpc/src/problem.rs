@@ -11,9 +11,10 @@ use lbmpc_plant::matrix::{check_finite_mat, check_finite_vec, check_len, mat_fro
 use lbmpc_plant::{Lifted, RowMajor};
 
 use crate::cost::{CostValue, EXP_DIRECT_LIMIT, MpcCost, scaled_exp, scaled_exp_with};
-use crate::dense::{Dims, Dynamic, matvec, matvec_add, norm, with_dims};
+use crate::dense::{Dims, Dynamic, with_dims};
 use crate::error::{MpcError, Result};
 use crate::isa::Isa;
+use lbmpc_plant::matrix::{mat_vec, mat_vec_add, norm2_unscaled};
 
 /// The scale e^{−2h}/Q of the solver's objective J̃ = e^{−2h}·J/Q, with
 /// h ≈ max|x̂_i| so that the scaled objective is O(1) even when J overflows
@@ -69,7 +70,7 @@ pub(crate) struct FirstStage {
 impl FirstStage {
     #[inline(always)]
     pub(crate) fn of(x0: &[f64]) -> Self {
-        let r = norm(x0);
+        let r = norm2_unscaled(x0);
         Self { r, em1: if r < EXP_DIRECT_LIMIT { r.exp_m1() } else { f64::NAN } }
     }
 
@@ -180,7 +181,7 @@ impl DeadbeatRollout {
 /// number the rollouts return.
 #[inline(always)]
 pub(crate) fn max_stage_norm(xs: &[f64], n: usize) -> f64 {
-    xs.chunks_exact(n).map(norm).fold(0.0, f64::max)
+    xs.chunks_exact(n).map(norm2_unscaled).fold(0.0, f64::max)
 }
 
 impl MpcProblem {
@@ -321,13 +322,13 @@ impl MpcProblem {
     pub(crate) fn rollout<D: Dims>(&self, d: D, x0: &[f64], u: &[f64], xs: &mut [f64]) -> f64 {
         let (n, p) = (d.n(), d.p());
         xs[..n].copy_from_slice(x0);
-        let mut r_max = norm(x0);
+        let mut r_max = norm2_unscaled(x0);
         for i in 0..d.horizon() {
             let (head, tail) = xs.split_at_mut((i + 1) * n);
             let next = &mut tail[..n];
-            matvec(&self.a_bar, n, n, &head[i * n..], next);
-            matvec_add(&self.r_bar, n, p, &u[i * p..(i + 1) * p], next);
-            r_max = r_max.max(norm(next));
+            mat_vec(&self.a_bar, n, n, &head[i * n..], next);
+            mat_vec_add(&self.r_bar, n, p, &u[i * p..(i + 1) * p], next);
+            r_max = r_max.max(norm2_unscaled(next));
         }
         r_max
     }
@@ -362,7 +363,7 @@ impl MpcProblem {
         // 0 + a² = a² (a² ≥ 0): the sum of the stages in order, as ever.
         let mut state = a * a;
         for (i, x) in (1..).zip(xs.chunks_exact(n)) {
-            let r = norm(x);
+            let r = norm2_unscaled(x);
             let (a, b) = scaled_exp(r, scale.h, scale.eh);
             if let Some(c) = cache.as_deref_mut() {
                 c[i] = StageCache { r, em1: a, exp: b };
@@ -413,8 +414,8 @@ impl MpcProblem {
             // keep the sequence feasible; the cost is then +∞.
             ui.fill(0.0);
         }
-        matvec(&self.a_bar, n, n, xi, &mut tail[..n]);
-        matvec_add(&self.r_bar, n, p, ui, &mut tail[..n]);
+        mat_vec(&self.a_bar, n, n, xi, &mut tail[..n]);
+        mat_vec_add(&self.r_bar, n, p, ui, &mut tail[..n]);
     }
 
     /// The deadbeat input sequence from `x0` (N·κm, stage-major).

@@ -267,8 +267,8 @@ fn warm_start_reproduces_the_cold_answer() {
         }
         // Apply the first input to the model, plus a small disturbance.
         let mut next = vec![0.0; 2];
-        crate::dense::matvec(&problem.a_bar, 2, 2, &x, &mut next);
-        crate::dense::matvec_add(&problem.r_bar, 2, 2, &warm.inputs()[..2], &mut next);
+        lbmpc_plant::matrix::mat_vec(&problem.a_bar, 2, 2, &x, &mut next);
+        lbmpc_plant::matrix::mat_vec_add(&problem.r_bar, 2, 2, &warm.inputs()[..2], &mut next);
         x = vec![next[0] + 0.05, next[1] - 0.03];
     }
 }
@@ -305,8 +305,8 @@ fn sensitivity_warm_start_is_correct_and_saves_iterations() {
             assert!((a - b).abs() < 1e-6, "step {step}: inputs {a} vs {b}");
         }
         let mut next = vec![0.0; 2];
-        crate::dense::matvec(&problem.a_bar, 2, 2, &x, &mut next);
-        crate::dense::matvec_add(&problem.r_bar, 2, 2, &warm.inputs()[..2], &mut next);
+        lbmpc_plant::matrix::mat_vec(&problem.a_bar, 2, 2, &x, &mut next);
+        lbmpc_plant::matrix::mat_vec_add(&problem.r_bar, 2, 2, &warm.inputs()[..2], &mut next);
         for v in &mut next {
             let w: f64 = StandardNormal.sample(&mut rng);
             *v += 0.5 * w;
@@ -612,10 +612,12 @@ fn every_monomorphization_gives_the_same_bits() {
     }
     crate::dense::fixed_shapes!(every_shape!());
     assert_eq!(checked.len(), 7, "{checked:?}");
-    // Shapes that were monomorphized before the list kept only the used ones.
+    // Shapes that were monomorphized before the list kept only the used
+    // ones, at the horizons where they now run on the run-time path.
     for (n, p) in [(1, 1), (1, 2), (2, 4), (3, 1), (3, 2)] {
-        assert!(!checked.iter().any(|&(cn, cp, _)| (cn, cp) == (n, p)), "({n}, {p}) is listed");
-        runtime_same_bits(&shape_problems(&mut rng, n, p, &[2, 5, 7]));
+        assert!(!checked.contains(&(n, p, 0)), "({n}, {p}) is listed");
+        let horizons: Vec<usize> = [2, 5, 7].into_iter().filter(|&h| !checked.contains(&(n, p, h))).collect();
+        runtime_same_bits(&shape_problems(&mut rng, n, p, &horizons));
     }
 }
 

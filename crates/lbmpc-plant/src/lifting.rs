@@ -16,8 +16,8 @@ use faer::{Mat, MatRef};
 
 use crate::error::{InputError, Result};
 use crate::matrix::{
-    check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add, matmul, numerical_rank, rank_tolerance,
-    sigma_min, singular_values, spectral_norm,
+    check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_accumulate, matmul, numerical_rank,
+    rank_tolerance, sigma_min, singular_values, spectral_norm,
 };
 
 /// The lifted model (A^κ, R_κ(A,B), R_κ(A,I)) of a pair (A, B).
@@ -175,9 +175,9 @@ impl Lifted {
         debug_assert_eq!(u_bar.len(), self.input_dim());
         debug_assert_eq!(w_bar.len(), self.kappa * self.n());
         x_next.fill(0.0);
-        mat_vec_add(self.a_pow.as_ref(), x, x_next);
-        mat_vec_add(self.r_b.as_ref(), u_bar, x_next);
-        mat_vec_add(self.r_i.as_ref(), w_bar, x_next);
+        mat_vec_accumulate(self.a_pow.as_ref(), x, x_next);
+        mat_vec_accumulate(self.r_b.as_ref(), u_bar, x_next);
+        mat_vec_accumulate(self.r_i.as_ref(), w_bar, x_next);
     }
 }
 

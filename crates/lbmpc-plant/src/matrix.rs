@@ -1,5 +1,34 @@
-//! Small helpers around `faer::Mat` shared by all lbmpc crates: building
-//! matrices from rows, validating shapes and finiteness, norms.
+//! The matrix helpers of every lbmpc crate: building faer matrices from
+//! rows, validating shapes and finiteness, norms, small products, and the
+//! one set of small dense kernels on flat buffers.
+//!
+//! # Layout
+//!
+//! The public API takes and returns faer `Mat`/`MatRef` (any strides; an
+//! owned `Mat` is column-major). Every flat `&[f64]` matrix inside lbmpc is
+//! **row-major**: an `nrows × ncols` buffer holds entry (i, j) at
+//! `data[i * ncols + j]`, so row i is the contiguous
+//! `data[i * ncols..(i + 1) * ncols]`. [`RowMajor`] owns such a buffer
+//! (its name says the layout); the kernels [`row_dot`], [`mat_vec`],
+//! [`mat_vec_add`], [`mat_t_vec_add`] and [`col_dot`] read such buffers with
+//! their sizes passed alongside, so a matrix–vector product is a dot product
+//! over contiguous rows. The functions that take a `MatRef` instead
+//! ([`mat_vec_accumulate`], [`matmul`]) index it through faer and work on any
+//! layout.
+//!
+//! # Summation order
+//!
+//! Each kernel documents the order of its sums, because lbmpc reproduces
+//! its results bit for bit. Two orders of y += A x are in use and kept
+//! apart by name: [`mat_vec_add`] sums each row's dot product first, then
+//! adds it (the MPC problem's predictions); [`mat_vec_accumulate`] adds the
+//! terms to y one at a time (the plant's simulation). Likewise
+//! [`norm2`] scales against overflow and [`norm2_unscaled`] does not (the
+//! MPC solver's hot loop).
+
+mod kernels;
+
+pub use kernels::{col_dot, mat_t_vec_add, mat_vec, mat_vec_add, norm2_unscaled, row_dot};
 
 use alloc::borrow::ToOwned;
 use alloc::string::ToString;
@@ -201,22 +230,13 @@ pub(crate) fn col_slice(m: MatRef<'_, f64>, j: usize) -> Option<&[f64]> {
     m.try_as_col_major().map(|c| c.col(j).as_slice())
 }
 
-/// y = m·x for a dense matrix and slices (no allocation).
-pub fn mat_vec(m: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
-    debug_assert_eq!(m.ncols(), x.len());
-    debug_assert_eq!(m.nrows(), y.len());
-    y.fill(0.0);
-    for (j, &xj) in x.iter().enumerate() {
-        if xj != 0.0 {
-            for (i, yi) in y.iter_mut().enumerate() {
-                *yi += m[(i, j)] * xj;
-            }
-        }
-    }
-}
-
-/// y += m·x.
-pub fn mat_vec_add(m: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
+/// y += m·x, the terms added to y one at a time in column order:
+/// y_i ← (…((y_i + m_i0 x_0) + m_i1 x_1) …), skipping the columns with
+/// x_j = 0 (the zero disturbances of a noise-free step cost nothing). The
+/// plant's simulation steps with it; for y = m·x, fill y with zeros first.
+/// Not the order of [`mat_vec_add`] (each row's dot product summed first),
+/// so the two give different bits.
+pub fn mat_vec_accumulate(m: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
     debug_assert_eq!(m.ncols(), x.len());
     debug_assert_eq!(m.nrows(), y.len());
     for (j, &xj) in x.iter().enumerate() {
@@ -228,7 +248,9 @@ pub fn mat_vec_add(m: MatRef<'_, f64>, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// Euclidean norm of a slice, robust to overflow of the squares.
+/// Euclidean norm of a slice, robust to overflow of the squares: the
+/// squares of x_i / max|x_j| summed left to right, the root scaled back
+/// (not the bits of [`norm2_unscaled`]).
 #[inline]
 pub fn norm2(x: &[f64]) -> f64 {
     let scale = x.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
@@ -313,10 +335,10 @@ pub fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<SpdEigenvalues> {
 /// `data[i * ncols + j]`, so row i is the contiguous slice
 /// `data[i * ncols..(i + 1) * ncols]`.
 ///
-/// This is the one internal layout of the lbmpc crates (docs/architecture.md,
-/// "Conventions"): the public API takes and returns faer `Mat`/`MatRef`, and
-/// every flat buffer a hot loop reads is a `RowMajor` (its matrix–vector
-/// products are dot products over contiguous rows). [`RowMajor::as_mat`]
+/// This is the one internal layout of the lbmpc crates (the
+/// [module docs](self), docs/architecture.md "Conventions"): every flat
+/// buffer a hot loop reads is a `RowMajor` or a slice of one, read by the
+/// kernels [`mat_vec`], [`mat_vec_add`], …. [`RowMajor::as_mat`]
 /// views it as a faer `MatRef` without copying, and
 /// [`RowMajor::copy_from_mat`] refreshes it in place (no allocation when the
 /// shape is unchanged). It dereferences to the flat row-major slice.

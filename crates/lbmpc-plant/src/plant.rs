@@ -6,7 +6,7 @@ use faer::{Mat, MatRef};
 
 use crate::error::{InputError, Result};
 use crate::lifting::Lifted;
-use crate::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_add};
+use crate::matrix::{check_finite_mat, check_finite_vec, check_len, check_shape, mat_vec_accumulate};
 
 /// A discrete-time linear plant x_{t+1} = A x_t + B u_t + w_t with
 /// x ∈ ℝⁿ, u ∈ ℝᵐ (the paper's eq. for the system, docs/spec.md §1).
@@ -92,8 +92,8 @@ impl LinearPlant {
     /// [`step`](Self::step) without checks (lengths are debug-asserted).
     pub fn step_unchecked(&self, x: &[f64], u: &[f64], w: &[f64], x_next: &mut [f64]) {
         x_next.copy_from_slice(w);
-        mat_vec_add(self.a.as_ref(), x, x_next);
-        mat_vec_add(self.b.as_ref(), u, x_next);
+        mat_vec_accumulate(self.a.as_ref(), x, x_next);
+        mat_vec_accumulate(self.b.as_ref(), u, x_next);
     }
 
     /// The κ-step lifted system of this plant (docs/spec.md §1).

@@ -17,7 +17,7 @@
 use faer::Mat;
 use lbmpc_deadbeat::DeadbeatLaw;
 use lbmpc_mpc::{FastSolver, MpcProblem, MpcSolver};
-use lbmpc_plant::matrix::{mat_vec, norm2, rank_tolerance};
+use lbmpc_plant::matrix::{mat_vec_accumulate, norm2, rank_tolerance};
 use serde_json::Value;
 
 use crate::check::model::TrueModel;
@@ -63,7 +63,8 @@ fn null_space_probe(model: &TrueModel<'_>, settings: &CheckSettings) -> Result<O
         for i in 0..n {
             let a_hat = Mat::from_fn(n, n, |r, c| a[(r, c)] + if r == i { eps * v[c] } else { 0.0 });
             let law = DeadbeatLaw::from_model(a_hat.as_ref(), b.as_ref(), kappa, model.radius)?;
-            mat_vec(law.gain(), &v, &mut kv);
+            kv.fill(0.0);
+            mat_vec_accumulate(law.gain(), &v, &mut kv);
             let size = norm2(&kv);
             if best.as_ref().is_none_or(|(s, _)| size > *s) {
                 best = Some((size, law));

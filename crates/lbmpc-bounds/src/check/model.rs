@@ -61,7 +61,7 @@ impl<'a> TrueModel<'a> {
     pub(crate) fn g_sat(&self, x: &[f64], u: &mut [f64], x_next: &mut [f64]) -> bool {
         self.deadbeat.input_unchecked(x, u);
         let mut raw = vec![0.0; u.len()];
-        lbmpc_plant::matrix::mat_vec(self.deadbeat.gain(), x, &mut raw);
+        lbmpc_plant::matrix::mat_vec_accumulate(self.deadbeat.gain(), x, &mut raw);
         self.step(x, u, x_next);
         norm2(&raw) > self.radius
     }

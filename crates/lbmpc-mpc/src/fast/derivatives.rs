@@ -3,8 +3,9 @@
 //! projected gradient.
 
 use super::FastSolver;
-use crate::dense::{Dims, clamp, col_dot, row_dot};
+use crate::dense::{Dims, clamp};
 use crate::problem::{MpcProblem, Scale, StageCache};
+use lbmpc_plant::matrix::{col_dot, row_dot};
 
 impl FastSolver {
     /// Gradients q_i and Hessians W_i of the state terms σ of J̃ (weight 1,
@@ -61,7 +62,7 @@ impl FastSolver {
         let (mut lam, mut tmp) = (&mut self.vec_n[..n], &mut self.vec_n2[..n]);
         let (r_w, r_bar, a_bar) = (&problem.r_w[..p * p], &problem.r_bar[..n * p], &problem.a_bar[..n * n]);
         lam.copy_from_slice(&self.qx[nh * n..(nh + 1) * n]);
-        // Each entry finished in a register (see `dense::col_dot`):
+        // Each entry finished in a register (see `lbmpc_plant::matrix::col_dot`):
         // g_i = 2e^{−2h}Rû_i + R̄ᵀλ, λ ← q_i + Āᵀλ.
         for i in (0..nh).rev() {
             let ui = &self.cur.u[i * p..(i + 1) * p];

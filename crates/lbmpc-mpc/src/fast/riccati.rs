@@ -20,10 +20,11 @@
 use super::tolerances::DAMPED_RETRIES;
 use super::{FastSolver, damp};
 use crate::dense::{
-    Dims, Stage, StageStorage, col_dot, mat_mat, mat_t_mat, mat_t_mat_then, matvec, matvec_t_add, row_dot, spd_apply,
-    spd_factor, spd_factor_into, spd_solve_neg,
+    Dims, Stage, StageStorage, mat_mat, mat_t_mat, mat_t_mat_then, spd_apply, spd_factor, spd_factor_into,
+    spd_solve_neg,
 };
 use crate::problem::{MpcProblem, Scale};
+use lbmpc_plant::matrix::{col_dot, mat_t_vec_add, mat_vec, row_dot};
 
 /// What the recursion reads at every stage: the lifted model, R, and the
 /// constants of this pass (all slices of exact length).
@@ -319,15 +320,15 @@ fn joseph_update(data: &StepData<'_>, st: &mut Stage<'_>, ui: &[f64], wi: &[f64]
     for (t, a) in tmp_nn.iter_mut().zip(data.abar.iter()) {
         *t += a; // A_cl = Ā + R̄K
     }
-    matvec(data.rbar, n, p, kff, dx); // R̄k
-    matvec(pm, n, n, dx, dx_next); // P R̄k
+    mat_vec(data.rbar, n, p, kff, dx); // R̄k
+    mat_vec(pm, n, n, dx, dx_next); // P R̄k
     for (v, pvv) in dx_next.iter_mut().zip(pv.iter()) {
         *v += pvv;
     }
     mat_mat(pm, tmp_nn, n, n, n, pa); // P A_cl
     mat_t_mat(tmp_nn, pa, n, n, n, pm); // A_clᵀ P A_cl (P itself is no longer needed)
     tmp_n.copy_from_slice(qi);
-    matvec_t_add(tmp_nn, n, n, dx_next, tmp_n);
+    mat_t_vec_add(tmp_nn, n, n, dx_next, tmp_n);
     // R_u K (p × n) into pb, then Kᵀ R_u K; R_u(û_i + k) into hu.
     mat_mat(r_w, k, p, p, n, pb);
     for v in pb.iter_mut() {
@@ -337,7 +338,7 @@ fn joseph_update(data: &StepData<'_>, st: &mut Stage<'_>, ui: &[f64], wi: &[f64]
         let rrow = &r_w[j * p..(j + 1) * p];
         *h = two_e * rrow.iter().zip(ui.iter().zip(kff.iter())).map(|(r, (u, k))| r * (u + k)).sum::<f64>();
     }
-    matvec_t_add(k, p, n, hu, tmp_n);
+    mat_t_vec_add(k, p, n, hu, tmp_n);
     mat_t_mat(k, pb, p, n, n, tmp_nn); // KᵀR_uK
     for r in 0..n {
         for c in 0..=r {

@@ -6,9 +6,10 @@
 use super::tolerances::{FLOOR_MARGIN, RESCALE_DRIFT};
 use super::{FastSolver, Progress};
 use crate::cost::{CostValue, EXP_DIRECT_LIMIT};
-use crate::dense::{Dims, clamp, matvec, matvec_add, norm};
+use crate::dense::{Dims, clamp};
 use crate::problem::{FirstStage, MpcProblem, Scale, input_sum, max_stage_norm};
 use crate::solver::{MpcInfo, SolveStatus};
+use lbmpc_plant::matrix::{mat_vec, mat_vec_add, norm2_unscaled};
 
 /// Where the iteration starts.
 pub(super) enum Start {
@@ -158,7 +159,7 @@ impl FastSolver {
                 *e = x - r;
             }
             let ui = &mut u[i * p..(i + 1) * p];
-            matvec(&gain[j * p * n..(j + 1) * p * n], p, n, dx, ui);
+            mat_vec(&gain[j * p * n..(j + 1) * p * n], p, n, dx, ui);
             // Added, then clamped, in two loops: both vectorize, so û'_i is
             // stored as wide as the rollout below reloads it (a reload wider
             // than the stores of the entries stalls).
@@ -169,9 +170,9 @@ impl FastSolver {
                 *v = clamp(*v, -b, b);
             }
             let next = &mut tail[..n];
-            matvec(abar, n, n, xi, next);
-            matvec_add(rbar, n, p, ui, next);
-            r_max = r_max.max(norm(next));
+            mat_vec(abar, n, n, xi, next);
+            mat_vec_add(rbar, n, p, ui, next);
+            r_max = r_max.max(norm2_unscaled(next));
         }
         r_max
     }
