@@ -61,9 +61,9 @@ impl<const N: usize, const P: usize, const H: usize> Dims for Fixed<N, P, H> {
 /// (after the tokens `$prefix`). The rule: a shape is listed only if a
 /// benchmark or a shipped config or sweep (configs/, configs/sweeps/)
 /// solves it, since every entry is one more copy of the solver and the
-/// Y_DB rollout (about 7 CPU-seconds of a release build each,
-/// docs/performance.md); any other shape takes the run-time [`Dynamic`]
-/// path, which gives the same bits. With a compile-time horizon, the
+/// Y_DB rollout (dropping five unused ones halved lbmpc-mpc's release
+/// build, docs/performance.md); any other shape takes the run-time
+/// [`Dynamic`] path, which gives the same bits, only slower. With a compile-time horizon, the
 /// (n, κm, N) of the shipped configs at N = 5: the paper's (2, 2, 5)
 /// (paper, heavy_tail, the compare and paper-tuning sweeps, the
 /// `paper_closed_loop` bench), (3, 3, 5) (rotation3, dean_*) and (1, 1, 5)
