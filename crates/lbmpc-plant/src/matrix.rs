@@ -232,7 +232,9 @@ pub(crate) fn col_slice(m: MatRef<'_, f64>, j: usize) -> Option<&[f64]> {
 
 /// y += m·x, the terms added to y one at a time in column order:
 /// y_i ← (…((y_i + m_i0 x_0) + m_i1 x_1) …), skipping the columns with
-/// x_j = 0 (the zero disturbances of a noise-free step cost nothing). The
+/// x_j = 0 (a zero block, such as the zero disturbance of a noise-free
+/// step, costs nothing; a skipped ±0 term can change only the sign of a
+/// zero y_i). The
 /// plant's simulation steps with it; for y = m·x, fill y with zeros first.
 /// Not the order of [`mat_vec_add`] (each row's dot product summed first),
 /// so the two give different bits.
