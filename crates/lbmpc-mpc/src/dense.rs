@@ -1,13 +1,22 @@
-//! Tiny row-major dense kernels for the solver's hot loop.
+//! The solver's own dense kernels, on the row-major buffers of
+//! `lbmpc_plant::matrix` (its module docs give the layout and the
+//! summation order of the shared kernels `mat_vec`, `mat_vec_add`,
+//! `row_dot`, `col_dot`, …, which the solver uses too).
 //!
 //! The matrices here are a few rows wide (n, κm ≤ ~10), where a generic
 //! library's dispatch costs more than the arithmetic; these loops allocate
-//! nothing. [`Dims`] lets the solver be monomorphized for the common small
-//! sizes: with compile-time n and κm the loops below unroll completely and
-//! most bounds checks vanish (about 3× faster for the paper problem); with
-//! the horizon N = 5 of the shipped configs at compile time as well, the loops over the
-//! stages have fixed trip counts and every per-stage slice a known length
-//! (13 % fewer instructions a solve, docs/performance.md).
+//! nothing. What stays here has no user but the Riccati step: the products
+//! with an update fused into each entry (`mat_t_mat_then`, generic over
+//! that closure), the Cholesky and explicit-inverse solves of its small SPD
+//! systems, and the box clamp.
+//!
+//! [`Dims`] lets the solver be monomorphized for the small sizes that a
+//! benchmark or a shipped config uses ([`fixed_shapes`]): with compile-time
+//! n and κm the loops unroll completely and most bounds checks vanish
+//! (about 3× faster for the paper problem); with the horizon N = 5 of the
+//! shipped configs at compile time as well, the loops over the stages have
+//! fixed trip counts and every per-stage slice a known length (13 % fewer
+//! instructions a solve, docs/performance.md).
 
 use alloc::vec;
 use alloc::vec::Vec;
@@ -49,15 +58,24 @@ impl<const N: usize, const P: usize, const H: usize> Dims for Fixed<N, P, H> {
 }
 
 /// Passes the shapes the solver is monomorphized for to the macro `$mac`
-/// (after the tokens `$prefix`): the (n, p, N) of the shipped configs with
-/// a compile-time horizon — the paper's (2, 2, 5), (3, 3, 5) and
-/// (1, 1, 5) — and the common small (n, p) with the run-time horizon. The
-/// one list [`with_dims`] dispatches on and the bit-identity test
+/// (after the tokens `$prefix`). The rule: a shape is listed only if a
+/// benchmark or a shipped config or sweep (configs/, configs/sweeps/)
+/// solves it, since every entry is one more copy of the solver and the
+/// Y_DB rollout (dropping five unused ones halved lbmpc-mpc's release
+/// build, docs/performance.md); any other shape takes the run-time
+/// [`Dynamic`] path, which gives the same bits, only slower. With a compile-time horizon, the
+/// (n, κm, N) of the shipped configs at N = 5: the paper's (2, 2, 5)
+/// (paper, heavy_tail, the compare and paper-tuning sweeps, the
+/// `paper_closed_loop` bench), (3, 3, 5) (rotation3, dean_*) and (1, 1, 5)
+/// (integrator). With the run-time horizon, the (n, κm): (2, 2) (the paper
+/// system at the other horizons of the sweeps and the certified configs),
+/// (3, 3) (certified_rotation3, N = 35), and (2, 1) and (4, 2) (the
+/// `scaling` bench at n = 2 and 4; its n = 8 runs on the run-time path).
+/// The one list [`with_dims`] dispatches on and the bit-identity test
 /// (`tests::every_monomorphization_gives_the_same_bits`) walks.
 macro_rules! fixed_shapes {
     ($mac:ident!($($prefix:tt)*)) => {
-        $mac!($($prefix)* [(2, 2, 5), (3, 3, 5), (1, 1, 5)],
-            [(1, 1), (1, 2), (2, 1), (2, 2), (2, 4), (3, 1), (3, 2), (3, 3), (4, 2)])
+        $mac!($($prefix)* [(2, 2, 5), (3, 3, 5), (1, 1, 5)], [(2, 1), (2, 2), (3, 3), (4, 2)])
     };
 }
 pub(crate) use fixed_shapes;
@@ -259,59 +277,6 @@ impl StageVecs {
         let [pm, pv, pa, pb, tmp_nn, tmp_n, huu, hux, hu, mred, rk, rf, dx, dx_next] = &mut self.buf;
         Stage { pm, pv, pa, pb, tmp_nn, tmp_n, huu, hux, hu, mred, rk, rf, dx, dx_next }
     }
-}
-
-/// y = A x, A is `rows × cols` row-major.
-#[inline(always)]
-pub(crate) fn matvec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
-    let (a, x, y) = (&a[..rows * cols], &x[..cols], &mut y[..rows]);
-    for i in 0..rows {
-        let row = &a[i * cols..(i + 1) * cols];
-        y[i] = row.iter().zip(x).map(|(r, v)| r * v).sum();
-    }
-}
-
-/// y += A x.
-#[inline(always)]
-pub(crate) fn matvec_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
-    let (a, x, y) = (&a[..rows * cols], &x[..cols], &mut y[..rows]);
-    for i in 0..rows {
-        let row = &a[i * cols..(i + 1) * cols];
-        y[i] += row.iter().zip(x).map(|(r, v)| r * v).sum::<f64>();
-    }
-}
-
-/// y += Aᵀ x, A is `rows × cols` (so x has `rows` entries, y has `cols`):
-/// y_j = (…((y_j + a_0j x_0) + a_1j x_1) …), summed in a local.
-#[inline(always)]
-pub(crate) fn matvec_t_add(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
-    let (a, x, y) = (&a[..rows * cols], &x[..rows], &mut y[..cols]);
-    for (j, yj) in y.iter_mut().enumerate() {
-        *yj = col_dot(a, cols, j, x, *yj);
-    }
-}
-
-/// rowᵀx, the sum of [`matvec`]'s rows (the same bits).
-#[inline(always)]
-pub(crate) fn row_dot(row: &[f64], x: &[f64]) -> f64 {
-    row.iter().zip(x).map(|(r, v)| r * v).sum()
-}
-
-/// `init` + (column j of the `x.len() × cols` A)ᵀx, summed in order as
-/// [`matvec_t_add`] sums y_j: (…((init + a_0j x_0) + a_1j x_1) …).
-///
-/// The fused forms below compute in registers what a chain of the kernels
-/// above computes through the output buffer, with the same operations in the
-/// same order: a store followed by a wider load of the same bytes (a vector
-/// copy of entries just stored one by one) cannot be forwarded and stalls
-/// the serial Riccati and adjoint recursions.
-#[inline(always)]
-pub(crate) fn col_dot(a: &[f64], cols: usize, j: usize, x: &[f64], init: f64) -> f64 {
-    let mut s = init;
-    for (i, xi) in x.iter().enumerate() {
-        s += a[i * cols + j] * xi;
-    }
-    s
 }
 
 /// C = Aᵀ B with A `k × m`, B `k × n`, C `m × n`.
@@ -562,17 +527,11 @@ pub(crate) fn clamp(mut x: f64, lo: f64, hi: f64) -> f64 {
     x
 }
 
-/// Euclidean norm (the states the solver sees are finite; squares of
-/// |x| ≤ 1e150 do not overflow, and larger states overflow σ long before).
-#[inline(always)]
-pub(crate) fn norm(x: &[f64]) -> f64 {
-    x.iter().map(|v| v * v).sum::<f64>().sqrt()
-}
-
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // tests compare exactly representable results exactly
 mod tests {
     use super::*;
+    use lbmpc_plant::matrix::{mat_t_vec_add, mat_vec};
 
     #[test]
     fn cholesky_solves_a_small_spd_system() {
@@ -582,7 +541,7 @@ mod tests {
         let mut b = [1.0, 2.0, 3.0];
         cholesky_solve(&l, 3, &mut b, 1);
         let mut r = [0.0; 3];
-        matvec(&a, 3, 3, &b, &mut r);
+        mat_vec(&a, 3, 3, &b, &mut r);
         for (ri, bi) in r.iter().zip([1.0, 2.0, 3.0]) {
             assert!((ri - bi).abs() < 1e-14);
         }
@@ -657,7 +616,7 @@ mod tests {
         mat_mat(&b, &a, 2, 2, 3, &mut d); // B A: 2×3
         assert_eq!(d, [1.0, 2.0, 3.0, 6.0, 9.0, 12.0]);
         let mut y = [1.0, 1.0, 1.0];
-        matvec_t_add(&a, 2, 3, &[1.0, -1.0], &mut y);
+        mat_t_vec_add(&a, 2, 3, &[1.0, -1.0], &mut y);
         assert_eq!(y, [-2.0, -2.0, -2.0]);
     }
 }
