@@ -14,8 +14,13 @@ import subprocess
 import sys
 
 
-def features(selection, dev):
-    edges = "normal,build,dev" if dev else "normal,build"
+def features(selection, dev, target_only):
+    # Cargo compiles a package once for the target and once for the host
+    # (build scripts, proc-macros), with separate features; `target_only`
+    # leaves out build-dependencies and proc-macros, so the target units'
+    # features are seen apart from the host's.
+    edges = "normal,dev" if dev else "normal"
+    edges += ",no-proc-macro" if target_only else ",build"
     out = subprocess.run(
         ["cargo", "tree", "--offline", *selection, "-e", edges, "-f", "{p} {f}", "--prefix", "none"],
         capture_output=True, text=True, check=True,
@@ -34,19 +39,20 @@ def features(selection, dev):
 
 
 def main():
-    tests = features(["--workspace", "--exclude", "lbmpc-py"], dev=True)
     bad = 0
-    for name, selection in [("xtask", ["-p", "xtask"]), ("lbmpc-py", ["-p", "lbmpc-py"])]:
-        for package, feats in sorted(features(selection, dev=False).items()):
-            other = tests.get(package)
-            if other is not None and other != feats:
-                bad += 1
-                print(
-                    f"{package}: the {name} build enables {sorted(feats - other)} and the test build "
-                    f"{sorted(other - feats)} besides the common ones; add them to "
-                    "crates/lbmpc-workspace-hack/Cargo.toml",
-                    file=sys.stderr,
-                )
+    for units, target_only in (("target", True), ("all", False)):
+        tests = features(["--workspace", "--exclude", "lbmpc-py"], dev=True, target_only=target_only)
+        for name, selection in [("xtask", ["-p", "xtask"]), ("lbmpc-py", ["-p", "lbmpc-py"])]:
+            for package, feats in sorted(features(selection, dev=False, target_only=target_only).items()):
+                other = tests.get(package)
+                if other is not None and other != feats:
+                    bad += 1
+                    print(
+                        f"{package} ({units} units): the {name} build enables {sorted(feats - other)} "
+                        f"and the test build {sorted(other - feats)} besides the common ones; "
+                        "add them to crates/lbmpc-workspace-hack/Cargo.toml",
+                        file=sys.stderr,
+                    )
     if bad:
         sys.exit(1)
     print("feature unification: xtask, the test build and lbmpc-py agree on every shared dependency")
