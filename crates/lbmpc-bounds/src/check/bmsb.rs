@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::check::model::TrueModel;
+use crate::check::model::{Mode, TrueModel};
 use crate::check::report::{CheckItem, Verdict, Worst, context, num};
 use crate::check::sampling::{item, perturbation, sample_seed, states, unit_vector};
 use crate::check::settings::CheckSettings;
@@ -55,21 +55,6 @@ pub struct PeConstants {
     pub p_pe: f64,
     /// Their origin.
     pub source: PeSource,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Mode {
-    Deadbeat,
-    Mpc,
-}
-
-impl Mode {
-    fn as_str(self) -> &'static str {
-        match self {
-            Self::Deadbeat => "deadbeat",
-            Self::Mpc => "mpc",
-        }
-    }
 }
 
 const THETA_KINDS: [&str; 4] = ["theta_star", "theta_0", "theta_star_plus_0.1", "theta_star_plus_1"];

@@ -92,3 +92,20 @@ impl<'a> TrueModel<'a> {
 fn mpc_cost(inputs: &TheoremInputs) -> Result<MpcCost> {
     Ok(MpcCost::builder(inputs.r.clone()).q(inputs.q).horizon(inputs.horizon).bound(inputs.u_max - inputs.c).build()?)
 }
+
+/// The mode s of eq. `eq:switch` (lbmpc-switch's `Mode`; this crate
+/// decides it with the true-model costs and does not depend on the switch).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Mode {
+    Deadbeat,
+    Mpc,
+}
+
+impl Mode {
+    pub(crate) fn as_str(self) -> &'static str {
+        match self {
+            Self::Deadbeat => "deadbeat",
+            Self::Mpc => "mpc",
+        }
+    }
+}

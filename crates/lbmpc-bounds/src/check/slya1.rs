@@ -56,7 +56,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
 use crate::check::episodes::Episodes;
-use crate::check::model::TrueModel;
+use crate::check::model::{Mode, TrueModel};
 use crate::check::report::{CheckItem, Verdict, Worst, WorstTracker, context, leq, num};
 use crate::check::sampling::{item, sample_seed};
 use crate::check::settings::CheckSettings;
@@ -67,23 +67,6 @@ use crate::ew::{EwEstimate, EwSettings, estimate_ew};
 /// is compared with the bound: a one-sided 3σ test, so a correct
 /// inequality is reported violated at one point with probability ≈ 0.13 %.
 pub const DRIFT_Z: f64 = 3.0;
-
-/// The mode s of eq. `eq:switch` (lbmpc-switch's `Mode`; this crate
-/// decides it with the true-model costs and does not depend on the switch).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Mode {
-    Deadbeat,
-    Mpc,
-}
-
-impl Mode {
-    fn as_str(self) -> &'static str {
-        match self {
-            Self::Deadbeat => "deadbeat",
-            Self::Mpc => "mpc",
-        }
-    }
-}
 
 /// The ρ of eq. `eq:rhodefinition` with ρ(0) = 0: slope $k_0 = 1/(2\gamma)$
 /// up to $a = c_{\mathrm{MPC}} - c_3 + c_4$, slope $k_1 = q_2$ from
