@@ -5,25 +5,16 @@
 use faer::Mat;
 use lbmpc_bounds::{CheckReport, CheckSettings, Slya1Settings, TheoremInputs, Verdict};
 use lbmpc_plant::{NoiseModel, mat_from_rows};
-use lbmpc_studies::theorem::run_checks;
+use lbmpc_sim::Experiment;
+use lbmpc_studies::theorem::{run_checks, theorem_inputs};
+use std::path::Path;
 
+/// The paper's example, as the shipped configs/paper.toml states it (the
+/// bounds crate's own tests build the same inputs literally and check them
+/// against docs/spec.md §8).
 fn paper_inputs() -> TheoremInputs {
-    let (c, s) = (std::f64::consts::FRAC_PI_4.cos(), std::f64::consts::FRAC_PI_4.sin());
-    TheoremInputs {
-        a: mat(&[&[c, s], &[-s, c]]),
-        b: mat(&[&[1.0, 0.2], &[-0.3, 1.0]]),
-        kappa: 1,
-        u_max: 6.0,
-        c: 3.0,
-        q: 1.0,
-        r: mat(&[&[0.1, 0.0], &[0.0, 0.1]]),
-        horizon: 5,
-        c_mpc: 200.0,
-        c_db: 100.0,
-        c3: 50.0,
-        noise: NoiseModel::gaussian(vec![1.0, 1.0]).unwrap(),
-        xi: None,
-    }
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper.toml");
+    theorem_inputs(&Experiment::load(&file).unwrap())
 }
 
 fn mat(rows: &[&[f64]]) -> Mat<f64> {
