@@ -160,6 +160,7 @@ where
         if (t + 1) % PROGRESS_CHUNK == 0 {
             progress(PROGRESS_CHUNK);
             reported += PROGRESS_CHUNK;
+            crate::interrupt::poll();
         }
     }
     progress(steps - reported);

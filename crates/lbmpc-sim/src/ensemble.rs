@@ -81,7 +81,7 @@ impl Progress {
 
 /// The largest accepted worker-thread count (`--threads`, `threads=` in
 /// Python): more threads than this only load a shared machine (docs/spec.md).
-pub const MAX_THREADS: usize = 1024;
+pub const MAX_THREADS: usize = crate::limits::THREADS.max as usize;
 
 /// A rayon pool of `threads` workers (default: the available parallelism),
 /// with the count it uses. The one place every command builds its pool, so
@@ -101,10 +101,16 @@ pub fn thread_pool(threads: Option<usize>) -> Result<(rayon::ThreadPool, usize)>
     }
     let threads =
         threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).clamp(1, MAX_THREADS);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SimError::Usage {
-        option: "--threads".into(),
-        reason: format!("cannot start {threads} threads: {e}"),
-    })?;
+    // The workers inherit the caller's interrupt token (crate::interrupt).
+    let token = crate::interrupt::current();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .start_handler(move |_| crate::interrupt::set_current(token.clone()))
+        .build()
+        .map_err(|e| SimError::Usage {
+            option: "--threads".into(),
+            reason: format!("cannot start {threads} threads: {e}"),
+        })?;
     Ok((pool, threads))
 }
 
@@ -186,6 +192,9 @@ pub(crate) fn run_block(
     sink: &mut ChunkSink<'_>,
     on_trace: &mut dyn FnMut(&EpisodeTrace) -> Result<()>,
 ) -> Result<Block> {
+    // Before the aggregator's buffers are allocated: interrupted work (a
+    // sweep's combinations not yet started) unwinds at once.
+    crate::interrupt::poll();
     let start = Instant::now();
     let mut agg = Aggregator::new(exp.n(), exp.run.steps, exp.run.episodes, first, count);
     let mut episodes = Vec::with_capacity(count);

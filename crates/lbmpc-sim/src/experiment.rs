@@ -12,6 +12,7 @@ use lbmpc_switch::{ControllerConfig, SwitchSettings};
 use crate::compare_config::CompareSettings;
 use crate::config::{Config, NoiseConfig};
 use crate::error::{Result, SimError};
+use crate::limits::{self, Limit};
 use crate::load::read_config;
 use crate::values::{Kappa, PerComponent, Rows, Weight};
 
@@ -56,19 +57,20 @@ pub struct RunSettings {
     pub divergence_threshold: f64,
 }
 
-/// The largest accepted `controller.horizon` (the MPC problem has N·κm
-/// variables; beyond this its workspace and solve time are unreasonable).
-pub const MAX_HORIZON: i64 = 1000;
-/// The largest accepted fixed κ.
-pub const MAX_KAPPA: i64 = 64;
-/// The largest accepted `run.steps` / `--steps`.
-pub const MAX_STEPS: i64 = 1_000_000_000;
-/// The largest accepted `run.episodes` / `--episodes`.
-pub const MAX_EPISODES: i64 = 100_000_000;
-/// The largest accepted `bounds.samples` / `bounds.ew_samples` / `--samples`.
-pub const MAX_SAMPLES: u64 = 100_000_000;
-/// The largest accepted state dimension n and input dimension m.
-pub const MAX_DIM: usize = 64;
+/// The largest accepted `controller.horizon` ([`limits::HORIZON`]).
+pub const MAX_HORIZON: i64 = limits::HORIZON.max as i64;
+/// The largest accepted fixed κ ([`limits::KAPPA`]).
+pub const MAX_KAPPA: i64 = limits::KAPPA.max as i64;
+/// The largest accepted `run.steps` / `--steps` ([`limits::STEPS`]).
+pub const MAX_STEPS: i64 = limits::STEPS.max as i64;
+/// The largest accepted `run.episodes` / `--episodes` ([`limits::EPISODES`]).
+pub const MAX_EPISODES: i64 = limits::EPISODES.max as i64;
+/// The largest accepted `bounds.samples` / `bounds.ew_samples` / `--samples`
+/// ([`limits::SAMPLES`]).
+pub const MAX_SAMPLES: u64 = limits::SAMPLES.max;
+/// The largest accepted state dimension n and input dimension m
+/// ([`limits::DIMENSION`]).
+pub const MAX_DIM: usize = limits::DIMENSION.max as usize;
 
 impl Experiment {
     /// Reads and validates a config file.
@@ -107,7 +109,7 @@ impl Experiment {
             ));
         }
         let m = b.ncols();
-        if n > MAX_DIM || m > MAX_DIM {
+        if !limits::DIMENSION.contains(n as u64) || !limits::DIMENSION.contains(m as u64) {
             return Err(v.err_key_dims(n, m));
         }
         let plant = LinearPlant::new(a.clone(), b.clone()).map_err(|e| v.err_key("system", e.to_string()))?;
@@ -181,7 +183,7 @@ impl Validator<'_> {
     }
 
     fn err_key_dims(&self, n: usize, m: usize) -> SimError {
-        self.err_key("system", format!("n = {n}, m = {m}: each must be in 1..={MAX_DIM}"))
+        self.err_key("system", format!("n = {n}, m = {m}: each must be in {}..={MAX_DIM}", limits::DIMENSION.min))
     }
 
     fn finite(&self, key: &str, value: f64) -> Result<f64> {
@@ -193,11 +195,11 @@ impl Validator<'_> {
         if value > 0.0 { Ok(value) } else { Err(self.err(key, value, "must be > 0")) }
     }
 
-    fn in_range(&self, key: &str, value: i64, min: i64, max: i64) -> Result<usize> {
-        if !(min..=max).contains(&value) {
-            return Err(self.err(key, value, format!("must be in {min}..={max}")));
-        }
-        usize::try_from(value).map_err(|_| self.err(key, value, "is too large"))
+    fn in_range(&self, key: &str, value: i64, limit: Limit) -> Result<usize> {
+        let (min, max) = (limit.min, limit.max);
+        let v =
+            limit.check(key, value.into()).map_err(|_| self.err(key, value, format!("must be in {min}..={max}")))?;
+        usize::try_from(v).map_err(|_| self.err(key, value, "is too large"))
     }
 
     fn at_least(&self, key: &str, value: i64, min: i64, what: &str) -> Result<usize> {
@@ -287,7 +289,7 @@ impl Validator<'_> {
             return Err(self.err("controller.c", c.c, format!("must satisfy 0 < C < u_max = {u_max}")));
         }
         let q = self.positive("controller.q", c.q)?;
-        let horizon = self.in_range("controller.horizon", c.horizon, 2, MAX_HORIZON)?;
+        let horizon = self.in_range("controller.horizon", c.horizon, limits::HORIZON)?;
         let c_mpc = self.positive("controller.c_mpc", c.c_mpc)?;
         let c_db = self.positive("controller.c_db", c.c_db)?;
         let c3 = self.positive("controller.c3", c.c3)?;
@@ -302,7 +304,7 @@ impl Validator<'_> {
             ));
         }
         let fixed = match c.kappa {
-            Kappa::Fixed(k) => Some(self.in_range("controller.kappa", k, 1, MAX_KAPPA)?),
+            Kappa::Fixed(k) => Some(self.in_range("controller.kappa", k, limits::KAPPA)?),
             Kappa::Auto => None,
         };
         let shown = fixed.map_or_else(|| "\"auto\"".to_owned(), |k| k.to_string());
@@ -345,7 +347,12 @@ impl Validator<'_> {
         };
         let rls = RlsSettings {
             psi: self.positive("estimator.psi", config.estimator.psi)?,
-            refactor_every: self.at_least("estimator.refactor_every", config.estimator.refactor_every, 1, "")?,
+            refactor_every: self.at_least(
+                "estimator.refactor_every",
+                config.estimator.refactor_every,
+                limits::REFACTOR_EVERY.min as i64,
+                "",
+            )?,
         };
         let a0 = match &config.estimator.a0 {
             Some(rows) => self.matrix_shape("estimator.a0", rows, n, n)?,
@@ -394,8 +401,8 @@ impl Validator<'_> {
 
     fn run(&self, config: &Config, n: usize) -> Result<RunSettings> {
         let r = &config.run;
-        let steps = self.in_range("run.steps", r.steps, 1, MAX_STEPS)?;
-        let episodes = self.in_range("run.episodes", r.episodes, 1, MAX_EPISODES)?;
+        let steps = self.in_range("run.steps", r.steps, limits::STEPS)?;
+        let episodes = self.in_range("run.episodes", r.episodes, limits::EPISODES)?;
         let x0 = match &r.x0 {
             Some(x0) => self.vector("run.x0", x0, n)?,
             None => vec![0.0; n],
@@ -432,8 +439,9 @@ impl Validator<'_> {
             }
         }
         for (key, value) in [("bounds.ew_samples", b.ew_samples), ("bounds.samples", b.samples)] {
-            if let Some(v) = value.filter(|&v| v == 0 || v > MAX_SAMPLES) {
-                return Err(self.err(key, v, format!("must be in 1..={MAX_SAMPLES}")));
+            if let Some(v) = value.filter(|&v| !limits::SAMPLES.contains(v)) {
+                let (min, max) = (limits::SAMPLES.min, limits::SAMPLES.max);
+                return Err(self.err(key, v, format!("must be in {min}..={max}")));
             }
         }
         Ok(())

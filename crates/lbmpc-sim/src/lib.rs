@@ -63,6 +63,8 @@ mod ensemble;
 mod episode;
 mod error;
 mod experiment;
+pub mod interrupt;
+pub mod limits;
 pub mod load;
 pub mod outdir;
 mod output;
@@ -105,9 +107,15 @@ impl Experiment {
     /// Applies command-line overrides to the run settings and to the config
     /// echoed in `summary.json`.
     pub fn apply(&mut self, o: &Overrides) -> Result<()> {
-        for (option, value, max) in [("--episodes", o.episodes, MAX_EPISODES), ("--steps", o.steps, MAX_STEPS)] {
-            if let Some(v) = value.filter(|&v| v == 0 || v as u64 > max as u64) {
-                return Err(SimError::Usage { option: option.into(), reason: format!("{v}: must be in 1..={max}") });
+        for (option, value, limit) in
+            [("--episodes", o.episodes, limits::EPISODES), ("--steps", o.steps, limits::STEPS)]
+        {
+            if let Some(v) = value.filter(|&v| !limit.contains(v as u64)) {
+                let (min, max) = (limit.min, limit.max);
+                return Err(SimError::Usage {
+                    option: option.into(),
+                    reason: format!("{v}: must be in {min}..={max}"),
+                });
             }
         }
         if let Some(e) = o.episodes {

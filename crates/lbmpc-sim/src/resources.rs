@@ -63,6 +63,35 @@ pub fn estimate(exp: &Experiment, local_episodes: usize, threads: usize, shard: 
     Estimate { memory, in_flight, quantiles, disk }
 }
 
+/// Bytes of one controller's MPC workspace for state dimension `n`,
+/// lifted input dimension `p` = κm and horizon `horizon`: the fast
+/// solver's documented size (`lbmpc_mpc::FastSolver`: Nκm(2n + 7) +
+/// (N+1)(n² + 5n + 9) + 3n² + 6n + 3nκm + 2(κm)² + 2κm doubles, Nκm bytes
+/// and κm indices), plus the lifted model and weights (n² + np + p²
+/// doubles). The Python blocks check it before they allocate.
+pub fn mpc_workspace(n: usize, p: usize, horizon: usize) -> u64 {
+    let (n, p, h) = (n as u64, p as u64, horizon as u64);
+    let doubles =
+        h * p * (2 * n + 7) + (h + 1) * (n * n + 5 * n + 9) + 3 * n * n + 6 * n + 3 * n * p + 2 * p * p + 2 * p;
+    let model = n * n + n * p + p * p;
+    (doubles + model) * 8 + h * p + p * 8
+}
+
+/// Refuses `bytes` of memory for `what` when they exceed 90 % of the
+/// machine's available memory (unknown: accepted).
+///
+/// # Errors
+/// [`SimError::Usage`] naming `option`, the need and what is available.
+pub fn check_memory(option: &str, what: &str, bytes: u64) -> Result<()> {
+    match available_memory() {
+        Some(avail) if bytes as f64 > USABLE * avail as f64 => Err(SimError::Usage {
+            option: option.into(),
+            reason: format!("{what} needs about {} of memory, the machine has {} available", gib(bytes), gib(avail)),
+        }),
+        _ => Ok(()),
+    }
+}
+
 fn gib(b: u64) -> String {
     format!("{:.2} GiB", b as f64 / (1u64 << 30) as f64)
 }
@@ -155,6 +184,20 @@ mod tests {
         let one = estimate(&exp(100, 1_000_000), 100, 1, false, false);
         let many = estimate(&exp(100, 1_000_000), 100, 64, false, false);
         assert_eq!(many.in_flight, 64 * one.in_flight);
+    }
+
+    #[test]
+    fn the_mpc_workspace_is_the_documented_size() {
+        // docs of lbmpc_mpc::FastSolver: 296 doubles for n = κm = 2, N = 5,
+        // plus the lifted model and weights (12 doubles), 10 bytes and 2 indices.
+        assert_eq!(mpc_workspace(2, 2, 5), (296 + 12) * 8 + 10 + 16);
+        let huge = mpc_workspace(64, 64 * 64, 1000);
+        assert!(huge > 4 << 30, "{huge}");
+        if available_memory().is_some_and(|m| m < 1 << 50) {
+            let err = check_memory("horizon", "the MPC", 1 << 50).unwrap_err().to_string();
+            assert!(err.starts_with("horizon: the MPC needs about"), "{err}");
+        }
+        assert!(check_memory("horizon", "the MPC", 1).is_ok());
     }
 
     #[test]
