@@ -9,9 +9,14 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use rand_chacha::ChaCha8Rng;
 
-use crate::convert::{mat_out, read_mat, read_vec, read_vec_into, rows_out, vec_out};
+use lbmpc_sim::limits;
+
+use crate::convert::{
+    IntArg, check_dim, mat_out, opt_u64, opt_usize, read_mat, read_vec, read_vec_into, rows_out, vec_out,
+};
 use crate::errors::{crate_error, value_error};
 use crate::runs::{ConfigSource, load};
+use crate::work::guarded;
 
 /// A process-noise model w_t (docs/spec.md §1): `Noise.gaussian(std)`,
 /// `Noise.uniform(half_width)`, `Noise.rademacher(scale)`,
@@ -73,9 +78,12 @@ impl Noise {
 ///
 /// `Plant(A, B, noise=None, x0=None, seed=0, episode=0)` or `Plant(sys,
 /// ...)` with a discrete-time system (python-control's `StateSpace`, or
-/// anything with `A`, `B`, `dt`). `step(u)` draws w from `noise` (none:
-/// w = 0, or pass `w=`) and returns the new state; `state` is the current
-/// one. `Plant.from_config(config, episode=e)` is the config's true plant
+/// anything with `A`, `B`, `dt`; a `C` other than the identity or a
+/// nonzero `D` is refused, the controller measures the full state). `step(u)`
+/// draws w from `noise` (none: w = 0, or pass `w=`) and returns the new
+/// state; `state` is the current one. `reset(x0=...)` starts that one
+/// episode from another state; the next `reset()` returns to the plant's
+/// own x0. `Plant.from_config(config, episode=e)` is the config's true plant
 /// with the noise stream of episode e, as lbmpc-sim's runner draws it.
 #[pyclass(module = "lbmpc._lbmpc")]
 #[derive(Debug)]
@@ -129,15 +137,18 @@ impl Plant {
     /// stream is the one lbmpc-sim uses for episode `episode` of seed
     /// `seed`; without `noise` the plant is noise-free.
     #[new]
-    #[pyo3(signature = (a, b = None, noise = None, x0 = None, seed = 0, episode = 0))]
+    #[pyo3(signature = (a, b = None, noise = None, x0 = None, seed = IntArg::from(0), episode = IntArg::from(0)),
+           text_signature = "(a, b=None, noise=None, x0=None, seed=0, episode=0)")]
     fn new(
         a: &Bound<'_, PyAny>,
         b: Option<&Bound<'_, PyAny>>,
         noise: Option<PyRef<'_, Noise>>,
         x0: Option<&Bound<'_, PyAny>>,
-        seed: u64,
-        episode: usize,
+        seed: IntArg,
+        episode: IntArg,
     ) -> PyResult<Self> {
+        let seed = seed.check("seed", limits::SEED)?;
+        let episode = episode.check_usize("episode", limits::EPISODE_INDEX)?;
         let (a, b) = match b {
             Some(b) => (a.clone(), b.clone()),
             None => a.py().import("lbmpc._interop")?.call_method1("system_matrices", (a,))?.extract()?,
@@ -147,7 +158,9 @@ impl Plant {
             return Err(value_error(format!("A: expected a square array, got shape ({}, {})", a.nrows(), a.ncols())));
         }
         let n = a.nrows();
+        check_dim("A", "n", n)?;
         let b = read_mat(&b, "B", Some(n), None)?;
+        check_dim("B", "m", b.ncols())?;
         let x0 = match x0 {
             Some(x0) => read_vec(x0, "x0", Some(n))?,
             None => vec![0.0; n],
@@ -160,8 +173,10 @@ impl Plant {
     /// the noise stream of episode `episode` of the config's `run.seed` (or
     /// `seed`): the stream lbmpc-sim's runner uses for that episode.
     #[staticmethod]
-    #[pyo3(signature = (config, episode = 0, seed = None))]
-    fn from_config(config: &Bound<'_, PyAny>, episode: usize, seed: Option<u64>) -> PyResult<Self> {
+    #[pyo3(signature = (config, episode = IntArg::from(0), seed = None), text_signature = "(config, episode=0, seed=None)")]
+    fn from_config(config: &Bound<'_, PyAny>, episode: IntArg, seed: Option<IntArg>) -> PyResult<Self> {
+        let episode = episode.check_usize("episode", limits::EPISODE_INDEX)?;
+        let seed = opt_u64(seed.as_ref(), "seed", limits::SEED)?;
         let exp = load(&ConfigSource::of(config)?)?;
         let seed = seed.unwrap_or(exp.run.seed);
         Self::build(exp.plant.clone(), Some(exp.noise.clone()), exp.run.x0.clone(), seed, episode)
@@ -188,23 +203,27 @@ impl Plant {
         Ok(vec_out(py, &self.x))
     }
 
-    /// Back to x0 (or the given state) and the start of the noise stream
-    /// (of a new `seed` / `episode` if given).
+    /// Back to the plant's x0 (or, for this episode only, the given `x0`)
+    /// and the start of the noise stream (of a new `seed` / `episode` if
+    /// given; those are kept for later resets). Returns the state.
     #[pyo3(signature = (x0 = None, seed = None, episode = None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         x0: Option<&Bound<'py, PyAny>>,
-        seed: Option<u64>,
-        episode: Option<usize>,
+        seed: Option<IntArg>,
+        episode: Option<IntArg>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        if let Some(x0) = x0 {
-            self.x0 = read_vec(x0, "x0", Some(self.plant.n()))?;
+        let seed = opt_u64(seed.as_ref(), "seed", limits::SEED)?;
+        let episode = opt_usize(episode.as_ref(), "episode", limits::EPISODE_INDEX)?;
+        match x0 {
+            // Into the state buffer only: the plant's own x0 stays for the next reset.
+            Some(x0) => read_vec_into(x0, "x0", &mut self.x, Some(self.plant.n()))?,
+            None => self.x.copy_from_slice(&self.x0),
         }
         self.seed = seed.unwrap_or(self.seed);
         self.episode = episode.unwrap_or(self.episode);
         self.rng = episode_rng(self.seed, self.episode, Stream::Noise);
-        self.x.copy_from_slice(&self.x0);
         Ok(vec_out(py, &self.x))
     }
 
@@ -279,10 +298,14 @@ pub struct Rls {
 impl Rls {
     /// `Rls(a0, b0, psi=0.1, refactor_every=256)`: θ̂_0 = [a0 b0].
     #[new]
-    #[pyo3(signature = (a0, b0, psi = 0.1, refactor_every = 256))]
-    fn new(a0: &Bound<'_, PyAny>, b0: &Bound<'_, PyAny>, psi: f64, refactor_every: usize) -> PyResult<Self> {
+    #[pyo3(signature = (a0, b0, psi = 0.1, refactor_every = IntArg::from(256)),
+           text_signature = "(a0, b0, psi=0.1, refactor_every=256)")]
+    fn new(a0: &Bound<'_, PyAny>, b0: &Bound<'_, PyAny>, psi: f64, refactor_every: IntArg) -> PyResult<Self> {
+        let refactor_every = refactor_every.check_usize("refactor_every", limits::REFACTOR_EVERY)?;
         let a0 = read_mat(a0, "a0", None, None)?;
+        check_dim("a0", "n", a0.nrows())?;
         let b0 = read_mat(b0, "b0", Some(a0.nrows()), None)?;
+        check_dim("b0", "m", b0.ncols())?;
         let settings = lbmpc_rls::RlsSettings { psi, refactor_every };
         let rls = lbmpc_rls::Rls::from_ab(a0.as_ref(), b0.as_ref(), settings).map_err(crate_error)?;
         Ok(Self { rls, buf: Default::default() })
@@ -351,12 +374,17 @@ pub struct Deadbeat {
 impl Deadbeat {
     /// `Deadbeat(a_hat, b_hat, kappa=1, radius=3.0)`; radius = u_max − C.
     #[new]
-    #[pyo3(signature = (a_hat, b_hat, kappa = 1, radius = 3.0))]
-    fn new(a_hat: &Bound<'_, PyAny>, b_hat: &Bound<'_, PyAny>, kappa: usize, radius: f64) -> PyResult<Self> {
+    #[pyo3(signature = (a_hat, b_hat, kappa = IntArg::from(1), radius = 3.0),
+           text_signature = "(a_hat, b_hat, kappa=1, radius=3.0)")]
+    fn new(a_hat: &Bound<'_, PyAny>, b_hat: &Bound<'_, PyAny>, kappa: IntArg, radius: f64) -> PyResult<Self> {
+        let kappa = kappa.check_usize("kappa", limits::KAPPA)?;
         let a = read_mat(a_hat, "a_hat", None, None)?;
+        check_dim("a_hat", "n", a.nrows())?;
         let b = read_mat(b_hat, "b_hat", Some(a.nrows()), None)?;
-        let law =
-            lbmpc_deadbeat::DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), kappa, radius).map_err(crate_error)?;
+        check_dim("b_hat", "m", b.ncols())?;
+        let law = guarded(|| {
+            lbmpc_deadbeat::DeadbeatLaw::from_model(a.as_ref(), b.as_ref(), kappa, radius).map_err(crate_error)
+        })?;
         Ok(Self { law, x: Vec::new() })
     }
 
@@ -381,6 +409,14 @@ impl Deadbeat {
     }
 }
 
+/// Refuses an MPC problem whose workspace (`lbmpc_sim::resources::mpc_workspace`)
+/// exceeds the machine's available memory, before anything is allocated.
+pub(crate) fn check_mpc_memory(n: usize, p: usize, horizon: usize) -> PyResult<()> {
+    let what = format!("the MPC problem of n = {n}, κm = {p}, N = {horizon} (lower horizon or kappa)");
+    lbmpc_sim::resources::check_memory("horizon", &what, lbmpc_sim::resources::mpc_workspace(n, p, horizon))
+        .map_err(crate::errors::sim_error)
+}
+
 /// The input weight R from a scalar (×I), a vector (diagonal) or a p×p array.
 pub(crate) fn weight(r: &Bound<'_, PyAny>, p: usize) -> PyResult<Mat<f64>> {
     if let Ok(s) = r.extract::<f64>() {
@@ -397,8 +433,9 @@ pub(crate) fn weight(r: &Bound<'_, PyAny>, p: usize) -> PyResult<Mat<f64>> {
 /// The MPC problem P_N (eq. `MPCProblem`) at a fixed model, with the fast
 /// or the Clarabel solver (warm-started across solves).
 ///
-/// `Mpc(a_hat, b_hat, kappa=1, q=1.0, r=0.1, horizon=5, bound=3.0,
-/// solver="fast")`: minimizes Σ Qσ(x̂_i) + û_iᵀRû_i + Qσ(x̂_N), σ(x) =
+/// `Mpc(a_hat, b_hat, kappa=1, q=1.0, r=None, horizon=5, bound=3.0,
+/// solver="fast")` (`r` None: 0.1·I; κ in 1..=64, N in 2..=1000, the
+/// ranges of a config): minimizes Σ Qσ(x̂_i) + û_iᵀRû_i + Qσ(x̂_N), σ(x) =
 /// (e^{|x|} − 1)², over ‖û_i‖∞ ≤ bound (= u_max − C) for the lifted model
 /// (Â^κ, R_κ(Â, B̂)). `solve(x)` returns an `MpcSolution` (`u` as an (N, κm)
 /// array, `value` = Y_MPC, `y_db`, `status`, `iterations`).
@@ -410,7 +447,7 @@ pub struct Mpc {
     x: Vec<f64>,
 }
 
-/// One solve of [`Mpc`].
+/// One solve of `Mpc` (read-only).
 #[pyclass(module = "lbmpc._lbmpc", frozen)]
 #[derive(Debug)]
 pub struct MpcSolution {
@@ -464,33 +501,37 @@ fn solver_kind(name: &str) -> PyResult<SolverKind> {
 
 #[pymethods]
 impl Mpc {
-    /// `Mpc(a_hat, b_hat, kappa=1, q=1.0, r=0.1, horizon=5, bound=3.0,
+    /// `Mpc(a_hat, b_hat, kappa=1, q=1.0, r=None, horizon=5, bound=3.0,
     /// solver="fast")`; bound = u_max − C is the box on every û_i.
     #[new]
-    #[pyo3(signature = (a_hat, b_hat, kappa = 1, q = 1.0, r = None, horizon = 5, bound = 3.0, solver = "fast"))]
+    #[pyo3(signature = (a_hat, b_hat, kappa = IntArg::from(1), q = 1.0, r = None, horizon = IntArg::from(5),
+                        bound = 3.0, solver = "fast"),
+           text_signature = "(a_hat, b_hat, kappa=1, q=1.0, r=None, horizon=5, bound=3.0, solver='fast')")]
     #[allow(clippy::too_many_arguments)] // keyword arguments of the Python API (named at every call site)
     fn new(
         a_hat: &Bound<'_, PyAny>,
         b_hat: &Bound<'_, PyAny>,
-        kappa: usize,
+        kappa: IntArg,
         q: f64,
         r: Option<&Bound<'_, PyAny>>,
-        horizon: usize,
+        horizon: IntArg,
         bound: f64,
         solver: &str,
     ) -> PyResult<Self> {
+        let kappa = kappa.check_usize("kappa", limits::KAPPA)?;
+        let horizon = horizon.check_usize("horizon", limits::HORIZON)?;
         let a = read_mat(a_hat, "a_hat", None, None)?;
+        check_dim("a_hat", "n", a.nrows())?;
         let b = read_mat(b_hat, "b_hat", Some(a.nrows()), None)?;
-        if kappa == 0 {
-            return Err(value_error("kappa = 0: must be ≥ 1"));
-        }
+        check_dim("b_hat", "m", b.ncols())?;
         let p = kappa * b.ncols();
+        check_mpc_memory(a.nrows(), p, horizon)?;
         let r = match r {
             Some(r) => weight(r, p)?,
             None => Mat::from_fn(p, p, |i, j| if i == j { 0.1 } else { 0.0 }),
         };
         let cost = MpcCost::builder(r).q(q).horizon(horizon).bound(bound).build().map_err(crate_error)?;
-        let problem = MpcProblem::new(a.as_ref(), b.as_ref(), kappa, cost).map_err(crate_error)?;
+        let problem = guarded(|| MpcProblem::new(a.as_ref(), b.as_ref(), kappa, cost).map_err(crate_error))?;
         let solver = Solver::of_kind(solver_kind(solver)?).map_err(crate_error)?;
         Ok(Self { problem, solver, x: Vec::new() })
     }
@@ -506,7 +547,7 @@ impl Mpc {
     /// Solves P_N(x) and reports û, Y_MPC, Y_DB, status and iterations.
     fn solve(&mut self, x: &Bound<'_, PyAny>) -> PyResult<MpcSolution> {
         read_vec_into(x, "x", &mut self.x, Some(self.problem.n()))?;
-        let info = self.solver.solve(&self.problem, &self.x).map_err(crate_error)?;
+        let info = guarded(|| self.solver.solve(&self.problem, &self.x).map_err(crate_error))?;
         let y_db = self.problem.deadbeat_cost(&self.x).map_err(crate_error)?;
         Ok(MpcSolution {
             u: self.solver.inputs().to_vec(),

@@ -11,27 +11,36 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rand_chacha::ChaCha8Rng;
 
-use crate::convert::{mat_out, read_mat, read_vec_into, vec_out};
+use lbmpc_sim::limits;
+
+use crate::convert::{IntArg, check_dim, mat_out, opt_u64, opt_usize, read_mat, read_vec_into, vec_out};
 use crate::errors::{crate_error, value_error};
 use crate::runs::{ConfigSource, load};
+use crate::work::guarded;
 
 /// The learning-based MPC/deadbeat switching controller (Algorithm 1 of the
 /// paper), with its own excitation stream.
 ///
-/// `Controller(a0, b0, *, kappa=1, u_max=6.0, c=3.0, q=1.0, r=0.1,
+/// `Controller(a0, b0, *, kappa=1, u_max=6.0, c=3.0, q=1.0, r=None,
 /// horizon=5, c_mpc=200.0, c_db=100.0, c3=50.0, psi=0.1, refactor_every=256,
 /// solver="fast", seed=0, episode=0)`
 ///
-/// - `a0`, `b0`: the initial estimate θ̂_0 = [Â_0 B̂_0] (n×n, n×m; the paper:
-///   I and 0). The controller never sees the true model; it learns it by RLS.
-/// - `kappa`: the decision period κ (one decision every κ steps); `u_max`:
-///   the hard input bound ‖u_t‖∞ ≤ u_max; `c`: the excitation level C,
-///   v̄ ~ U[−C, C]^{κm}; `q`, `r`: the MPC weights (`r` a scalar, a
-///   diagonal or a κm×κm matrix); `horizon`: N ≥ 2; `c_mpc`, `c_db`, `c3`:
-///   the switching levels (c_mpc − c3 ≥ c_db); `psi`: the RLS regularization
-///   ψ; `solver`: "fast" or "clarabel".
-/// - `seed`, `episode`: the excitation stream (the one lbmpc-sim uses for
-///   that episode of that seed).
+/// - `a0`, `b0`: the initial estimate θ̂_0 = [Â_0 B̂_0] (n×n, n×m with n, m
+///   in 1..=64; the paper: I and 0). The controller never sees the true
+///   model; it learns it by RLS.
+/// - `kappa`: the decision period κ in 1..=64 (one decision every κ steps);
+///   `u_max`: the hard input bound ‖u_t‖∞ ≤ u_max; `c`: the excitation
+///   level C, v̄ ~ U[−C, C]^{κm}; `q`, `r`: the MPC weights (`r` a scalar, a
+///   diagonal or a κm×κm matrix; None: 0.1·I); `horizon`: N in 2..=1000;
+///   `c_mpc`, `c_db`, `c3`: the switching levels (c_mpc − c3 ≥ c_db);
+///   `psi`: the RLS regularization ψ; `refactor_every` ≥ 1; `solver`:
+///   "fast" or "clarabel".
+/// - `seed` (0..=2⁶⁴−1), `episode` (0..=99999999): the excitation stream
+///   (the one lbmpc-sim uses for that episode of that seed).
+///
+/// The ranges are those of a config file (`controller.kappa`,
+/// `controller.horizon`, …); an integer outside its range, a float or a
+/// bool raises `ValueError` naming the argument.
 ///
 /// Use: `u = ctrl.input(x)`, apply u, `ctrl.observe(x_next)`; repeat.
 /// `Controller.from_config(config, episode=0)` builds it from a config.
@@ -49,7 +58,8 @@ pub struct Controller {
 impl Controller {
     fn build(config: ControllerConfig, seed: u64, episode: usize) -> PyResult<Self> {
         let m = config.m();
-        let inner = lbmpc_switch::Controller::new(config).map_err(crate_error)?;
+        crate::blocks::check_mpc_memory(config.a0.nrows(), config.kappa * m, config.horizon)?;
+        let inner = guarded(|| lbmpc_switch::Controller::new(config).map_err(crate_error))?;
         let n = inner.n();
         Ok(Self {
             inner,
@@ -67,38 +77,43 @@ impl Controller {
     /// Keyword construction; see the Python class `lbmpc.Controller`.
     #[new]
     #[pyo3(signature = (
-        a0, b0, *, kappa = 1, u_max = 6.0, c = 3.0, q = 1.0, r = None, horizon = 5,
-        c_mpc = 200.0, c_db = 100.0, c3 = 50.0, psi = 0.1, refactor_every = 256,
-        solver = "fast", seed = 0, episode = 0
-    ))]
+        a0, b0, *, kappa = IntArg::from(1), u_max = 6.0, c = 3.0, q = 1.0, r = None, horizon = IntArg::from(5),
+        c_mpc = 200.0, c_db = 100.0, c3 = 50.0, psi = 0.1, refactor_every = IntArg::from(256),
+        solver = "fast", seed = IntArg::from(0), episode = IntArg::from(0)
+    ), text_signature = "(a0, b0, *, kappa=1, u_max=6.0, c=3.0, q=1.0, r=None, horizon=5, c_mpc=200.0, \
+        c_db=100.0, c3=50.0, psi=0.1, refactor_every=256, solver='fast', seed=0, episode=0)")]
     #[allow(clippy::too_many_arguments)] // keyword arguments of the Python API (named at every call site)
     fn new(
         a0: &Bound<'_, PyAny>,
         b0: &Bound<'_, PyAny>,
-        kappa: usize,
+        kappa: IntArg,
         u_max: f64,
         c: f64,
         q: f64,
         r: Option<&Bound<'_, PyAny>>,
-        horizon: usize,
+        horizon: IntArg,
         c_mpc: f64,
         c_db: f64,
         c3: f64,
         psi: f64,
-        refactor_every: usize,
+        refactor_every: IntArg,
         solver: &str,
-        seed: u64,
-        episode: usize,
+        seed: IntArg,
+        episode: IntArg,
     ) -> PyResult<Self> {
+        let kappa = kappa.check_usize("kappa", limits::KAPPA)?;
+        let horizon = horizon.check_usize("horizon", limits::HORIZON)?;
+        let refactor_every = refactor_every.check_usize("refactor_every", limits::REFACTOR_EVERY)?;
+        let seed = seed.check("seed", limits::SEED)?;
+        let episode = episode.check_usize("episode", limits::EPISODE_INDEX)?;
         let a0 = read_mat(a0, "a0", None, None)?;
         let n = a0.nrows();
         if a0.ncols() != n {
             return Err(value_error(format!("a0: expected a square array, got shape ({n}, {})", a0.ncols())));
         }
+        check_dim("a0", "n", n)?;
         let b0 = read_mat(b0, "b0", Some(n), None)?;
-        if kappa == 0 {
-            return Err(value_error("kappa = 0: the decision period κ must be ≥ 1"));
-        }
+        check_dim("b0", "m", b0.ncols())?;
         let p = kappa * b0.ncols();
         let r = match r {
             Some(r) => crate::blocks::weight(r, p)?,
@@ -125,8 +140,10 @@ impl Controller {
     /// stream of episode `episode` of the config's `run.seed` (or `seed`):
     /// the stream lbmpc-sim's runner uses for that episode.
     #[staticmethod]
-    #[pyo3(signature = (config, episode = 0, seed = None))]
-    fn from_config(config: &Bound<'_, PyAny>, episode: usize, seed: Option<u64>) -> PyResult<Self> {
+    #[pyo3(signature = (config, episode = IntArg::from(0), seed = None), text_signature = "(config, episode=0, seed=None)")]
+    fn from_config(config: &Bound<'_, PyAny>, episode: IntArg, seed: Option<IntArg>) -> PyResult<Self> {
+        let episode = episode.check_usize("episode", limits::EPISODE_INDEX)?;
+        let seed = opt_u64(seed.as_ref(), "seed", limits::SEED)?;
         let exp = load(&ConfigSource::of(config)?)?;
         Self::build(exp.controller.clone(), seed.unwrap_or(exp.run.seed), episode)
     }
@@ -149,11 +166,14 @@ impl Controller {
     /// Back to t = 0, θ̂_0, s = DB, zero counters, and the start of the
     /// excitation stream (of a new `seed` / `episode` if given).
     #[pyo3(signature = (seed = None, episode = None))]
-    fn reset(&mut self, seed: Option<u64>, episode: Option<usize>) {
+    fn reset(&mut self, seed: Option<IntArg>, episode: Option<IntArg>) -> PyResult<()> {
+        let seed = opt_u64(seed.as_ref(), "seed", limits::SEED)?;
+        let episode = opt_usize(episode.as_ref(), "episode", limits::EPISODE_INDEX)?;
         self.seed = seed.unwrap_or(self.seed);
         self.episode = episode.unwrap_or(self.episode);
         self.rng = episode_rng(self.seed, self.episode, Stream::Excitation);
         self.inner.reset();
+        Ok(())
     }
 
     /// `"deadbeat"` or `"mpc"`.
@@ -210,7 +230,15 @@ impl Controller {
         self.inner.kappa()
     }
 
-    /// The last decision as a dict, or None before the first.
+    /// The last decision as a dict, or None before the first. Keys:
+    /// `tau` (the decision index τ), `mode` (`"deadbeat"` or `"mpc"`: the
+    /// mode whose law was applied), `y_db` and `log_y_db` (Y_DB(θ̂, x̄) and
+    /// its logarithm; NaN for a non-finite rollout), `y_mpc` and `log_y_mpc`
+    /// (Y_MPC of the returned inputs and its logarithm, None without a
+    /// solve), `status` and `iterations` (the solver's report, None without
+    /// a solve), `fallback` (a solve failed and the deadbeat law was
+    /// applied) and `shortcut` (DB was decided from the lower bound
+    /// Qσ(x̄) ≥ c_MPC, without a solve).
     #[getter]
     fn last_decision<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(d) = self.inner.last_decision() else { return Ok(None) };

@@ -3,17 +3,112 @@
 //! numpy arrays. Shape errors name the argument and the expected shape.
 
 use faer::{Mat, MatRef};
+use lbmpc_sim::limits::Limit;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::PyOverflowError;
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyInt};
 
 use crate::errors::value_error;
 
 /// A numpy array of `obj` as float64 (no copy if it already is one).
+/// Complex values are refused rather than silently made real.
 fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
     let py = obj.py();
     let np = py.import("numpy")?;
+    if np.call_method1("iscomplexobj", (obj,)).and_then(|c| c.is_truthy()).unwrap_or(false) {
+        return Err(value_error(format!("{name}: complex values are not accepted, the model is real")));
+    }
     np.call_method1("asarray", (obj, "float64"))
         .map_err(|e| value_error(format!("{name}: cannot convert to a float64 array: {e}")))
+}
+
+/// An integer argument as given from Python: any `int` (or object with
+/// `__index__`, such as numpy integers) is taken, whatever its size, and
+/// anything else is kept as its `repr`, so that the range check of
+/// [`IntArg::check`] reports a bad value as a `ValueError` naming the
+/// argument and its range, never as an `OverflowError` or a bare
+/// `TypeError` of the conversion.
+#[derive(Debug, Clone)]
+pub enum IntArg {
+    /// An integer that fits i128.
+    Int(i128),
+    /// An integer beyond i128, as its decimal text.
+    Huge(String),
+    /// Not an integer (a float, a bool, a string, …): its repr.
+    NotInt(String),
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for IntArg {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let repr = || obj.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
+        // bool is an int subclass in Python; `episodes=True` is a mistake.
+        if obj.is_instance_of::<PyBool>() {
+            return Ok(Self::NotInt(repr()));
+        }
+        let index = if obj.is_instance_of::<PyInt>() {
+            obj.to_owned()
+        } else {
+            match obj.py().import("operator")?.call_method1("index", (obj,)) {
+                Ok(i) => i,
+                Err(_) => return Ok(Self::NotInt(repr())),
+            }
+        };
+        match index.extract::<i128>() {
+            Ok(v) => Ok(Self::Int(v)),
+            Err(e) if e.is_instance_of::<PyOverflowError>(obj.py()) => Ok(Self::Huge(index.str()?.to_string())),
+            Err(e) => Err(e),
+        }
+    }
+}
+
+impl From<u64> for IntArg {
+    fn from(v: u64) -> Self {
+        Self::Int(v.into())
+    }
+}
+
+impl IntArg {
+    /// The value if it is an integer within `limit`, else a `ValueError`
+    /// `NAME = VALUE: must be an integer in MIN..=MAX`.
+    pub fn check(&self, name: &str, limit: Limit) -> PyResult<u64> {
+        match self {
+            Self::Int(v) => limit.check(name, *v).map_err(|e| value_error(e.to_string())),
+            Self::Huge(text) => Err(value_error(limit.error(name, text).to_string())),
+            Self::NotInt(repr) => {
+                Err(value_error(format!("{name} = {repr}: must be an integer in {}..={}", limit.min, limit.max)))
+            }
+        }
+    }
+
+    /// [`IntArg::check`] as a `usize`.
+    pub fn check_usize(&self, name: &str, limit: Limit) -> PyResult<usize> {
+        let v = self.check(name, limit)?;
+        usize::try_from(v).map_err(|_| value_error(limit.error(name, v).to_string()))
+    }
+}
+
+/// [`IntArg::check`] of an optional argument.
+pub fn opt_u64(arg: Option<&IntArg>, name: &str, limit: Limit) -> PyResult<Option<u64>> {
+    arg.map(|a| a.check(name, limit)).transpose()
+}
+
+/// [`IntArg::check_usize`] of an optional argument.
+pub fn opt_usize(arg: Option<&IntArg>, name: &str, limit: Limit) -> PyResult<Option<usize>> {
+    arg.map(|a| a.check_usize(name, limit)).transpose()
+}
+
+/// Refuses a state dimension n or input dimension m outside
+/// [`lbmpc_sim::limits::DIMENSION`], naming the array it comes from.
+pub fn check_dim(name: &str, what: &str, value: usize) -> PyResult<()> {
+    let limit = lbmpc_sim::limits::DIMENSION;
+    if limit.contains(value as u64) {
+        Ok(())
+    } else {
+        Err(value_error(format!("{name}: {what} = {value}: must be in {}..={}", limit.min, limit.max)))
+    }
 }
 
 fn shape_text(shape: &[usize]) -> String {

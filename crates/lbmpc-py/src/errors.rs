@@ -50,11 +50,34 @@ pub fn sim_error(e: SimError) -> PyErr {
         SimError::Io { .. } | SimError::Render { .. } | SimError::SweepDir { .. } | SimError::OutputFolder { .. } => {
             PyOSError::new_err(e.to_string())
         }
-        SimError::Usage { option, reason } => {
-            value_error(format!("{}: {reason}", option.trim_start_matches('-').replace('-', "_")))
-        }
+        SimError::Usage { option, reason } => value_error(format!("{}: {}", python_name(option), python_names(reason))),
         SimError::Run { .. } => PyRuntimeError::new_err(e.to_string()),
     })
+}
+
+/// A CLI flag as the Python argument: `--ew-samples` → `ew_samples`.
+fn python_name(flag: &str) -> String {
+    flag.trim_start_matches('-').replace('-', "_")
+}
+
+/// `text` with every CLI flag in it (`--threads`, `--steps`) written as the
+/// Python argument (`threads`, `steps`).
+fn python_names(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(at) = rest.find("--") {
+        out.push_str(&rest[..at]);
+        let tail = &rest[at + 2..];
+        let len = tail.find(|c: char| !(c.is_ascii_alphanumeric() || c == '-')).unwrap_or(tail.len());
+        if len == 0 {
+            out.push_str("--");
+        } else {
+            out.push_str(&python_name(&tail[..len]));
+        }
+        rest = &tail[len..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Maps an error of an algorithm crate (bad input: shapes, non-finite

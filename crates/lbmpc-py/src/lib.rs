@@ -12,7 +12,9 @@
 //!   MPC problem and solvers).
 //! - [`controller`]: Algorithm 1 step by step (`input` / `observe`).
 //! - [`runs`]: configs, ensembles, bounds, checks, sweeps, evaluation; the
-//!   long calls release the GIL (`Python::detach`).
+//!   long calls release the GIL and stop on Ctrl-C.
+//! - [`work`]: long work off the calling thread, polling for signals, and
+//!   panics turned into Python exceptions.
 //! - [`errors`]: `ConfigError` (a `ValueError` carrying `.key`) and the
 //!   mapping of every crate error.
 //!
@@ -26,11 +28,16 @@ pub mod controller;
 pub mod convert;
 pub mod errors;
 pub mod runs;
+pub mod work;
 
 /// The module `lbmpc._lbmpc`.
 #[pymodule]
 fn _lbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // NumPy's C API capsule is fetched now, at import, rather than by the
+    // first array a call returns: a pending KeyboardInterrupt (or any
+    // error) at that point would otherwise surface as a panic.
+    let _ = numpy::PyArray1::<f64>::zeros(py, [0], false);
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<blocks::Noise>()?;

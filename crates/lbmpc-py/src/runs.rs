@@ -2,42 +2,48 @@
 //! the public function of `lbmpc-sim` that the CLI command calls, and
 //! returns what the command writes (JSON as text, parsed by the Python
 //! package; `ensemble.csv` / `sweep.csv` as columns). The long calls
-//! release the GIL.
+//! release the GIL and stop on Ctrl-C ([`crate::work`]).
 
 use std::path::{Path, PathBuf};
 
 use lbmpc_sim::shard::Shard;
-use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, SimError, Summary, run_ensemble};
+use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, SimError, Summary, limits, resources, run_ensemble};
 use lbmpc_studies::sweep::{Metric, SweepGrid, SweepOptions};
 use numpy::PyArray2;
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-use crate::convert::{read_vec, rows_out};
+use crate::convert::{IntArg, opt_u64, opt_usize, read_vec, rows_out};
 use crate::errors::{config_error, sim_error, value_error};
+use crate::work::interruptible;
 
 /// The file name shown in messages about a config given as a dict.
 const DICT_FILE: &str = "<dict>";
 
 /// Where a config comes from: a TOML file, or a dict in the config schema
-/// (passed from Python as JSON text).
+/// (converted value by value into a TOML table, so that it is validated
+/// exactly as the same values in a file, NaN and ±inf included).
 #[derive(Debug, Clone)]
 pub enum ConfigSource {
     /// A TOML file.
     File(PathBuf),
-    /// JSON text of a dict.
-    Json(String),
+    /// The table of a dict.
+    Table(toml::Table),
 }
 
 impl ConfigSource {
     /// A config given from Python: a path (str or `os.PathLike`) or a dict,
-    /// normalized by `lbmpc._config.source` (numpy arrays in a dict become
-    /// lists).
+    /// normalized by `lbmpc._config.source` (numpy arrays and scalars in a
+    /// dict become lists and numbers).
     pub fn of(config: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let (path, json): (Option<String>, Option<String>) =
+        let (path, plain): (Option<String>, Option<Bound<'_, PyAny>>) =
             config.py().import("lbmpc._config")?.call_method1("source", (config,))?.extract()?;
-        match (path, json) {
+        match (path, plain) {
             (Some(p), None) => Ok(Self::File(PathBuf::from(p))),
-            (None, Some(j)) => Ok(Self::Json(j)),
+            (None, Some(dict)) => match toml_value(&dict, "")? {
+                toml::Value::Table(t) => Ok(Self::Table(t)),
+                _ => Err(dict_error("", "the config must be a dict".into())),
+            },
             _ => Err(value_error("config: give a TOML file path or a dict")),
         }
     }
@@ -51,27 +57,62 @@ impl ConfigSource {
                 })?;
                 Ok((lbmpc_sim::load::parse_table(&text, path).map_err(sim_error)?, path.clone()))
             }
-            Self::Json(text) => {
-                let file = PathBuf::from(DICT_FILE);
-                let bad = |reason: String| {
-                    Python::attach(|py| config_error(py, format!("{DICT_FILE}: {reason}"), None, DICT_FILE))
-                };
-                let json: serde_json::Value = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
-                match toml::Value::try_from(json) {
-                    Ok(toml::Value::Table(t)) => Ok((t, file)),
-                    Ok(_) => Err(bad("the config must be a dict".into())),
-                    Err(e) => Err(bad(format!("not representable in TOML (None values are not allowed): {e}"))),
-                }
-            }
+            Self::Table(table) => Ok((table.clone(), PathBuf::from(DICT_FILE))),
         }
     }
+}
+
+/// A [`ConfigError`](crate::errors::ConfigError) about the dict value at `key`.
+fn dict_error(key: &str, reason: String) -> PyErr {
+    let shown = if key.is_empty() { "(top level)" } else { key };
+    Python::attach(|py| config_error(py, format!("{DICT_FILE}: {shown}: {reason}"), Some(shown), DICT_FILE))
+}
+
+/// A Python value of a config dict as a TOML value; `key` is its key path
+/// (`controller.r`, `noise.std[1]`) for messages.
+fn toml_value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    if obj.is_none() {
+        return Err(dict_error(key, "None is not a config value (leave the key out to get its default)".into()));
+    }
+    if let Ok(b) = obj.cast::<PyBool>() {
+        return Ok(toml::Value::Boolean(b.is_true()));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        return obj
+            .extract::<i64>()
+            .map(toml::Value::Integer)
+            .map_err(|_| dict_error(key, format!("{obj} is beyond the 64-bit integers a config holds")));
+    }
+    if let Ok(f) = obj.cast::<PyFloat>() {
+        return Ok(toml::Value::Float(f.value()));
+    }
+    if let Ok(text) = obj.cast::<PyString>() {
+        return Ok(toml::Value::String(text.extract::<String>()?));
+    }
+    if let Ok(dict) = obj.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in dict.iter() {
+            let Ok(name) = k.extract::<String>() else {
+                return Err(dict_error(key, format!("the key {} is not a str", k.repr()?)));
+            };
+            let path = if key.is_empty() { name.clone() } else { format!("{key}.{name}") };
+            table.insert(name, toml_value(&v, &path)?);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let items = obj.try_iter()?.enumerate().map(|(i, item)| toml_value(&item?, &format!("{key}[{i}]")));
+        return items.collect::<PyResult<Vec<_>>>().map(toml::Value::Array);
+    }
+    let type_name = obj.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+    Err(dict_error(key, format!("a value of type {type_name} cannot be in a config")))
 }
 
 /// Loads and validates an experiment.
 pub fn load(source: &ConfigSource) -> PyResult<Experiment> {
     match source {
         ConfigSource::File(path) => Experiment::load(path).map_err(sim_error),
-        ConfigSource::Json(_) => {
+        ConfigSource::Table(_) => {
             let (table, file) = source.table()?;
             let config = lbmpc_sim::load::config_from_table(table, &file).map_err(sim_error)?;
             Experiment::from_config(config, &file).map_err(sim_error)
@@ -117,35 +158,54 @@ fn ensemble_columns(ens: &Ensemble) -> (Vec<String>, Vec<f64>) {
     (names, data)
 }
 
+/// `episodes`, `steps` and `seed` of a Python call, checked against the
+/// ranges of `lbmpc_sim::limits` (the ones config files and the CLI use).
+fn overrides(episodes: Option<&IntArg>, steps: Option<&IntArg>, seed: Option<&IntArg>) -> PyResult<Overrides> {
+    Ok(Overrides {
+        episodes: opt_usize(episodes, "episodes", limits::EPISODES)?,
+        steps: opt_usize(steps, "steps", limits::STEPS)?,
+        seed: opt_u64(seed, "seed", limits::SEED)?,
+    })
+}
+
+/// Refuses a run whose memory estimate (the CLI's, `lbmpc_sim::resources`)
+/// exceeds what the machine has available. Python's `run` writes no files,
+/// so only memory is checked.
+fn check_memory(exp: &Experiment, threads: Option<usize>) -> PyResult<()> {
+    let workers = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let mut estimate = resources::estimate(exp, exp.run.episodes, workers, false, false);
+    estimate.disk = 0;
+    resources::check(&estimate, Path::new("."), workers).map_err(sim_error)
+}
+
 /// The ensemble of a config (the CLI's `lbmpc run` without writing files):
 /// returns `summary.json`'s text and the columns of `ensemble.csv`.
-/// The GIL is released for the ensemble.
+/// The GIL is released for the ensemble; Ctrl-C stops it.
 #[pyfunction]
 #[pyo3(signature = (config, episodes = None, steps = None, seed = None, threads = None, progress = false))]
 pub fn run<'py>(
     py: Python<'py>,
     config: &Bound<'_, PyAny>,
-    episodes: Option<usize>,
-    steps: Option<usize>,
-    seed: Option<u64>,
-    threads: Option<usize>,
+    episodes: Option<IntArg>,
+    steps: Option<IntArg>,
+    seed: Option<IntArg>,
+    threads: Option<IntArg>,
     progress: bool,
 ) -> PyResult<(String, Vec<String>, Bound<'py, PyArray2<f64>>)> {
+    let overrides = overrides(episodes.as_ref(), steps.as_ref(), seed.as_ref())?;
+    let threads = opt_usize(threads.as_ref(), "threads", limits::THREADS)?;
     let mut exp = load(&ConfigSource::of(config)?)?;
-    exp.apply(&Overrides { episodes, steps, seed }).map_err(sim_error)?;
-    if threads == Some(0) {
-        return Err(value_error("threads = 0: must be ≥ 1"));
-    }
+    exp.apply(&overrides).map_err(sim_error)?;
+    check_memory(&exp, threads)?;
     let options = RunOptions { threads, progress };
-    let (summary, names, data) = py
-        .detach(|| -> Result<(String, Vec<String>, Vec<f64>), SimError> {
-            let ens = run_ensemble(&exp, &options)?;
-            let summary = serde_json::to_string_pretty(&Summary::new(&exp, &ens))
-                .map_err(|e| SimError::Render { path: "summary.json".into(), message: e.to_string() })?;
-            let (names, data) = ensemble_columns(&ens);
-            Ok((summary + "\n", names, data))
-        })
-        .map_err(sim_error)?;
+    let (summary, names, data) = interruptible(py, || -> Result<(String, Vec<String>, Vec<f64>), SimError> {
+        let ens = run_ensemble(&exp, &options)?;
+        let summary = serde_json::to_string_pretty(&Summary::new(&exp, &ens))
+            .map_err(|e| SimError::Render { path: "summary.json".into(), message: e.to_string() })?;
+        let (names, data) = ensemble_columns(&ens);
+        Ok((summary + "\n", names, data))
+    })?
+    .map_err(sim_error)?;
     let cols = names.len();
     Ok((summary, names, rows_out(py, data, cols)?))
 }
@@ -155,32 +215,46 @@ pub fn run<'py>(
 #[pyo3(signature = (config))]
 pub fn bounds(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<String> {
     let exp = load(&ConfigSource::of(config)?)?;
-    let report = py.detach(|| lbmpc_studies::theorem::bounds_report(&exp)).map_err(sim_error)?;
+    let report = interruptible(py, || lbmpc_studies::theorem::bounds_report(&exp))?.map_err(sim_error)?;
     json_text(&report)
 }
 
-/// `lbmpc check --json` of a config.
+/// `lbmpc check --json` of a config; Ctrl-C stops it.
 #[pyfunction]
 #[pyo3(signature = (config, samples = None, seed = None))]
-pub fn check(py: Python<'_>, config: &Bound<'_, PyAny>, samples: Option<usize>, seed: Option<u64>) -> PyResult<String> {
+pub fn check(
+    py: Python<'_>,
+    config: &Bound<'_, PyAny>,
+    samples: Option<IntArg>,
+    seed: Option<IntArg>,
+) -> PyResult<String> {
+    let samples = opt_usize(samples.as_ref(), "samples", limits::SAMPLES)?;
+    let seed = opt_u64(seed.as_ref(), "seed", limits::SEED)?;
     let exp = load(&ConfigSource::of(config)?)?;
-    let report = py.detach(|| lbmpc_studies::theorem::check_report(&exp, samples, seed)).map_err(sim_error)?;
+    let report = interruptible(py, || lbmpc_studies::theorem::check_report(&exp, samples, seed))?.map_err(sim_error)?;
     json_text(&report)
 }
 
 /// `lbmpc evaluate --json` of a config at `state`.
 #[pyfunction]
 #[pyo3(signature = (config, state, solver = None))]
-pub fn evaluate(config: &Bound<'_, PyAny>, state: &Bound<'_, PyAny>, solver: Option<&str>) -> PyResult<String> {
+pub fn evaluate(
+    py: Python<'_>,
+    config: &Bound<'_, PyAny>,
+    state: &Bound<'_, PyAny>,
+    solver: Option<&str>,
+) -> PyResult<String> {
     let exp = load(&ConfigSource::of(config)?)?;
     let state = read_vec(state, "state", Some(exp.n()))?;
     let solver = solver.map(|s| s.parse().map_err(|e: String| value_error(format!("solver: {e}")))).transpose()?;
-    json_text(&lbmpc_studies::evaluate(&exp, &state, solver).map_err(sim_error)?)
+    let report = interruptible(py, || lbmpc_studies::evaluate(&exp, &state, solver))?.map_err(sim_error)?;
+    json_text(&report)
 }
 
 /// `lbmpc sweep CONFIG --out DIR …`: returns the CLI's report text, the
 /// output directory and, once the grid is complete, `sweep.csv` as
-/// columns.
+/// columns. Ctrl-C stops it; the combinations completed stay complete
+/// (a later call resumes), the one in flight leaves nothing behind.
 #[pyfunction]
 #[pyo3(signature = (config, out, shard = None, episodes = None, steps = None, threads = None,
                     metric = "mean_state_norm_second_half", progress = false))]
@@ -190,32 +264,28 @@ pub fn sweep<'py>(
     config: &Bound<'_, PyAny>,
     out: Option<String>,
     shard: Option<&str>,
-    episodes: Option<usize>,
-    steps: Option<usize>,
-    threads: Option<usize>,
+    episodes: Option<IntArg>,
+    steps: Option<IntArg>,
+    threads: Option<IntArg>,
     metric: &str,
     progress: bool,
 ) -> PyResult<(String, String, Option<String>)> {
+    let overrides = overrides(episodes.as_ref(), steps.as_ref(), None)?;
+    let threads = opt_usize(threads.as_ref(), "threads", limits::THREADS)?;
     let source = ConfigSource::of(config)?;
     let grid = match &source {
         ConfigSource::File(path) => SweepGrid::load(path).map_err(sim_error)?,
-        ConfigSource::Json(_) => {
+        ConfigSource::Table(_) => {
             let (table, file) = source.table()?;
             SweepGrid::from_table(table, &file).map_err(sim_error)?
         }
     };
     let shard = shard.map(|s| s.parse::<Shard>().map_err(|e| value_error(format!("shard: {e}")))).transpose()?;
     let metric = metric.parse::<Metric>().map_err(|e| value_error(format!("metric: {e}")))?;
-    for (name, v) in [("episodes", episodes), ("steps", steps), ("threads", threads)] {
-        if v == Some(0) {
-            return Err(value_error(format!("{name} = 0: must be ≥ 1")));
-        }
-    }
     let dir = out.map_or_else(|| PathBuf::from("runs").join(grid.name()), PathBuf::from);
-    let options =
-        SweepOptions { shard, threads, progress, overrides: Overrides { episodes, steps, seed: None }, metric };
-    let report =
-        py.detach(|| lbmpc_studies::sweep::run_sweep(&grid, &dir, &options, &lbmpc_plots::Svg)).map_err(sim_error)?;
+    let options = SweepOptions { shard, threads, progress, overrides, metric };
+    let report = interruptible(py, || lbmpc_studies::sweep::run_sweep(&grid, &dir, &options, &lbmpc_plots::Svg))?
+        .map_err(sim_error)?;
     let csv_path = dir.join("sweep.csv");
     let csv = matches!(report.completion, lbmpc_studies::sweep::Completion::Complete { .. })
         .then(|| std::fs::read_to_string(Path::new(&csv_path)))

@@ -85,3 +85,53 @@ def test_the_gym_environment_draws_the_runner_noise() -> None:
     np.testing.assert_array_equal(x1, plain.step([6.0, -6.0]))
     assert np.array_equal(x0, [20.0, -20.0])
     check_env(LbmpcEnv.from_config(config), skip_render_check=True)
+
+
+def test_a_system_with_an_output_map_is_refused_not_dropped() -> None:
+    # C ≠ I or D ≠ 0 would be silently ignored: the controller measures x.
+    for c, d, words in [
+        (np.array([[1.0, 0.0]]), np.zeros((1, 2)), "C has shape"),
+        (2.0 * np.eye(2), np.zeros((2, 2)), "C has shape"),
+        (np.eye(2), np.ones((2, 2)), "D is not zero"),
+    ]:
+        sys = control.ss(A, B, c, d, dt=True)
+        with pytest.raises(ValueError, match=words):
+            lbmpc.Plant(sys)
+        with pytest.raises(ValueError, match=words):
+            lbmpc.system_matrices(sys)
+    # C = I, D = 0: the full state is measured, the system is the plant.
+    np.testing.assert_array_equal(lbmpc.Plant(control.ss(A, B, np.eye(2), np.zeros((2, 2)), dt=True)).A, A)
+
+
+def test_plant_reset_x0_applies_to_that_reset_only() -> None:
+    plant = lbmpc.Plant(A, B, x0=[1.0, 2.0])
+    np.testing.assert_array_equal(plant.reset(x0=[5.0, 5.0]), [5.0, 5.0])
+    np.testing.assert_array_equal(plant.state, [5.0, 5.0])
+    np.testing.assert_array_equal(plant.reset(), [1.0, 2.0])
+    np.testing.assert_array_equal(plant.reset(seed=3, episode=1), [1.0, 2.0])
+
+
+@pytest.mark.filterwarnings("ignore:.*Box (action|observation) space:UserWarning")
+def test_env_reset_options_apply_to_one_reset_and_the_run_is_reproduced_after_an_x0_reset() -> None:
+    config = lbmpc.paper_config()
+    config["run"].update(steps=120, episodes=1, seed=1)
+    env = LbmpcEnv.from_config(config)
+    x, _ = env.reset(seed=1, options={"x0": [3.0, -4.0]})
+    np.testing.assert_array_equal(x, [3.0, -4.0])
+    env.step(np.zeros(2))
+    # Gymnasium's convention: the next reset starts from the config's x0 again.
+    x, info = env.reset(seed=1, options={"episode": 0})
+    np.testing.assert_array_equal(x, config["run"]["x0"])
+    assert info["episode"] == 0
+    ctrl = lbmpc.Controller.from_config(config)
+    truncated = False
+    while not truncated:
+        u = ctrl.input(x)
+        x, _, _, truncated, _ = env.step(u)
+        ctrl.observe(x)
+    result = lbmpc.run(config)
+    assert result.series["x1_mean"][-1] == x[0] and result.series["x2_mean"][-1] == x[1]
+    with pytest.raises(ValueError, match=r"^episode = 1\.5: must be an integer"):
+        env.reset(seed=1, options={"episode": 1.5})
+    with pytest.raises(ValueError, match=r"^max_steps = 0: must be an integer in 1\.\.="):
+        LbmpcEnv(env.plant, max_steps=0)

@@ -3,15 +3,14 @@
 A config is either a path to a TOML file (``str`` or ``os.PathLike``) or a
 ``dict`` in the same schema (docs/spec.md §8): ``{"system": {"a": ..., "b":
 ...}, "controller": {...}, ...}``. numpy arrays and scalars inside a dict are
-turned into plain lists and numbers; the Rust side validates everything and
-raises :class:`lbmpc.ConfigError` naming the key path.
+turned into plain lists and numbers; the Rust side turns the dict into a
+TOML table value by value (NaN and ±inf included), validates it as it does
+a file and raises :class:`lbmpc.ConfigError` naming the key path.
 """
 
 from __future__ import annotations
 
 import copy
-import json
-import math
 import os
 from typing import Any, Dict, Optional, Tuple, Union
 
@@ -51,21 +50,18 @@ def paper_config() -> Dict[str, Any]:
 
 def _plain(value: Any, key: str) -> Any:
     if isinstance(value, dict):
-        return {str(k): _plain(v, f"{key}.{k}" if key else str(k)) for k, v in value.items()}
+        return {k: _plain(v, f"{key}.{k}" if key else str(k)) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_plain(v, f"{key}[{i}]") for i, v in enumerate(value)]
     if hasattr(value, "tolist") and callable(value.tolist):  # numpy arrays and scalars
         return _plain(value.tolist(), key)
-    if isinstance(value, float) and not math.isfinite(value):
-        # JSON has no inf/nan; let the Rust side name the key with a readable reason.
-        return str(value)
     return value
 
 
-def source(config: Any) -> Tuple[Optional[str], Optional[str]]:
-    """``(path, None)`` for a file, ``(None, json_text)`` for a dict."""
+def source(config: Any) -> Tuple[Optional[str], Optional[Dict[str, Any]]]:
+    """``(path, None)`` for a file, ``(None, plain_dict)`` for a dict."""
     if isinstance(config, dict):
-        return None, json.dumps(_plain(config, ""), allow_nan=False)
+        return None, _plain(config, "")
     if isinstance(config, (str, os.PathLike)):
         return os.fspath(config), None
     raise TypeError(

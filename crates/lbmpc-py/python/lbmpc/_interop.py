@@ -13,6 +13,9 @@ def system_matrices(sys: Any) -> Tuple[np.ndarray, np.ndarray]:
 
     A continuous-time system (``dt == 0``) is refused: the paper's model is
     x⁺ = A x + B u + w, so discretize first, e.g. ``control.c2d(sys, Ts)``.
+    So is an output map other than the full state: the controller measures
+    x itself, so ``C`` (if the object has one) must be the n×n identity (or
+    empty) and ``D`` (if any) zero; they are never silently dropped.
     """
     if not (hasattr(sys, "A") and hasattr(sys, "B")):
         raise TypeError(
@@ -27,4 +30,20 @@ def system_matrices(sys: Any) -> Tuple[np.ndarray, np.ndarray]:
         )
     a = np.asarray(sys.A, dtype=np.float64)
     b = np.asarray(sys.B, dtype=np.float64)
+    c = getattr(sys, "C", None)
+    d = getattr(sys, "D", None)
+    if c is not None:
+        c = np.asarray(c, dtype=np.float64)
+        if c.size and not (a.ndim == 2 and c.shape == (a.shape[0], a.shape[0]) and np.array_equal(c, np.eye(a.shape[0]))):
+            raise ValueError(
+                f"system: C has shape {c.shape} and is not the identity: lbmpc measures the full state "
+                "x (y = x); give A and B, or a system with C = I and D = 0"
+            )
+    if d is not None:
+        d = np.asarray(d, dtype=np.float64)
+        if d.size and np.any(d != 0):
+            raise ValueError(
+                "system: D is not zero: lbmpc measures the full state x (y = x, no feedthrough); "
+                "give A and B, or a system with C = I and D = 0"
+            )
     return a, b

@@ -1,6 +1,6 @@
 """Type stubs of the extension module ``lbmpc._lbmpc`` (the Rust binding)."""
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,7 @@ class ConfigError(ValueError):
     file: str
     """The config file, or ``"<dict>"``."""
 
+@final
 class Noise:
     """A process-noise model w_t; build it with one of the static methods."""
 
@@ -37,6 +38,7 @@ class Noise:
     def covariance_diag(self) -> Array1: ...
     def sub_gaussian_sigma(self) -> Optional[float]: ...
 
+@final
 class Plant:
     """The plant x⁺ = A x + B u + w with its own noise stream."""
 
@@ -70,6 +72,7 @@ class Plant:
     def noise(self) -> Optional[Noise]: ...
     def reachability_index(self) -> Optional[int]: ...
 
+@final
 class Rls:
     """Regularized least squares θ̂_t (eq. RLS), recursive."""
 
@@ -87,6 +90,7 @@ class Rls:
     @property
     def samples(self) -> int: ...
 
+@final
 class Deadbeat:
     """The saturated deadbeat law π_DB (eq. controllaw_sat)."""
 
@@ -97,21 +101,35 @@ class Deadbeat:
     @property
     def radius(self) -> float: ...
 
+@final
 class MpcSolution:
     """One solve of :class:`Mpc`."""
 
     @property
     def u(self) -> Array2:
         """û_0, …, û_{N−1} as an (N, κm) array."""
-    value: float
-    log_value: float
-    y_db: float
-    log_y_db: float
-    status: str
-    iterations: int
+    @property
+    def value(self) -> float:
+        """Y_MPC (inf where it exceeds f64; see ``log_value``)."""
+    @property
+    def log_value(self) -> float:
+        """ln Y_MPC."""
+    @property
+    def y_db(self) -> float:
+        """Y_DB(θ̂, x) (eq. ``eq:Y2hat``)."""
+    @property
+    def log_y_db(self) -> float:
+        """ln Y_DB."""
+    @property
+    def status(self) -> str:
+        """``"solved"``, ``"value_overflow"``, ``"max_iterations"``, …"""
+    @property
+    def iterations(self) -> int:
+        """Newton or interior-point iterations."""
     @property
     def ok(self) -> bool: ...
 
+@final
 class Mpc:
     """The MPC problem P_N (eq. MPCProblem) with the fast or Clarabel solver."""
 
@@ -138,6 +156,7 @@ class Mpc:
     @property
     def solver(self) -> str: ...
 
+@final
 class Controller:
     """Algorithm 1 step by step: ``u = ctrl.input(x)``, then ``ctrl.observe(x_next)``."""
 
@@ -185,7 +204,11 @@ class Controller:
     @property
     def kappa(self) -> int: ...
     @property
-    def last_decision(self) -> Optional[Dict[str, Any]]: ...
+    def last_decision(self) -> Optional[Dict[str, Any]]:
+        """The last decision, or None before the first: ``tau``, ``mode``,
+        ``y_db``, ``log_y_db``, ``y_mpc``, ``log_y_mpc`` (None without a
+        solve), ``status``, ``iterations`` (None without a solve),
+        ``fallback``, ``shortcut``."""
     @property
     def stats(self) -> Dict[str, int]: ...
 

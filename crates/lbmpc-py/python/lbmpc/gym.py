@@ -9,6 +9,7 @@ controller of that episode.
 
 from __future__ import annotations
 
+import numbers
 from typing import Any, Callable, Dict, Optional, Tuple
 
 import numpy as np
@@ -21,6 +22,9 @@ except ImportError as e:  # pragma: no cover - exercised only without the extra
 
 from ._config import ConfigLike
 from ._lbmpc import Plant
+
+#: The largest ``max_steps``: the range of ``run.steps`` in a config.
+_MAX_STEPS = 1_000_000_000
 
 RewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], float]
 
@@ -41,7 +45,9 @@ class LbmpcEnv(gymnasium.Env):  # type: ignore[misc]
     ``reset(seed=s)`` restarts the noise stream of episode
     ``options.get("episode", 0)`` of seed ``s`` (the stream ``lbmpc.run``
     uses); ``reset()`` without a seed moves on to the next episode's stream
-    of the last seed; ``options={"x0": ...}`` sets the initial state.
+    of the last seed; ``options={"x0": ...}`` sets the initial state of
+    that one episode (Gymnasium's convention: options apply to one reset;
+    the next reset starts from the plant's own x0 again).
     """
 
     metadata: Dict[str, Any] = {"render_modes": []}
@@ -56,8 +62,10 @@ class LbmpcEnv(gymnasium.Env):  # type: ignore[misc]
     ) -> None:
         if not (np.isfinite(u_max) and u_max > 0):
             raise ValueError(f"u_max = {u_max}: must be finite and > 0")
-        if max_steps < 1:
-            raise ValueError(f"max_steps = {max_steps}: must be ≥ 1")
+        if isinstance(max_steps, bool) or not isinstance(max_steps, numbers.Integral) or not (
+            1 <= max_steps <= _MAX_STEPS
+        ):
+            raise ValueError(f"max_steps = {max_steps!r}: must be an integer in 1..={_MAX_STEPS}")
         self.plant = plant
         self.u_max = float(u_max)
         self.max_steps = int(max_steps)
@@ -86,13 +94,15 @@ class LbmpcEnv(gymnasium.Env):  # type: ignore[misc]
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
         super().reset(seed=seed)
         options = options or {}
+        episode: Any = self._episode
         if "episode" in options:
-            self._episode = int(options["episode"])
+            episode = options["episode"]  # checked by Plant.reset (an integer in range)
         elif seed is not None:
-            self._episode = 0
+            episode = 0
         elif self._t > 0:
-            self._episode += 1
-        x = self.plant.reset(seed=seed, episode=self._episode, x0=options.get("x0"))
+            episode = self._episode + 1
+        x = self.plant.reset(seed=seed, episode=episode, x0=options.get("x0"))
+        self._episode = int(episode)
         self._t = 0
         return x, {"episode": self._episode}
 
