@@ -217,8 +217,12 @@ impl Plant {
         let seed = opt_u64(seed.as_ref(), "seed", limits::SEED)?;
         let episode = opt_usize(episode.as_ref(), "episode", limits::EPISODE_INDEX)?;
         match x0 {
-            // Into the state buffer only: the plant's own x0 stays for the next reset.
-            Some(x0) => read_vec_into(x0, "x0", &mut self.x, Some(self.plant.n()))?,
+            // The state only: the plant's own x0 stays for the next reset.
+            // (Read first, so that a refused x0 leaves the state as it was.)
+            Some(x0) => {
+                let x0 = read_vec(x0, "x0", Some(self.plant.n()))?;
+                self.x.copy_from_slice(&x0);
+            }
             None => self.x.copy_from_slice(&self.x0),
         }
         self.seed = seed.unwrap_or(self.seed);
@@ -236,8 +240,10 @@ impl Plant {
     /// Sets the current state (the noise stream continues).
     #[setter]
     fn set_state(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.plant.n();
-        read_vec_into(x, "state", &mut self.x, Some(n))
+        // Read first, so that a refused state leaves the plant as it was.
+        let x = read_vec(x, "state", Some(self.plant.n()))?;
+        self.x.copy_from_slice(&x);
+        Ok(())
     }
 
     /// A (n×n).

@@ -108,3 +108,21 @@ def test_noise_models() -> None:
     np.testing.assert_allclose(lbmpc.Noise.uniform([3.0]).covariance_diag(), [3.0])
     assert lbmpc.Noise.rademacher([2.0]).sub_gaussian_sigma() == pytest.approx(2.0)
     assert lbmpc.Noise.student_t(3.0, [1.0]).sub_gaussian_sigma() is None
+
+
+def test_plant_reset_x0_applies_to_that_reset_only() -> None:
+    plant = lbmpc.Plant(np.eye(2), np.eye(2), x0=[1.0, 2.0])
+    np.testing.assert_array_equal(plant.reset(x0=[5.0, 5.0]), [5.0, 5.0])
+    np.testing.assert_array_equal(plant.state, [5.0, 5.0])
+    np.testing.assert_array_equal(plant.reset(), [1.0, 2.0])
+    np.testing.assert_array_equal(plant.reset(seed=3, episode=1), [1.0, 2.0])
+
+
+def test_a_refused_state_leaves_the_plant_as_it_was() -> None:
+    plant = lbmpc.Plant(np.eye(2), np.eye(2), x0=[1.0, 2.0])
+    with pytest.raises(ValueError, match=r"^x0\[1\] = NaN"):
+        plant.reset(x0=[0.0, float("nan")])
+    np.testing.assert_array_equal(plant.state, [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"^state\[0\] = inf"):
+        plant.state = [float("inf"), 0.0]
+    np.testing.assert_array_equal(plant.state, [1.0, 2.0])

@@ -103,14 +103,6 @@ def test_a_system_with_an_output_map_is_refused_not_dropped() -> None:
     np.testing.assert_array_equal(lbmpc.Plant(control.ss(A, B, np.eye(2), np.zeros((2, 2)), dt=True)).A, A)
 
 
-def test_plant_reset_x0_applies_to_that_reset_only() -> None:
-    plant = lbmpc.Plant(A, B, x0=[1.0, 2.0])
-    np.testing.assert_array_equal(plant.reset(x0=[5.0, 5.0]), [5.0, 5.0])
-    np.testing.assert_array_equal(plant.state, [5.0, 5.0])
-    np.testing.assert_array_equal(plant.reset(), [1.0, 2.0])
-    np.testing.assert_array_equal(plant.reset(seed=3, episode=1), [1.0, 2.0])
-
-
 @pytest.mark.filterwarnings("ignore:.*Box (action|observation) space:UserWarning")
 def test_env_reset_options_apply_to_one_reset_and_the_run_is_reproduced_after_an_x0_reset() -> None:
     config = lbmpc.paper_config()
@@ -135,3 +127,4 @@ def test_env_reset_options_apply_to_one_reset_and_the_run_is_reproduced_after_an
         env.reset(seed=1, options={"episode": 1.5})
     with pytest.raises(ValueError, match=r"^max_steps = 0: must be an integer in 1\.\.="):
         LbmpcEnv(env.plant, max_steps=0)
+

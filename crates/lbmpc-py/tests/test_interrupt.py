@@ -33,7 +33,8 @@ try:
     if which == "run":
         lbmpc.run(config, episodes=10**6, steps=8000, threads=2)
     elif which == "check":
-        config["run"]["steps"] = 10**8  # the check's closed-loop episodes
+        # Long closed-loop episodes of the slya1 item (about 10 s per 10⁶ steps).
+        config["bounds"]["slya1"] = {"episodes": 2, "steps": 10**7}
         lbmpc.check(config, samples=1)
     else:
         lbmpc.sweep(config, out, episodes=10**5, steps=8000, threads=2)
