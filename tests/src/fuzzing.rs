@@ -283,7 +283,7 @@ pub fn evaluate_bytes(data: &[u8]) {
         assert!(!v.is_nan(), "NaN in the evaluation: {eval:?}");
     }
     let json = serde_json::to_string(&eval).expect("the evaluation serializes");
-    assert!(!json.contains("NaN"), "{json}");
+    assert!(!json.contains("NaN") && !json.contains("null"), "{json}");
 }
 
 /// The problem and state the `fast_solver` target decodes from `data`

@@ -37,7 +37,24 @@ pub(crate) fn render(
     })();
     outcome.map_err(|message| SimError::Render { path: path.to_owned(), message })?;
     svg.push('\n');
-    Ok(svg)
+    Ok(xml_chars(svg))
+}
+
+/// Whether XML 1.0 allows `c` in a document (its production `Char`).
+fn xml_char(c: char) -> bool {
+    matches!(c, '\t' | '\n' | '\r' | '\u{20}'..='\u{D7FF}' | '\u{E000}'..='\u{FFFD}' | '\u{10000}'..)
+}
+
+/// `svg` with every character XML 1.0 forbids (the C0 controls but tab,
+/// newline and carriage return; U+FFFE, U+FFFF) replaced by U+FFFD. The
+/// SVG backend escapes the markup characters `<>&"'` of every text and
+/// attribute but passes these through, and no escape can represent them
+/// (`&#1;` is not well-formed either): a title built from a label holding
+/// one would make the file unreadable. Config names are refused at load
+/// when they hold a control character; this covers every other string that
+/// reaches a figure.
+fn xml_chars(svg: String) -> String {
+    if svg.chars().all(xml_char) { svg } else { svg.chars().map(|c| if xml_char(c) { c } else { '\u{FFFD}' }).collect() }
 }
 
 /// A panel's chart, to be given its axes (`build_cartesian_2d`): `caption`
@@ -174,4 +191,128 @@ where
         .label(label)
         .legend(box_glyph(style));
     Ok(())
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A small XML 1.0 well-formedness check: legal characters, one root
+    /// element, balanced and properly nested tags, quoted and unique
+    /// attributes without `<`, and only the predefined or numeric character
+    /// references (to legal characters) after `&`.
+    pub(crate) fn well_formed(doc: &str) -> std::result::Result<(), String> {
+        if let Some(c) = doc.chars().find(|c| !xml_char(*c)) {
+            return Err(format!("character U+{:04X} is not allowed", u32::from(c)));
+        }
+        let (mut stack, mut roots, mut rest) = (Vec::<&str>::new(), 0, doc);
+        while let Some(i) = rest.find('<') {
+            let text = &rest[..i];
+            references(text)?;
+            if stack.is_empty() && !text.trim().is_empty() {
+                return Err(format!("text outside the root element: {text:?}"));
+            }
+            rest = &rest[i..];
+            let skip = |rest: &str, open: &str, close: &str| rest.starts_with(open).then(|| rest.find(close));
+            if let Some(end) = skip(rest, "<?", "?>").or_else(|| skip(rest, "<!--", "-->")) {
+                let end = end.ok_or("unterminated declaration or comment")?;
+                rest = &rest[end + 2..];
+                continue;
+            }
+            let closing = rest.starts_with("</");
+            rest = &rest[if closing { 2 } else { 1 }..];
+            let name_end = rest.find(|c: char| c.is_whitespace() || c == '/' || c == '>').ok_or("unterminated tag")?;
+            let name = &rest[..name_end];
+            if !name.starts_with(|c: char| c.is_alphabetic() || c == '_' || c == ':') {
+                return Err(format!("bad element name {name:?}"));
+            }
+            rest = rest[name_end..].trim_start();
+            if closing {
+                rest = rest.strip_prefix('>').ok_or("bad closing tag")?;
+                if stack.pop() != Some(name) {
+                    return Err(format!("</{name}> closes nothing open"));
+                }
+                continue;
+            }
+            let mut seen = Vec::new();
+            loop {
+                rest = rest.trim_start();
+                if let Some(r) = rest.strip_prefix("/>") {
+                    rest = r;
+                    roots += usize::from(stack.is_empty());
+                    break;
+                }
+                if let Some(r) = rest.strip_prefix('>') {
+                    rest = r;
+                    roots += usize::from(stack.is_empty());
+                    stack.push(name);
+                    break;
+                }
+                let eq = rest.find('=').ok_or_else(|| format!("attribute without value in <{name}>"))?;
+                let attr = rest[..eq].trim();
+                if attr.is_empty() || attr.contains(|c: char| c.is_whitespace() || "<>\"'".contains(c)) {
+                    return Err(format!("bad attribute name {attr:?} in <{name}>"));
+                }
+                if seen.contains(&attr) {
+                    return Err(format!("repeated attribute {attr} in <{name}>"));
+                }
+                seen.push(attr);
+                rest = rest[eq + 1..].trim_start();
+                let quote = rest.chars().next().filter(|c| *c == '"' || *c == '\'').ok_or("unquoted attribute")?;
+                let end = rest[1..].find(quote).ok_or("unterminated attribute value")? + 1;
+                let value = &rest[1..end];
+                if value.contains('<') {
+                    return Err(format!("'<' in the value of {attr}"));
+                }
+                references(value)?;
+                rest = &rest[end + 1..];
+            }
+        }
+        references(rest)?;
+        match (stack.last(), roots, rest.trim().is_empty()) {
+            (Some(open), ..) => Err(format!("<{open}> is never closed")),
+            (None, 1, true) => Ok(()),
+            (None, 1, false) => Err("text after the root element".into()),
+            (None, n, _) => Err(format!("{n} root elements")),
+        }
+    }
+
+    /// Checks that every `&` in `text` starts a reference XML knows.
+    fn references(text: &str) -> std::result::Result<(), String> {
+        for (i, _) in text.match_indices('&') {
+            let end = text[i..].find(';').ok_or_else(|| format!("bare '&' in {text:?}"))?;
+            let name = &text[i + 1..i + end];
+            let legal = |code: Option<u32>| code.and_then(char::from_u32).is_some_and(xml_char);
+            let ok = match name.strip_prefix('#') {
+                Some(hex) if hex.starts_with('x') => legal(u32::from_str_radix(&hex[1..], 16).ok()),
+                Some(dec) => legal(dec.parse().ok()),
+                None => ["lt", "gt", "amp", "quot", "apos"].contains(&name),
+            };
+            if !ok {
+                return Err(format!("bad reference &{name}; in {text:?}"));
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn the_checker_rejects_what_is_not_well_formed() {
+        assert_eq!(well_formed("<a x=\"1\"><b/>t &amp; &#x41;</a>\n"), Ok(()));
+        for bad in ["<a>\u{1}</a>", "<a><b></a></b>", "<a x=\"<\"/>", "<a>&</a>", "<a>&#1;</a>", "<a/><b/>", "<a x=1/>"] {
+            assert!(well_formed(bad).is_err(), "{bad:?} passed");
+        }
+    }
+
+    #[test]
+    fn titles_and_captions_with_control_and_markup_characters_stay_well_formed() {
+        let nasty = "n\u{1}a\u{1b}[31m <&\"'> \u{7f}\u{fffe}";
+        let svg = render(Path::new("t.svg"), (300, 200), nasty, |area| {
+            let mut chart = panel(area, nasty, 12, (20, 20)).build_cartesian_2d(0.0..1.0, 0.0..1.0).map_err(err)?;
+            chart.configure_mesh().x_desc(nasty).draw().map_err(err)
+        })
+        .unwrap();
+        well_formed(&svg).unwrap();
+        // The markup characters are escaped, not dropped; each illegal character is U+FFFD.
+        assert!(svg.contains("n\u{fffd}a\u{fffd}[31m &lt;&amp;&quot;&apos;&gt;"), "{svg}");
+    }
 }

@@ -24,7 +24,10 @@ pub fn tube_svg(tube: &Tube, name: &str, path: &Path) -> Result<String> {
     let all = tube.lower.iter().chain(&tube.upper).chain(&tube.mean).copied().filter(|v| positive(*v));
     let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     let (lo, hi) = if lo < hi { (lo / 1.5, hi * 1.5) } else { (1e-3, 1.0) };
-    let clamp = |v: f64| v.max(lo);
+    // Into the drawn range: a +∞ of diverged episodes is drawn at the top,
+    // an undefined mean (no episode running) at the bottom; finite values
+    // are already within it.
+    let clamp = |v: f64| if v.is_nan() { lo } else { v.clamp(lo, hi) };
     let title = format!("{name} — {:.0}% quantile of |x_t| across {} episodes", 100.0 * tube.level, tube.episodes);
     let caption = format!(
         "shaded: {:.0}% distribution-free band (order statistics {}–{}); dashed: mean |x_t|",
@@ -52,4 +55,41 @@ pub fn tube_svg(tube: &Tube, name: &str, path: &Path) -> Result<String> {
             .map_err(e)?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tube(quantile: Vec<f64>, mean: Vec<f64>) -> Tube {
+        Tube {
+            level: 0.85,
+            delta: 0.05,
+            coverage: 0.95,
+            episodes: 3,
+            steps: quantile.len() - 1,
+            band_order_statistics: (1, 3),
+            lower: quantile.iter().map(|q| q / 2.0).collect(),
+            upper: quantile.iter().map(|q| q * 2.0).collect(),
+            quantile,
+            mean,
+            steady_quantile: 1.0,
+            steady_upper: 2.0,
+            settling_time: 0,
+            settled: true,
+            mean_state_norm_second_half: 1.0,
+            final_estimation_error: 0.1,
+            mpc_fraction: 0.5,
+            diverged_episodes: 0,
+        }
+    }
+
+    #[test]
+    fn the_tube_figure_is_well_formed_for_any_name_and_infinite_values() {
+        let t = tube(vec![4.0, 2.0, f64::INFINITY, f64::INFINITY], vec![3.0, 1.5, 1.0, f64::NAN]);
+        let svg = tube_svg(&t, "x\u{1}<&\"'>\u{8}", Path::new("tube.svg")).unwrap();
+        crate::chart::tests::well_formed(&svg).unwrap();
+        assert!(svg.contains("x\u{fffd}&lt;&amp;&quot;&apos;&gt;\u{fffd}"));
+        assert!(!svg.contains("inf") && !svg.contains("NaN"), "{svg}");
+    }
 }

@@ -11,19 +11,29 @@ use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
 
 /// The per-episode numbers of `summary.json`.
+///
+/// An episode that diverged at step 0 recorded no step: its
+/// `final_state_norm`, `mean_state_norm_second_half` and
+/// `final_estimation_error` are undefined, NaN here and `null` in JSON
+/// (beside `"diverged_at": 0`); a shard manifest reads them back as NaN.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeSummary {
     /// |x_T|.
+    #[serde(deserialize_with = "f64_or_null")]
     pub final_state_norm: f64,
     /// The mean of |x_t| over t = ⌊T/2⌋, …, T.
+    #[serde(deserialize_with = "f64_or_null")]
     pub mean_state_norm_second_half: f64,
     /// ‖θ̂_T − θ*‖₂.
+    #[serde(deserialize_with = "f64_or_null")]
     pub final_estimation_error: f64,
     /// The fraction of the T inputs computed in MPC mode.
+    #[serde(deserialize_with = "f64_or_null")]
     pub mpc_fraction: f64,
     /// Mode switches (decisions with s_{τ+1} ≠ s_τ).
     pub switches: usize,
     /// max_t ‖u_t‖∞ (≤ u_max by construction).
+    #[serde(deserialize_with = "f64_or_null")]
     pub max_abs_input: f64,
     /// The step t at which the episode diverged (|x_t| above
     /// `run.divergence_threshold`, or a non-finite state or estimate), or
@@ -31,6 +41,12 @@ pub struct EpisodeSummary {
     /// steps 0, …, t−1 it recorded, and it leaves the per-step statistics
     /// from t on (see `ensemble.csv`'s `episodes_running`).
     pub diverged_at: Option<usize>,
+}
+
+/// A number that serde_json wrote as `null` because it was NaN (how
+/// [`EpisodeSummary`] marks an undefined value) reads back as NaN.
+fn f64_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// One episode, recorded at t = 0, …, T (or up to the step before it
@@ -102,7 +118,12 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
     trace.stats = *controller.stats();
     trace.summary = EpisodeSummary {
         final_state_norm: last(&trace.x_norm),
-        mean_state_norm_second_half: second_half.iter().sum::<f64>() / second_half.len().max(1) as f64,
+        // Undefined (NaN) when nothing was recorded, not the −0.0 of an empty sum.
+        mean_state_norm_second_half: if second_half.is_empty() {
+            f64::NAN
+        } else {
+            second_half.iter().sum::<f64>() / second_half.len() as f64
+        },
         final_estimation_error: last(&trace.est_err),
         mpc_fraction: mpc_steps as f64 / decisions as f64,
         switches: trace.stats.switches,

@@ -1,20 +1,26 @@
 //! `lbmpc evaluate`: both control laws at one state for a fixed estimate
 //! θ̂ (`[estimate]`, else the true θ*), docs/spec.md §9.
 
-use lbmpc_mpc::{CostValue, MpcProblem, MpcSolver, Solver, SolverKind, SolverSettings};
+use lbmpc_mpc::{MpcProblem, MpcSolver, Solver, SolverKind, SolverSettings};
 use serde::Serialize;
 
 use lbmpc_sim::Experiment;
 use lbmpc_sim::{Result, SimError};
+
+use crate::marked;
 
 /// The deadbeat part of an evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DeadbeatEval {
     /// π_DB(x, θ̂, C) (κm values).
     pub u: Vec<f64>,
-    /// Y_DB(θ̂, x) (eq. `eq:Y2hat`); `null` in JSON when it exceeds f64.
-    pub cost: Option<f64>,
-    /// ln Y_DB, finite where `cost` overflows.
+    /// Y_DB(θ̂, x) (eq. `eq:Y2hat`); +∞ when it exceeds f64 (JSON:
+    /// `"+∞ (overflow)"`, [`crate::marked`]).
+    #[serde(serialize_with = "marked::overflow")]
+    pub cost: f64,
+    /// ln Y_DB, finite where `cost` overflows (−∞ for Y_DB = 0; +∞ only
+    /// where the predicted states themselves overflow f64).
+    #[serde(serialize_with = "marked::overflow")]
     pub log_cost: f64,
 }
 
@@ -23,9 +29,11 @@ pub struct DeadbeatEval {
 pub struct MpcEval {
     /// û_0, …, û_{N−1} (N·κm values, stage-major).
     pub u: Vec<f64>,
-    /// Y_MPC(θ̂, x); `null` in JSON when it exceeds f64.
-    pub value: Option<f64>,
-    /// ln Y_MPC, finite where `value` overflows.
+    /// Y_MPC(θ̂, x); +∞ when it exceeds f64 (JSON: `"+∞ (overflow)"`).
+    #[serde(serialize_with = "marked::overflow")]
+    pub value: f64,
+    /// ln Y_MPC, finite where `value` overflows (markers as `log_cost`).
+    #[serde(serialize_with = "marked::overflow")]
     pub log_value: f64,
     /// The solver status (`"solved"`, `"value_overflow"`, …).
     pub status: &'static str,
@@ -46,18 +54,17 @@ pub struct Evaluation {
     pub kappa: usize,
     /// N.
     pub horizon: usize,
-    /// The exact lower bound Qσ(x) ≤ Y_MPC; `null` when it exceeds f64.
-    pub lower_bound: Option<f64>,
-    /// ln Qσ(x).
+    /// The exact lower bound Qσ(x) ≤ Y_MPC; +∞ when it exceeds f64 (JSON:
+    /// `"+∞ (overflow)"`).
+    #[serde(serialize_with = "marked::overflow")]
+    pub lower_bound: f64,
+    /// ln Qσ(x) (−∞ at x = 0).
+    #[serde(serialize_with = "marked::overflow")]
     pub log_lower_bound: f64,
     /// The deadbeat law and its cost.
     pub deadbeat: DeadbeatEval,
     /// The MPC solution.
     pub mpc: MpcEval,
-}
-
-fn finite(c: CostValue) -> Option<f64> {
-    Some(c.value()).filter(|v| v.is_finite())
 }
 
 /// Evaluates π_DB, Y_DB and the MPC problem at `state`, with the config's
@@ -94,12 +101,12 @@ pub fn evaluate(exp: &Experiment, state: &[f64], solver: Option<SolverKind>) -> 
         theta,
         kappa: spec.kappa,
         horizon: spec.horizon,
-        lower_bound: finite(lower),
+        lower_bound: lower.value(),
         log_lower_bound: lower.log_value,
-        deadbeat: DeadbeatEval { u: u_db, cost: finite(y_db), log_cost: y_db.log_value },
+        deadbeat: DeadbeatEval { u: u_db, cost: y_db.value(), log_cost: y_db.log_value },
         mpc: MpcEval {
             u: solver.inputs().to_vec(),
-            value: finite(info.cost()),
+            value: info.cost().value(),
             log_value: info.log_value,
             status: info.status.as_str(),
             iterations: info.iterations,
@@ -112,9 +119,9 @@ impl Evaluation {
     /// A human-readable table.
     pub fn table(&self) -> String {
         let fmt_vec = |v: &[f64]| v.iter().map(|x| format!("{x:.6}")).collect::<Vec<_>>().join(", ");
-        let fmt_cost = |v: Option<f64>, log: f64| match v {
-            Some(v) => format!("{v:.9e}"),
-            None => format!("exp({log:.6}) (beyond f64)"),
+        let fmt_cost = |v: f64, log: f64| {
+            let ln = marked::text(log, marked::OVERFLOW, |l| format!("{l:.6}"));
+            if v.is_finite() { format!("{v:.9e}") } else { format!("{}, ln = {ln}", marked::text(v, marked::OVERFLOW, |_| String::new())) }
         };
         let p = self.deadbeat.u.len();
         let mut s = String::new();

@@ -21,6 +21,7 @@
 
 pub mod compare;
 mod evaluate;
+pub mod marked;
 pub mod figures;
 pub mod sweep;
 pub mod theorem;

@@ -12,10 +12,20 @@
 //!
 //! **Confidence band.** For E episodes and q = 1 − 3δ the band at t is
 //! [X_(l), X_(u)], order statistics of |x_t| with
-//! P(Bin(E, q) ≥ l) ≥ 1 − α/2 and P(Bin(E, q) ≤ u − 1) ≥ 1 − α/2, so it
-//! covers the true q-quantile of |x_t| with probability ≥ 1 − α
+//! P(Bin(E, q) ≤ l − 1) ≤ α/2 and P(Bin(E, q) ≥ u) ≤ α/2, so it covers the
+//! true q-quantile of |x_t| with probability ≥ 1 − α
 //! ([`TubeOptions::alpha`], default 0.05), pointwise in t, whatever the
-//! distribution.
+//! distribution. l and u are computed in log space from p = 3δ
+//! ([`order_statistic_band`]): right for any E and any δ, in O(E).
+//!
+//! **Diverged episodes.** An episode that diverged at step t_d (|x_t| above
+//! `run.divergence_threshold`, or a non-finite state) counts as |x_t| = +∞
+//! for t ≥ t_d in the quantile and the band, which stay distribution-free;
+//! a quantile or band end beyond every finite sample is +∞ (`inf` in
+//! `tube.csv`, `"+∞ (diverged)"` in `tube.json`). The mean column and the
+//! closed-loop means are over the episodes still running (as in
+//! `ensemble.csv`); where none is, the mean is undefined: an empty cell in
+//! `tube.csv`, `"undefined"` in `tube.json`.
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -25,6 +35,11 @@ use lbmpc_sim::fmt_number;
 use lbmpc_sim::quantile_sorted;
 use lbmpc_sim::{EpisodeTrace, run_episode};
 use lbmpc_sim::{Result, SimError};
+
+use crate::marked;
+
+mod band;
+pub use band::order_statistic_band;
 
 /// What to measure.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,45 +86,37 @@ pub struct Tube {
     /// The ensemble mean of |x_t| at each t.
     #[serde(skip)]
     pub mean: Vec<f64>,
-    /// The mean of the quantile over the second half (t ≥ T/2).
+    /// The mean of the quantile over the second half (t ≥ T/2); +∞ when
+    /// the quantile is +∞ at some t there (diverged episodes).
+    #[serde(serialize_with = "marked::diverged")]
     pub steady_quantile: f64,
-    /// The largest upper band end over the second half.
+    /// The largest upper band end over the second half (+∞ likewise).
+    #[serde(serialize_with = "marked::diverged")]
     pub steady_upper: f64,
     /// The first t from which the quantile stays ≤ `steady_upper` (the
     /// transient is over: the tube has settled into its band).
     pub settling_time: usize,
-    /// Whether the quantile over the last quarter stays within the band of
-    /// the third quarter (max upper end of the third quarter ≥ max quantile
-    /// of the last quarter): the tube does not keep growing.
+    /// Whether the quantile over the last quarter stays finite and within
+    /// the band of the third quarter (max upper end of the third quarter ≥
+    /// max quantile of the last quarter): the tube does not keep growing.
     pub settled: bool,
-    /// Mean over episodes of the mean of |x_t| over t = ⌊T/2⌋, …, T.
+    /// Mean over the episodes that did not diverge of the mean of |x_t|
+    /// over t = ⌊T/2⌋, …, T (undefined when all diverged).
+    #[serde(serialize_with = "marked::diverged")]
     pub mean_state_norm_second_half: f64,
-    /// Mean over episodes of ‖θ̂_T − θ*‖₂.
+    /// Mean over the episodes that did not diverge of ‖θ̂_T − θ*‖₂.
+    #[serde(serialize_with = "marked::diverged")]
     pub final_estimation_error: f64,
-    /// Mean over episodes of the MPC fraction.
+    /// Mean over the episodes that did not diverge of the MPC fraction.
+    #[serde(serialize_with = "marked::diverged")]
     pub mpc_fraction: f64,
+    /// The episodes that diverged (written to `tube.json` only when some did).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub diverged_episodes: usize,
 }
 
-/// P(Bin(n, q) ≤ k).
-fn binomial_cdf(k: usize, n: usize, q: f64) -> f64 {
-    let mut pmf = (1.0 - q).powi(n as i32);
-    let mut cdf = 0.0;
-    for i in 0..=k.min(n) {
-        cdf += pmf;
-        pmf *= (n - i) as f64 / (i + 1) as f64 * q / (1.0 - q);
-    }
-    cdf.min(1.0)
-}
-
-/// The 1-based order statistics (l, u) of the distribution-free band
-/// (module docs); clamped to 1..=n where the sample is too small for the
-/// nominal coverage (then the band is the sample range).
-pub fn band_order_statistics(n: usize, q: f64, alpha: f64) -> (usize, usize) {
-    // Largest l with P(B ≥ l) ≥ 1 − α/2, i.e. P(B ≤ l − 1) ≤ α/2.
-    let l = (1..=n).take_while(|&l| binomial_cdf(l - 1, n, q) <= alpha / 2.0).last().unwrap_or(1);
-    // Smallest u with P(B ≤ u − 1) ≥ 1 − α/2.
-    let u = (1..=n).find(|&u| binomial_cdf(u - 1, n, q) >= 1.0 - alpha / 2.0).unwrap_or(n);
-    (l, u)
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// Runs the ensemble of `exp` (the library's [`run_episode`], episodes in
@@ -132,16 +139,17 @@ pub fn measure_tube(exp: &Experiment, options: &TubeOptions) -> Result<Tube> {
 fn reduce(traces: &[EpisodeTrace], steps: usize, options: &TubeOptions) -> Tube {
     let level = 1.0 - 3.0 * options.delta;
     let e = traces.len();
-    let (l, u) = band_order_statistics(e, level, options.alpha);
+    let (l, u) = order_statistic_band(e, 3.0 * options.delta, options.alpha);
     let (mut quantile, mut lower, mut upper, mut mean) = (vec![], vec![], vec![], vec![]);
     let mut column = vec![0.0; e];
     for t in 0..=steps {
+        // A diverged episode has no |x_t| from its divergence on: +∞.
         for (c, tr) in column.iter_mut().zip(traces) {
-            *c = tr.x_norm[t];
+            *c = tr.x_norm.get(t).copied().unwrap_or(f64::INFINITY);
         }
-        mean.push(column.iter().sum::<f64>() / e as f64);
+        mean.push(mean_of(column.iter().copied().filter(|v| v.is_finite())));
         column.sort_by(f64::total_cmp);
-        quantile.push(quantile_sorted(&column, level));
+        quantile.push(quantile_with_infinity(&column, level));
         lower.push(column[l - 1]);
         upper.push(column[u - 1]);
     }
@@ -152,8 +160,10 @@ fn reduce(traces: &[EpisodeTrace], steps: usize, options: &TubeOptions) -> Tube 
     let settling_time = quantile.iter().rposition(|&q| q > steady_upper).map_or(0, |t| t + 1);
     let (q3, q4) = (steps / 2 + 1..=3 * steps / 4, 3 * steps / 4 + 1..=steps);
     let max = |v: &[f64], r: std::ops::RangeInclusive<usize>| r.map(|t| v[t]).fold(f64::NEG_INFINITY, f64::max);
-    let settled = steps >= 4 && max(&quantile, q4) <= max(&upper, q3);
-    let avg = |f: &dyn Fn(&EpisodeTrace) -> f64| traces.iter().map(f).sum::<f64>() / e as f64;
+    let last = max(&quantile, q4);
+    let settled = steps >= 4 && last.is_finite() && last <= max(&upper, q3);
+    let kept = || traces.iter().filter(|tr| tr.summary.diverged_at.is_none());
+    let avg = |f: &dyn Fn(&EpisodeTrace) -> f64| mean_of(kept().map(f));
     Tube {
         level,
         delta: options.delta,
@@ -168,6 +178,7 @@ fn reduce(traces: &[EpisodeTrace], steps: usize, options: &TubeOptions) -> Tube 
         mean_state_norm_second_half: avg(&|t| t.summary.mean_state_norm_second_half),
         final_estimation_error: avg(&|t| t.summary.final_estimation_error),
         mpc_fraction: avg(&|t| t.summary.mpc_fraction),
+        diverged_episodes: traces.len() - kept().count(),
         quantile,
         lower,
         upper,
@@ -175,17 +186,39 @@ fn reduce(traces: &[EpisodeTrace], steps: usize, options: &TubeOptions) -> Tube 
     }
 }
 
+/// [`quantile_sorted`] of `sorted`, which may end in +∞ (diverged
+/// episodes): +∞ where the interpolation reaches into an infinite sample,
+/// instead of the NaN of ∞ − ∞ or 0·∞.
+fn quantile_with_infinity(sorted: &[f64], q: f64) -> f64 {
+    let v = quantile_sorted(sorted, q);
+    if !v.is_nan() {
+        return v;
+    }
+    let h = q * (sorted.len() - 1) as f64;
+    let lo = h.floor() as usize;
+    if h == lo as f64 { sorted[lo] } else { f64::INFINITY }
+}
+
+/// The mean of `values` summed in order; NaN (undefined) for none.
+fn mean_of(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, count) = values.fold((0.0, 0usize), |(s, c), v| (s + v, c + 1));
+    if count == 0 { f64::NAN } else { sum / count as f64 }
+}
+
 impl Tube {
-    /// `tube.csv`: `t, quantile, lower, upper, x_norm_mean`, one row per t.
+    /// `tube.csv`: `t, quantile, lower, upper, x_norm_mean`, one row per t;
+    /// `inf` where diverged episodes put a value beyond every sample, an
+    /// empty mean where no episode is running (module docs).
     pub fn csv(&self) -> String {
+        let cell = |v: f64| if v.is_nan() { String::new() } else { fmt_number(v) };
         let mut s = String::from("t,quantile,lower,upper,x_norm_mean\n");
         for t in 0..self.quantile.len() {
             s.push_str(&format!(
                 "{t},{},{},{},{}\n",
-                fmt_number(self.quantile[t]),
-                fmt_number(self.lower[t]),
-                fmt_number(self.upper[t]),
-                fmt_number(self.mean[t])
+                cell(self.quantile[t]),
+                cell(self.lower[t]),
+                cell(self.upper[t]),
+                cell(self.mean[t])
             ));
         }
         s
@@ -195,8 +228,8 @@ impl Tube {
     pub fn text(&self, name: &str) -> String {
         format!(
             "{name}: {} episodes × {} steps; {:.0}% quantile of |x_t| (δ = {}), {:.0}% band = order statistics {}–{}\n\
-             steady quantile (t ≥ T/2) = {:.4}, band max = {:.4}, settles at t = {} ({}); \
-             mean |x| (2nd half) = {:.4}, mean ‖θ̂_T − θ*‖₂ = {:.4e}, MPC fraction = {:.3}\n",
+             steady quantile (t ≥ T/2) = {}, band max = {}, settles at t = {} ({}); \
+             mean |x| (2nd half) = {}, mean ‖θ̂_T − θ*‖₂ = {}, MPC fraction = {}{}\n",
             self.episodes,
             self.steps,
             100.0 * self.level,
@@ -204,13 +237,17 @@ impl Tube {
             100.0 * self.coverage,
             self.band_order_statistics.0,
             self.band_order_statistics.1,
-            self.steady_quantile,
-            self.steady_upper,
+            marked::text(self.steady_quantile, marked::DIVERGED, |v| format!("{v:.4}")),
+            marked::text(self.steady_upper, marked::DIVERGED, |v| format!("{v:.4}")),
             self.settling_time,
             if self.settled { "no growth in the last quarter" } else { "STILL GROWING in the last quarter" },
-            self.mean_state_norm_second_half,
-            self.final_estimation_error,
-            self.mpc_fraction,
+            marked::text(self.mean_state_norm_second_half, marked::DIVERGED, |v| format!("{v:.4}")),
+            marked::text(self.final_estimation_error, marked::DIVERGED, |v| format!("{v:.4e}")),
+            marked::text(self.mpc_fraction, marked::DIVERGED, |v| format!("{v:.3}")),
+            match self.diverged_episodes {
+                0 => String::new(),
+                k => format!("; {k} of {} episodes diverged (counted as |x_t| = +∞ from then on)", self.episodes),
+            },
         )
     }
 }
@@ -249,16 +286,85 @@ pub fn write_tube(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lbmpc_sim::EpisodeSummary;
+    use lbmpc_switch::ControllerStats;
+
+    /// A one-dimensional trace with |x_t| = `x_norm[t]`, diverged at
+    /// `x_norm.len()` if that is before `steps + 1`.
+    fn trace(x_norm: Vec<f64>, steps: usize) -> EpisodeTrace {
+        let recorded = x_norm.len();
+        let diverged_at = (recorded <= steps).then_some(recorded);
+        let summary = EpisodeSummary {
+            final_state_norm: x_norm.last().copied().unwrap_or(f64::NAN),
+            mean_state_norm_second_half: 1.0,
+            final_estimation_error: 0.5,
+            mpc_fraction: 0.25,
+            switches: 0,
+            max_abs_input: 0.0,
+            diverged_at,
+        };
+        EpisodeTrace {
+            n: 1,
+            x: x_norm.clone(),
+            est_err: vec![0.5; recorded],
+            mpc: vec![false; recorded],
+            x_norm,
+            summary,
+            stats: ControllerStats::default(),
+        }
+    }
 
     #[test]
-    fn band_order_statistics_match_the_binomial_by_hand() {
-        // n = 100, q = 0.85: mean 85, sd 3.57; the 95% band is about 85 ± 7.
-        let (l, u) = band_order_statistics(100, 0.85, 0.05);
-        assert!(binomial_cdf(l - 1, 100, 0.85) <= 0.025 && binomial_cdf(l, 100, 0.85) > 0.025, "{l}");
-        assert!(binomial_cdf(u - 1, 100, 0.85) >= 0.975 && binomial_cdf(u - 2, 100, 0.85) < 0.975, "{u}");
-        assert!((77..=79).contains(&l) && (91..=93).contains(&u), "{l} {u}");
+    fn band_order_statistics_of_100_episodes() {
+        // Exact rational arithmetic gives 78–93 for n = 100, q = 0.85, α = 0.05.
+        assert_eq!(order_statistic_band(100, 0.15, 0.05), (78, 93));
         // Too few episodes for 95%: the sample range.
-        assert_eq!(band_order_statistics(3, 0.85, 0.05), (1, 3));
-        assert!((binomial_cdf(100, 100, 0.3) - 1.0).abs() < 1e-12);
+        assert_eq!(order_statistic_band(3, 0.15, 0.05), (1, 3));
+    }
+
+    #[test]
+    fn the_band_holds_the_quantile_at_delta_1e_300() {
+        let steps = 8;
+        let traces: Vec<_> = (0..20).map(|e| trace((0..=steps).map(|t| (1 + e * t) as f64).collect(), steps)).collect();
+        let tube = reduce(&traces, steps, &TubeOptions { delta: 1e-300, ..TubeOptions::default() });
+        assert_eq!(tube.band_order_statistics, (20, 20));
+        for t in 0..=steps {
+            assert!(tube.lower[t] <= tube.quantile[t] && tube.quantile[t] <= tube.upper[t], "t = {t}: {tube:?}");
+        }
+    }
+
+    #[test]
+    fn diverged_episodes_count_as_infinite_and_leave_no_null() {
+        let steps = 8;
+        let mut traces: Vec<_> = (0..5).map(|e| trace(vec![1.0 + e as f64; steps + 1], steps)).collect();
+        traces.push(trace(vec![2.0; 3], steps)); // diverged at t = 3
+        let tube = reduce(&traces, steps, &TubeOptions::default());
+        assert_eq!(tube.diverged_episodes, 1);
+        // The 85% quantile of 6 values interpolates at h = 0.85·5 = 4.25
+        // between the 5th and the 6th sorted value: finite while all run,
+        // +∞ once one has left.
+        assert_eq!(tube.quantile[0], 4.0 + 0.25 * (5.0 - 4.0));
+        assert_eq!(tube.quantile[3], f64::INFINITY);
+        assert_eq!(tube.upper[3], f64::INFINITY);
+        assert_eq!(tube.mean[2], (1.0 + 2.0 + 3.0 + 4.0 + 5.0 + 2.0) / 6.0);
+        assert_eq!(tube.mean[3], (1.0 + 2.0 + 3.0 + 4.0 + 5.0) / 5.0);
+        assert_eq!(quantile_with_infinity(&[1.0, 2.0, f64::INFINITY], 0.5), 2.0);
+        assert_eq!(quantile_with_infinity(&[1.0, 2.0, f64::INFINITY], 0.75), f64::INFINITY);
+        assert!(!tube.settled && tube.steady_quantile == f64::INFINITY);
+        assert_eq!(tube.mpc_fraction, 0.25);
+        let json = serde_json::to_string(&tube).unwrap();
+        assert!(!json.contains("null") && !json.contains("NaN"), "{json}");
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(v["steady_quantile"], "+∞ (diverged)");
+        assert_eq!(v["diverged_episodes"], 1);
+        let csv = tube.csv();
+        assert!(!csv.contains("NaN"), "{csv}");
+        assert!(csv.lines().nth(5).unwrap().starts_with("4,inf,"), "{csv}");
+        assert!(tube.text("x").contains("1 of 6 episodes diverged"), "{}", tube.text("x"));
+        // Every episode diverged at t = 0: the means are undefined, marked so.
+        let tube = reduce(&[trace(vec![], steps), trace(vec![], steps)], steps, &TubeOptions::default());
+        let v: serde_json::Value = serde_json::to_value(&tube).unwrap();
+        assert_eq!(v["mean_state_norm_second_half"], "undefined");
+        assert!(tube.csv().lines().nth(1).unwrap().ends_with("inf,inf,inf,"), "{}", tube.csv());
     }
 }

@@ -214,6 +214,26 @@ fn evaluate_matches_the_reference_values_at_a_small_state() {
     assert!((f(&c["mpc"]["value"]) - value).abs() < 1e-6 * value, "{c}");
 }
 
+/// Every number of the evaluation, as JSON text, is a number or a marker
+/// string; `null` (serde_json's non-finite f64) never appears.
+#[test]
+fn evaluate_marks_costs_beyond_f64_and_never_prints_null() {
+    // σ(x) = (e^{|x|} − 1)² at |x| = 400 is e^{800}: beyond f64, its log is not.
+    let v = evaluate_json("400,0", "fast");
+    assert!(!v.to_string().contains("null"), "{v}");
+    assert_eq!(v["lower_bound"], "+∞ (overflow)");
+    assert!((f(&v["log_lower_bound"]) - 800.0).abs() < 1e-9, "{v}");
+    assert_eq!(v["deadbeat"]["cost"], "+∞ (overflow)");
+    assert!(f(&v["deadbeat"]["log_cost"]) >= 800.0, "{v}");
+    let out = lbmpc(&["evaluate", &paper_config(), "--state", "400,0"]);
+    assert!(stdout(&out).contains("+∞ (overflow), ln = 800.000000"), "{}", stdout(&out));
+    // At x = 0 every cost is 0 and its log −∞.
+    let z = evaluate_json("0,0", "fast");
+    assert!(!z.to_string().contains("null"), "{z}");
+    assert_eq!(z["deadbeat"]["cost"], 0.0);
+    assert_eq!(z["deadbeat"]["log_cost"], "−∞ (zero)");
+}
+
 #[test]
 fn evaluate_at_a_large_state_saturates_and_keeps_the_huge_value() {
     let v = evaluate_json("20,-20", "fast");
@@ -243,5 +263,36 @@ fn evaluate_without_json_prints_a_table_and_every_subcommand_has_help() {
         for o in options {
             assert!(help.contains(o), "`lbmpc {sub} --help` lacks {o}:\n{help}");
         }
+    }
+}
+
+#[test]
+fn a_name_with_markup_characters_is_escaped_in_every_figure_and_kept_in_json() {
+    // A control character is refused at load (outdir tests); `<&"'>` are
+    // legal in a folder name and must reach the SVGs escaped.
+    let dir = scratch_in("markup-name");
+    let name = "a<&\"'>b";
+    let config = edited_paper(&dir, "markup.toml", |t| t.replace("name = \"paper\"", r#"name = "a<&\"'>b""#));
+    for (cmd, sub) in [("run", "run"), ("tube", "tube")] {
+        let out_dir = dir.join(sub);
+        let out = lbmpc(&[cmd, &config, "--episodes", "2", "--steps", "40", "--quiet", "--out", out_dir.to_str().unwrap()]);
+        assert!(out.status.success(), "{cmd}: {}", stderr(&out));
+        let mut svgs = 0;
+        for entry in std::fs::read_dir(&out_dir).unwrap() {
+            let path = entry.unwrap().path();
+            let body = std::fs::read_to_string(&path).unwrap();
+            match path.extension().and_then(|e| e.to_str()) {
+                Some("svg") => {
+                    svgs += 1;
+                    assert!(body.contains("a&lt;&amp;&quot;&apos;&gt;b") && !body.contains(name), "{}", path.display());
+                }
+                Some("json") if body.contains("\"name\"") => {
+                    let v: Value = serde_json::from_str(&body).unwrap();
+                    assert_eq!(v["name"], name, "{}", path.display());
+                }
+                _ => {}
+            }
+        }
+        assert!(svgs >= 1, "{cmd} wrote no figure");
     }
 }

@@ -41,9 +41,12 @@ fn assert_same_outputs(a: &Path, b: &Path) {
 }
 
 fn run_and_merge(dir: &Path, extra: &[&str], shards: usize) {
-    let config = paper_config();
+    run_and_merge_config(dir, &paper_config(), extra, shards);
+}
+
+fn run_and_merge_config(dir: &Path, config: &str, extra: &[&str], shards: usize) {
     let whole = dir.join("whole");
-    let mut args = vec!["run", &config, "--quiet", "--threads", "2", "--out", whole.to_str().unwrap()];
+    let mut args = vec!["run", config, "--quiet", "--threads", "2", "--out", whole.to_str().unwrap()];
     args.extend_from_slice(extra);
     ok(&args);
     let mut shard_dirs = Vec::new();
@@ -51,7 +54,7 @@ fn run_and_merge(dir: &Path, extra: &[&str], shards: usize) {
         let d = dir.join(format!("s{i}"));
         let spec = format!("{i}/{shards}");
         let mut args =
-            vec!["run", &config, "--quiet", "--threads", "1", "--shard", &spec, "--out", d.to_str().unwrap()];
+            vec!["run", config, "--quiet", "--threads", "1", "--shard", &spec, "--out", d.to_str().unwrap()];
         args.extend_from_slice(extra);
         ok(&args);
         assert!(d.join("shard.json").is_file() && !d.join("ensemble.csv").exists());
@@ -68,6 +71,21 @@ fn run_and_merge(dir: &Path, extra: &[&str], shards: usize) {
 fn merged_shards_equal_the_unsharded_run_byte_for_byte() {
     let dir = scratch_in("merge");
     run_and_merge(&dir, &["--episodes", "7", "--steps", "60"], 3);
+}
+
+#[test]
+fn episodes_diverged_at_step_0_merge_like_the_unsharded_run() {
+    // An initial estimate of entries 1e308 makes the first input non-finite:
+    // every episode breaks down at t = 0 and records no step, so its final
+    // numbers are undefined (null in summary.json).
+    let dir = scratch_in("diverged0");
+    let text = std::fs::read_to_string(paper_config()).unwrap();
+    let config = dir.join("d0.toml");
+    std::fs::write(&config, text.replace("a0 = [[1.0, 0.0], [0.0, 1.0]]", "a0 = [[1e308, 1e308], [1e308, 1e308]]"))
+        .unwrap();
+    run_and_merge_config(&dir, config.to_str().unwrap(), &["--episodes", "5", "--steps", "10"], 2);
+    let summary = std::fs::read_to_string(dir.join("merged/summary.json")).unwrap();
+    assert_eq!(summary.matches("\"diverged_at\": 0").count(), 5, "{summary}");
 }
 
 #[test]
@@ -188,6 +206,32 @@ fn a_diverging_closed_loop_is_counted_and_the_other_episodes_complete() {
     assert_eq!(running[0], 12);
     assert_eq!(*running.last().unwrap(), 12 - count);
     assert!(running.windows(2).all(|w| w[0] >= w[1]));
+}
+
+#[test]
+fn tube_of_an_unstable_system_counts_its_diverged_episodes() {
+    // |a| = 1.5 with the default bounded input: every episode leaves the
+    // divergence threshold (the tube once indexed past a short trace).
+    let dir = scratch_in("tube-diverge");
+    let config = dir.join("unstable.toml");
+    std::fs::write(&config, "[system]\na = [[1.5]]\nb = [[1.0]]\n").unwrap();
+    let out = dir.join("out");
+    let text = ok(&["tube", config.to_str().unwrap(), "--episodes", "6", "--steps", "200", "--out", out.to_str().unwrap()]);
+    assert!(text.contains("6 of 6 episodes diverged") && text.contains("STILL GROWING"), "{text}");
+    let json = std::fs::read_to_string(out.join("tube.json")).unwrap();
+    assert!(!json.contains("null") && !json.contains("NaN"), "{json}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["diverged_episodes"], 6);
+    assert_eq!(v["steady_quantile"], "+∞ (diverged)");
+    assert_eq!(v["mpc_fraction"], "undefined");
+    let csv = std::fs::read_to_string(out.join("tube.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 202);
+    let last = csv.lines().last().unwrap();
+    assert_eq!(last, "200,inf,inf,inf,", "{csv}");
+    // Every cell is a number, `inf` or (the mean over no running episode) empty.
+    for line in csv.lines().skip(1) {
+        assert!(line.split(',').all(|c| c.is_empty() || c.parse::<f64>().is_ok()), "{line}");
+    }
 }
 
 #[test]

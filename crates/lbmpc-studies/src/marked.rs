@@ -1,0 +1,61 @@
+//! Numbers that may be beyond f64 or undefined, written with an explicit
+//! marker instead of JSON's `null` (serde_json's rendering of a non-finite
+//! f64): a finite value is a JSON number, +∞ and −∞ are strings that say
+//! why, NaN (undefined) is the string `"undefined"`.
+
+use serde::Serializer;
+
+/// +∞ of a cost beyond the range of f64 (its logarithm is given beside it).
+pub const OVERFLOW: &str = "+∞ (overflow)";
+/// +∞ of a quantity that diverged episodes made infinite.
+pub const DIVERGED: &str = "+∞ (diverged)";
+/// −∞: the logarithm of a zero cost.
+pub const LOG_OF_ZERO: &str = "−∞ (zero)";
+/// NaN: no value is defined (e.g. a mean over no episode).
+pub const UNDEFINED: &str = "undefined";
+
+/// The marker of a non-finite `v` whose +∞ means `infinite`.
+fn marker(v: f64, infinite: &'static str) -> &'static str {
+    if v.is_nan() {
+        UNDEFINED
+    } else if v > 0.0 {
+        infinite
+    } else {
+        LOG_OF_ZERO
+    }
+}
+
+/// `v` for a terminal: `finite(v)` when finite, else its marker.
+pub fn text(v: f64, infinite: &'static str, finite: impl Fn(f64) -> String) -> String {
+    if v.is_finite() { finite(v) } else { marker(v, infinite).to_owned() }
+}
+
+fn number<S: Serializer>(v: f64, infinite: &'static str, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_finite() { s.serialize_f64(v) } else { s.serialize_str(marker(v, infinite)) }
+}
+
+/// `serialize_with` for a cost or a logarithm that may overflow f64.
+pub fn overflow<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    number(*v, OVERFLOW, s)
+}
+
+/// `serialize_with` for a tube number that diverged episodes may make +∞.
+pub fn diverged<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    number(*v, DIVERGED, s)
+}
+
+#[cfg(test)]
+mod tests {
+    #[derive(serde::Serialize)]
+    struct Costs(#[serde(serialize_with = "super::overflow")] f64);
+
+    #[test]
+    fn non_finite_numbers_become_markers() {
+        let json = |v| serde_json::to_string(&Costs(v)).unwrap();
+        assert_eq!(json(1.5), "1.5");
+        assert_eq!(json(f64::INFINITY), "\"+∞ (overflow)\"");
+        assert_eq!(json(f64::NEG_INFINITY), "\"−∞ (zero)\"");
+        assert_eq!(json(f64::NAN), "\"undefined\"");
+        assert_eq!(super::text(f64::INFINITY, super::DIVERGED, |v| format!("{v}")), "+∞ (diverged)");
+    }
+}
