@@ -179,8 +179,8 @@ pub(crate) struct EvaluateArgs {
     #[arg(long, value_name = "fast|clarabel")]
     solver: Option<SolverKind>,
     /// Print JSON: {"deadbeat": {"u", "cost", "log_cost"}, "mpc": {"u",
-    /// "value", "log_value", "status", "iterations"}, …}; values beyond
-    /// f64 are null (their logarithms are always given).
+    /// "value", "log_value", "status", "iterations"}, …}; a value beyond
+    /// f64 is "+∞ (overflow)" (its logarithm is given as a number).
     #[arg(long)]
     json: bool,
 }

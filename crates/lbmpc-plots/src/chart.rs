@@ -54,7 +54,11 @@ fn xml_char(c: char) -> bool {
 /// when they hold a control character; this covers every other string that
 /// reaches a figure.
 fn xml_chars(svg: String) -> String {
-    if svg.chars().all(xml_char) { svg } else { svg.chars().map(|c| if xml_char(c) { c } else { '\u{FFFD}' }).collect() }
+    if svg.chars().all(xml_char) {
+        svg
+    } else {
+        svg.chars().map(|c| if xml_char(c) { c } else { '\u{FFFD}' }).collect()
+    }
 }
 
 /// A panel's chart, to be given its axes (`build_cartesian_2d`): `caption`
@@ -298,7 +302,8 @@ pub(crate) mod tests {
     #[test]
     fn the_checker_rejects_what_is_not_well_formed() {
         assert_eq!(well_formed("<a x=\"1\"><b/>t &amp; &#x41;</a>\n"), Ok(()));
-        for bad in ["<a>\u{1}</a>", "<a><b></a></b>", "<a x=\"<\"/>", "<a>&</a>", "<a>&#1;</a>", "<a/><b/>", "<a x=1/>"] {
+        for bad in ["<a>\u{1}</a>", "<a><b></a></b>", "<a x=\"<\"/>", "<a>&</a>", "<a>&#1;</a>", "<a/><b/>", "<a x=1/>"]
+        {
             assert!(well_formed(bad).is_err(), "{bad:?} passed");
         }
     }

@@ -121,7 +121,11 @@ impl Evaluation {
         let fmt_vec = |v: &[f64]| v.iter().map(|x| format!("{x:.6}")).collect::<Vec<_>>().join(", ");
         let fmt_cost = |v: f64, log: f64| {
             let ln = marked::text(log, marked::OVERFLOW, |l| format!("{l:.6}"));
-            if v.is_finite() { format!("{v:.9e}") } else { format!("{}, ln = {ln}", marked::text(v, marked::OVERFLOW, |_| String::new())) }
+            if v.is_finite() {
+                format!("{v:.9e}")
+            } else {
+                format!("{}, ln = {ln}", marked::text(v, marked::OVERFLOW, |_| String::new()))
+            }
         };
         let p = self.deadbeat.u.len();
         let mut s = String::new();

@@ -21,8 +21,8 @@
 
 pub mod compare;
 mod evaluate;
-pub mod marked;
 pub mod figures;
+pub mod marked;
 pub mod sweep;
 pub mod theorem;
 pub mod tube;

@@ -9,6 +9,8 @@ use serde::Serializer;
 pub const OVERFLOW: &str = "+∞ (overflow)";
 /// +∞ of a quantity that diverged episodes made infinite.
 pub const DIVERGED: &str = "+∞ (diverged)";
+/// −∞ of a signed value beyond the range of f64 (its logarithm is given beside it).
+pub const NEGATIVE_OVERFLOW: &str = "−∞ (overflow)";
 /// −∞: the logarithm of a zero cost.
 pub const LOG_OF_ZERO: &str = "−∞ (zero)";
 /// NaN: no value is defined (e.g. a mean over no episode).
@@ -39,6 +41,12 @@ pub fn overflow<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
     number(*v, OVERFLOW, s)
 }
 
+/// `serialize_with` for a signed value (a regret) that may overflow f64 on
+/// either side.
+pub fn signed_overflow<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if *v == f64::NEG_INFINITY { s.serialize_str(NEGATIVE_OVERFLOW) } else { number(*v, OVERFLOW, s) }
+}
+
 /// `serialize_with` for a tube number that diverged episodes may make +∞.
 pub fn diverged<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
     number(*v, DIVERGED, s)
@@ -48,6 +56,8 @@ pub fn diverged<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
 mod tests {
     #[derive(serde::Serialize)]
     struct Costs(#[serde(serialize_with = "super::overflow")] f64);
+    #[derive(serde::Serialize)]
+    struct Regret(#[serde(serialize_with = "super::signed_overflow")] f64);
 
     #[test]
     fn non_finite_numbers_become_markers() {
@@ -56,6 +66,9 @@ mod tests {
         assert_eq!(json(f64::INFINITY), "\"+∞ (overflow)\"");
         assert_eq!(json(f64::NEG_INFINITY), "\"−∞ (zero)\"");
         assert_eq!(json(f64::NAN), "\"undefined\"");
+        let signed = |v| serde_json::to_string(&Regret(v)).unwrap();
+        assert_eq!((signed(-2.0).as_str(), signed(f64::NEG_INFINITY).as_str()), ("-2.0", "\"−∞ (overflow)\""));
+        assert_eq!(signed(f64::INFINITY), "\"+∞ (overflow)\"");
         assert_eq!(super::text(f64::INFINITY, super::DIVERGED, |v| format!("{v}")), "+∞ (diverged)");
     }
 }

@@ -241,9 +241,9 @@ fn evaluate_at_a_large_state_saturates_and_keeps_the_huge_value() {
     assert!((value / 3.69514163e24 - 1.0).abs() < 1e-8, "Y_MPC = {value:e}");
     let u = v["mpc"]["u"].as_array().unwrap();
     assert!((f(&u[0]) + 3.0).abs() < 1e-9 && (f(&u[1]) - 3.0).abs() < 1e-9, "û0 = {u:?}");
-    // Beyond f64 the value is null and the logarithm carries it.
+    // Beyond f64 the value is marked as an overflow and the logarithm carries it.
     let far = evaluate_json("400,0", "fast");
-    assert!(far["mpc"]["value"].is_null() && far["deadbeat"]["cost"].is_null(), "{far}");
+    assert!(far["mpc"]["value"] == "+∞ (overflow)" && far["deadbeat"]["cost"] == "+∞ (overflow)", "{far}");
     assert!(f(&far["mpc"]["log_value"]) > 700.0);
 }
 
@@ -275,7 +275,8 @@ fn a_name_with_markup_characters_is_escaped_in_every_figure_and_kept_in_json() {
     let config = edited_paper(&dir, "markup.toml", |t| t.replace("name = \"paper\"", r#"name = "a<&\"'>b""#));
     for (cmd, sub) in [("run", "run"), ("tube", "tube")] {
         let out_dir = dir.join(sub);
-        let out = lbmpc(&[cmd, &config, "--episodes", "2", "--steps", "40", "--quiet", "--out", out_dir.to_str().unwrap()]);
+        let out =
+            lbmpc(&[cmd, &config, "--episodes", "2", "--steps", "40", "--quiet", "--out", out_dir.to_str().unwrap()]);
         assert!(out.status.success(), "{cmd}: {}", stderr(&out));
         let mut svgs = 0;
         for entry in std::fs::read_dir(&out_dir).unwrap() {

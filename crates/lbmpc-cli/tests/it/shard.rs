@@ -53,8 +53,7 @@ fn run_and_merge_config(dir: &Path, config: &str, extra: &[&str], shards: usize)
     for i in (0..shards).rev() {
         let d = dir.join(format!("s{i}"));
         let spec = format!("{i}/{shards}");
-        let mut args =
-            vec!["run", config, "--quiet", "--threads", "1", "--shard", &spec, "--out", d.to_str().unwrap()];
+        let mut args = vec!["run", config, "--quiet", "--threads", "1", "--shard", &spec, "--out", d.to_str().unwrap()];
         args.extend_from_slice(extra);
         ok(&args);
         assert!(d.join("shard.json").is_file() && !d.join("ensemble.csv").exists());
@@ -216,7 +215,8 @@ fn tube_of_an_unstable_system_counts_its_diverged_episodes() {
     let config = dir.join("unstable.toml");
     std::fs::write(&config, "[system]\na = [[1.5]]\nb = [[1.0]]\n").unwrap();
     let out = dir.join("out");
-    let text = ok(&["tube", config.to_str().unwrap(), "--episodes", "6", "--steps", "200", "--out", out.to_str().unwrap()]);
+    let text =
+        ok(&["tube", config.to_str().unwrap(), "--episodes", "6", "--steps", "200", "--out", out.to_str().unwrap()]);
     assert!(text.contains("6 of 6 episodes diverged") && text.contains("STILL GROWING"), "{text}");
     let json = std::fs::read_to_string(out.join("tube.json")).unwrap();
     assert!(!json.contains("null") && !json.contains("NaN"), "{json}");

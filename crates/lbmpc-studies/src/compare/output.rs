@@ -16,8 +16,10 @@ use lbmpc_sim::{fmt_number, write_atomic};
 /// The regret in ℓ of one episode, in every form (`compare.json`).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct LogRegret {
-    /// The value, `null` where it exceeds f64.
-    pub value: Option<f64>,
+    /// The value, ±∞ where it exceeds f64 (JSON: `"+∞ (overflow)"` or
+    /// `"−∞ (overflow)"`, [`crate::marked`]; `ln_abs` carries it).
+    #[serde(serialize_with = "crate::marked::signed_overflow")]
+    pub value: f64,
     /// sign(R)·ln(1 + |R|), always finite.
     pub slog: f64,
     /// −1, 0 or +1.
@@ -29,12 +31,7 @@ pub struct LogRegret {
 impl LogRegret {
     fn of(v: SignedLog) -> Self {
         let value = v.value();
-        Self {
-            value: value.is_finite().then_some(value),
-            slog: v.slog(),
-            sign: v.sign,
-            ln_abs: v.ln_abs.is_finite().then_some(v.ln_abs),
-        }
+        Self { value, slog: v.slog(), sign: v.sign, ln_abs: v.ln_abs.is_finite().then_some(v.ln_abs) }
     }
 }
 
@@ -311,4 +308,18 @@ pub fn write_compare(
     put("compare.md", &compare_md(exp, cmp))?;
     put("compare.json", &compare_json(exp, settings, cmp)?)?;
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_regret_beyond_f64_is_marked_with_its_sign_and_keeps_its_log() {
+        let v = serde_json::to_value(LogRegret::of(SignedLog { sign: -1, ln_abs: 800.0 })).unwrap();
+        assert_eq!(v["value"], "−∞ (overflow)");
+        assert_eq!((v["ln_abs"].as_f64(), v["sign"].as_i64()), (Some(800.0), Some(-1)));
+        let zero = serde_json::to_value(LogRegret::of(SignedLog::ZERO)).unwrap();
+        assert_eq!(zero["value"].as_f64(), Some(0.0));
+    }
 }

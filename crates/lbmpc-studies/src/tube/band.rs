@@ -131,10 +131,10 @@ mod tests {
         // p near 1: a low quantile.
         let (l, u) = order_statistic_band(1000, 0.99, 0.05);
         assert!(l <= 10 && 10 <= u && u < 30, "{l} {u}");
-        // 10⁵ episodes at the default δ, α: the normal approximation
-        // 85 000 ± 1.96·√(E·q·p) ≈ 85 000 ± 221.
-        let (l, u) = order_statistic_band(100_000, 0.15, 0.05);
-        assert!((84_770..=84_790).contains(&l) && (85_210..=85_230).contains(&u), "{l} {u}");
+        // 10⁵ episodes at the default δ, α: 84 778–85 222, as the same sums
+        // in 60-digit decimal arithmetic give (near the normal approximation
+        // 85 000 ± 1.96·√(E·q·p) ≈ 85 000 ± 221).
+        assert_eq!(order_statistic_band(100_000, 3.0 * 0.05, 0.05), (84_778, 85_222));
     }
 
     #[test]
