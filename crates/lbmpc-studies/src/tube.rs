@@ -196,7 +196,8 @@ fn quantile_with_infinity(sorted: &[f64], q: f64) -> f64 {
     }
     let h = q * (sorted.len() - 1) as f64;
     let lo = h.floor() as usize;
-    if h == lo as f64 { sorted[lo] } else { f64::INFINITY }
+    // h ≥ ⌊h⌋, so `<=` is h = ⌊h⌋: the quantile is a sample, no interpolation.
+    if h <= lo as f64 { sorted[lo] } else { f64::INFINITY }
 }
 
 /// The mean of `values` summed in order; NaN (undefined) for none.
@@ -284,6 +285,7 @@ pub fn write_tube(
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values compared exactly
 mod tests {
     use super::*;
     use lbmpc_sim::EpisodeSummary;

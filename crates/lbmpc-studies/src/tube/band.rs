@@ -77,6 +77,7 @@ pub fn order_statistic_band(n: usize, p: f64, alpha: f64) -> (usize, usize) {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values compared exactly
 mod tests {
     use super::*;
 
@@ -130,7 +131,7 @@ mod tests {
         assert_eq!(order_statistic_band(50, 0.15, f64::MIN_POSITIVE), (1, 50));
         // p near 1: a low quantile.
         let (l, u) = order_statistic_band(1000, 0.99, 0.05);
-        assert!(l <= 10 && 10 <= u && u < 30, "{l} {u}");
+        assert!(l <= 10 && (10..30).contains(&u), "{l} {u}");
         // 10⁵ episodes at the default δ, α: 84 778–85 222, as the same sums
         // in 60-digit decimal arithmetic give (near the normal approximation
         // 85 000 ± 1.96·√(E·q·p) ≈ 85 000 ± 221).
