@@ -21,6 +21,8 @@
 //! E = 10⁵); an order statistic can differ from the exact one only where a
 //! tail probability lies that close to α/2.
 
+use crate::compare::ln_add_exp;
+
 /// ln k! for k = 0, …, n, by compensated (Neumaier) summation of ln i, so
 /// the error stays a few ulps of ln n! instead of growing with n.
 fn ln_factorials(n: usize) -> Vec<f64> {
@@ -35,12 +37,6 @@ fn ln_factorials(n: usize) -> Vec<f64> {
         table.push(sum + carry);
     }
     table
-}
-
-/// ln(e^a + e^b), exact for a or b = −∞.
-fn ln_add_exp(a: f64, b: f64) -> f64 {
-    let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
-    if lo == f64::NEG_INFINITY { hi } else { hi + (lo - hi).exp().ln_1p() }
 }
 
 /// The 1-based order statistics (l, u) of the band (module docs) for `n`
