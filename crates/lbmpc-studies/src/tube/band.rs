@@ -17,9 +17,12 @@
 //! rounded to 1 (it is never formed). The two scans stop at their answer,
 //! so the cost is O(E) time and memory (the ln k! table).
 //!
-//! The tails carry a relative rounding error of about E·ε (≈ 2e-11 for
-//! E = 10⁵); an order statistic can differ from the exact one only where a
-//! tail probability lies that close to α/2.
+//! Each ln P(B = k) is a sum of terms up to ln E! ≈ E ln E and E·|ln p| in
+//! size, so it carries an absolute rounding error of a few ε times those
+//! (≈ 1e-10 at E = 10⁵ and δ = 0.05, ≈ 1e-8 at δ = 1e-300), which is the
+//! relative error of the tail; the streamed sum adds about E·ε. An order
+//! statistic can differ from the exact one only where a tail probability
+//! lies that close to α/2.
 
 use crate::compare::ln_add_exp;
 
