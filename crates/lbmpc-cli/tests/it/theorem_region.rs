@@ -171,3 +171,21 @@ fn the_tube_of_the_certified_config_starts_at_x0_and_settles() {
     let err = measure_tube(&exp, &TubeOptions { delta: 0.4, ..TubeOptions::default() }).unwrap_err();
     assert!(err.to_string().contains("--delta: = 0.4: must be in (0, 1/3)"), "{err}");
 }
+
+#[test]
+fn the_tube_band_is_exact_at_500_episodes_and_holds_the_quantile_at_tiny_delta() {
+    // The defaults (δ = α = 0.05) at 500 episodes once gave the order
+    // statistics 500–500 (an underflow); exact rational arithmetic gives 409–441.
+    let mut exp = Experiment::load(&repo("configs/paper.toml")).unwrap();
+    exp.run.episodes = 500;
+    exp.run.steps = 3;
+    let t = measure_tube(&exp, &TubeOptions { threads: Some(2), ..TubeOptions::default() }).unwrap();
+    assert_eq!(t.band_order_statistics, (409, 441));
+    assert!(t.text("paper").contains("order statistics 409–441"), "{}", t.text("paper"));
+    // δ = 1e-300: the quantile level 1 − 3δ is 1 in f64, the quantile the
+    // sample maximum, and the band must hold it (it once was X_(1)…X_(2)).
+    exp.run.episodes = 40;
+    let t = measure_tube(&exp, &TubeOptions { delta: 1e-300, threads: Some(2), ..TubeOptions::default() }).unwrap();
+    assert_eq!(t.band_order_statistics, (40, 40));
+    assert!(t.quantile.iter().zip(&t.lower).zip(&t.upper).all(|((q, l), u)| l <= q && q <= u), "{t:?}");
+}
