@@ -75,7 +75,7 @@ mod tests {
             mean,
             steady_quantile: 1.0,
             steady_upper: 2.0,
-            settling_time: 0,
+            settling_time: Some(0),
             settled: true,
             mean_state_norm_second_half: 1.0,
             final_estimation_error: 0.1,

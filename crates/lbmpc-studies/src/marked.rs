@@ -52,6 +52,14 @@ pub fn diverged<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
     number(*v, DIVERGED, s)
 }
 
+/// `serialize_with` for a count that is undefined when `None`.
+pub fn undefined_if_none<S: Serializer>(v: &Option<usize>, s: S) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(n) => serde::Serialize::serialize(n, s),
+        None => s.serialize_str(UNDEFINED),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[derive(serde::Serialize)]

@@ -94,8 +94,10 @@ pub struct Tube {
     #[serde(serialize_with = "marked::diverged")]
     pub steady_upper: f64,
     /// The first t from which the quantile stays ≤ `steady_upper` (the
-    /// transient is over: the tube has settled into its band).
-    pub settling_time: usize,
+    /// transient is over: the tube has settled into its band); `None`
+    /// (`"undefined"` in JSON) when `steady_upper` is +∞.
+    #[serde(serialize_with = "marked::undefined_if_none")]
+    pub settling_time: Option<usize>,
     /// Whether the quantile over the last quarter stays finite and within
     /// the band of the third quarter (max upper end of the third quarter ≥
     /// max quantile of the last quarter): the tube does not keep growing.
@@ -157,7 +159,8 @@ fn reduce(traces: &[EpisodeTrace], steps: usize, options: &TubeOptions) -> Tube 
     let second = &quantile[half..];
     let steady_quantile = second.iter().sum::<f64>() / second.len() as f64;
     let steady_upper = upper[half..].iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let settling_time = quantile.iter().rposition(|&q| q > steady_upper).map_or(0, |t| t + 1);
+    let settling_time =
+        steady_upper.is_finite().then(|| quantile.iter().rposition(|&q| q > steady_upper).map_or(0, |t| t + 1));
     let (q3, q4) = (steps / 2 + 1..=3 * steps / 4, 3 * steps / 4 + 1..=steps);
     let max = |v: &[f64], r: std::ops::RangeInclusive<usize>| r.map(|t| v[t]).fold(f64::NEG_INFINITY, f64::max);
     let last = max(&quantile, q4);
@@ -240,7 +243,7 @@ impl Tube {
             self.band_order_statistics.1,
             marked::text(self.steady_quantile, marked::DIVERGED, |v| format!("{v:.4}")),
             marked::text(self.steady_upper, marked::DIVERGED, |v| format!("{v:.4}")),
-            self.settling_time,
+            self.settling_time.map_or_else(|| marked::UNDEFINED.to_owned(), |t| t.to_string()),
             if self.settled { "no growth in the last quarter" } else { "STILL GROWING in the last quarter" },
             marked::text(self.mean_state_norm_second_half, marked::DIVERGED, |v| format!("{v:.4}")),
             marked::text(self.final_estimation_error, marked::DIVERGED, |v| format!("{v:.4e}")),
@@ -352,12 +355,13 @@ mod tests {
         assert_eq!(tube.mean[3], (1.0 + 2.0 + 3.0 + 4.0 + 5.0) / 5.0);
         assert_eq!(quantile_with_infinity(&[1.0, 2.0, f64::INFINITY], 0.5), 2.0);
         assert_eq!(quantile_with_infinity(&[1.0, 2.0, f64::INFINITY], 0.75), f64::INFINITY);
-        assert!(!tube.settled && tube.steady_quantile == f64::INFINITY);
+        assert!(!tube.settled && tube.steady_quantile == f64::INFINITY && tube.settling_time.is_none());
         assert_eq!(tube.mpc_fraction, 0.25);
         let json = serde_json::to_string(&tube).unwrap();
         assert!(!json.contains("null") && !json.contains("NaN"), "{json}");
         let v: serde_json::Value = serde_json::from_str(&json).unwrap();
         assert_eq!(v["steady_quantile"], "+∞ (diverged)");
+        assert_eq!(v["settling_time"], "undefined");
         assert_eq!(v["diverged_episodes"], 1);
         let csv = tube.csv();
         assert!(!csv.contains("NaN"), "{csv}");

@@ -224,6 +224,7 @@ fn tube_of_an_unstable_system_counts_its_diverged_episodes() {
     assert_eq!(v["diverged_episodes"], 6);
     assert_eq!(v["steady_quantile"], "+∞ (diverged)");
     assert_eq!(v["mpc_fraction"], "undefined");
+    assert_eq!(v["settling_time"], "undefined");
     let csv = std::fs::read_to_string(out.join("tube.csv")).unwrap();
     assert_eq!(csv.lines().count(), 202);
     let last = csv.lines().last().unwrap();

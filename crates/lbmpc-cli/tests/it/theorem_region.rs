@@ -165,7 +165,11 @@ fn the_tube_of_the_certified_config_starts_at_x0_and_settles() {
     let x0 = 20.0_f64.hypot(20.0);
     assert!((t.quantile[0] - x0).abs() < 1e-12 && (t.level - 0.85).abs() < 1e-15);
     assert!(t.quantile.iter().zip(&t.lower).zip(&t.upper).all(|((q, l), u)| l <= q && q <= u));
-    assert!(t.settled && t.settling_time < 50 && t.steady_quantile < 0.1, "{}", t.text("certified_paper"));
+    assert!(
+        t.settled && t.settling_time.is_some_and(|t| t < 50) && t.steady_quantile < 0.1,
+        "{}",
+        t.text("certified_paper")
+    );
     let again = measure_tube(&exp, &TubeOptions { threads: Some(1), ..TubeOptions::default() }).unwrap();
     assert_eq!(t, again, "thread count must not matter");
     let err = measure_tube(&exp, &TubeOptions { delta: 0.4, ..TubeOptions::default() }).unwrap_err();
