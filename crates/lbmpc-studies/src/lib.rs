@@ -22,6 +22,7 @@
 pub mod compare;
 mod evaluate;
 pub mod figures;
+pub mod marked;
 pub mod sweep;
 pub mod theorem;
 pub mod tube;
