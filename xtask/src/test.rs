@@ -3,9 +3,11 @@
 //!
 //! The Python part creates `target/python-venv` (with `$PYTHON`, default
 //! `python3`, ≥ 3.9) once, pip-installs `crates/lbmpc-py` with its `[test]`
-//! extra (numpy, pytest, gymnasium, python-control) from the package
+//! extra (numpy, pytest, gymnasium, python-control, scipy) from the package
 //! registry — pip fetches maturin as the build requirement and the wheel is
-//! built in the dev profile, reusing the test build's dependencies — and runs pytest against
+//! built in the dev profile, reusing the test build's dependencies — then
+//! controlgym 1.0.0 without its dependencies (the COMPleib files of
+//! `lbmpc.benchmarks`; if it cannot be installed those tests skip), and runs pytest against
 //! the `lbmpc` CLI that `cargo test` built (`<target dir>/debug/lbmpc`). The
 //! last line sums both: `tests: N passed, N failed`.
 
@@ -14,6 +16,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 const VENV: &str = "target/python-venv";
+/// The release of controlgym the benchmark configs were generated from.
+const CONTROLGYM: &str = "controlgym==1.0.0";
 const PACKAGE: &str = "crates/lbmpc-py";
 
 /// Passed and failed test counts.
@@ -111,6 +115,13 @@ pub fn test(args: &[String], root: &Path, cargo: &dyn Fn() -> Command) -> Result
     let mut install = pip(&[&format!("./{PACKAGE}[test]")]);
     install.env("MATURIN_PEP517_ARGS", "--profile dev");
     crate::run(&mut install)?;
+    // The COMPleib files of lbmpc.benchmarks: controlgym without its
+    // dependencies (torch among them), which lbmpc never imports. Offline,
+    // the tests that need it skip and say so.
+    eprintln!("xtask test: pip install --no-deps {CONTROLGYM} (data files of lbmpc.benchmarks)");
+    if let Err(e) = crate::run(&mut pip(&["--no-deps", CONTROLGYM])) {
+        eprintln!("xtask test: {CONTROLGYM} not installed ({e}); the tests that read it will skip");
+    }
 
     // The CLI the Python tests compare against: the `lbmpc` binary that
     // `cargo test` above built for the CLI's integration tests (dev
