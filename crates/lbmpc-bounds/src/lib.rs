@@ -22,6 +22,7 @@
 //! | $\bar E_w$ | eq. `eq:Ew` | [`estimate_ew`] (seeded Monte Carlo) |
 //! | $\xi_{\max}$, $u_{\max}^{\min}$, $\lambda_{\max}(R)^{\max}$, $N^{\min}$ | Cor. `corollarysufficientcondition` | [`xi_max`], [`u_max_min`], [`lambda_max_r_max`], [`horizon_bound`], [`corollary()`] |
 //! | $\bar w, \bar x, \beta_{\max}, \epsilon_t, \Phi, T_{\text{burn-in}}$ | Prop. `non-asymp bound`, eq. `eq:betamax` | [`EstimationBound`] |
+//! | $\|A\|_2$, $\rho(A)$, contractivity in some coordinates, controllability | Assumption 2 (docs/spec.md §6, "Premises") | [`premises()`], [`BoundsJson`] |
 //!
 //! Condition `condition_ISS` of the theorem reads
 //!
@@ -99,6 +100,7 @@ mod error;
 mod estimation;
 mod ew;
 mod inputs;
+mod premises;
 mod report;
 
 pub use check::{
@@ -114,6 +116,7 @@ pub use error::{BoundsError, Result};
 pub use estimation::{EstimationBound, EstimationInputs, EstimationPoint};
 pub use ew::{EwEstimate, EwSettings, estimate_ew, exponential_moment_finite};
 pub use inputs::{TheoremInputs, XI_CAP, lambda_max_spd};
+pub use premises::{BoundsJson, ContractionCertificate, EIGEN_RANK_RTOL, Premises, UNIT_CIRCLE_TOL, premises};
 pub use report::{ConditionIssWithEw, TheoremReport, theorem_report};
 
 #[cfg(test)]

@@ -212,3 +212,81 @@ fn student_t_noise_has_infinite_ew_and_no_admissible_xi() {
         .unwrap_err();
     assert!(e.to_string().contains("xi = 0.01 is invalid: no xi is admissible"), "{e}");
 }
+
+mod premises {
+    use super::mat;
+    use crate::{ContractionCertificate, premises};
+
+    /// ‖A‖₂ and ρ(A) of a real 2×2 matrix in closed form: the square root of
+    /// the larger eigenvalue of AᵀA, and the larger |root| of λ² − tr·λ + det.
+    fn closed_form(a: [[f64; 2]; 2]) -> (f64, f64) {
+        let [[p, q], [r, s]] = a;
+        let (g11, g12, g22) = (p * p + r * r, p * q + r * s, q * q + s * s);
+        let norm = (0.5 * (g11 + g22) + (0.25 * (g11 - g22).powi(2) + g12 * g12).sqrt()).sqrt();
+        let (tr, det) = (p + s, p * s - q * r);
+        let disc = 0.25 * tr * tr - det;
+        let rho = if disc >= 0.0 { (0.5 * tr).abs() + disc.sqrt() } else { det.sqrt() };
+        (norm, rho)
+    }
+
+    fn check_2x2(a: [[f64; 2]; 2], b: &[&[f64]]) -> crate::Premises {
+        let m = mat(&[&a[0], &a[1]]);
+        let p = premises(m.as_ref(), mat(b).as_ref(), 2).unwrap();
+        let (norm, rho) = closed_form(a);
+        assert!((p.a_norm - norm).abs() <= 1e-13 * norm, "{} vs {norm}", p.a_norm);
+        assert!((p.spectral_radius - rho).abs() <= 1e-13 * rho.max(1.0), "{} vs {rho}", p.spectral_radius);
+        // Every induced norm is at least ρ(A), and I is a candidate.
+        assert!(p.contraction_norm >= rho * (1.0 - 1e-12) && p.contraction_norm <= p.a_norm, "{p:?}");
+        p
+    }
+
+    #[test]
+    fn the_paper_rotation_is_contractive_as_it_stands() {
+        let c = std::f64::consts::FRAC_1_SQRT_2;
+        let p = check_2x2([[c, c], [-c, c]], &[&[1.0, 0.2], &[-0.3, 1.0]]);
+        assert!(p.assumption2 && p.contractive_in_some_coordinates && p.unit_circle_semisimple, "{p:?}");
+        assert_eq!(p.unit_circle_eigenvalues, 2);
+        assert!((p.contraction_norm - 1.0).abs() < 1e-12);
+        assert_eq!((p.controllable, p.reachability_index, p.rank_r_kappa), (true, Some(1), 2));
+    }
+
+    #[test]
+    fn a_stable_jordan_block_is_contractive_in_other_coordinates() {
+        // ρ = 0.5 < 1 < ‖A‖₂ ≈ 2.06: Assumption 2 fails, a P with ‖·‖_P < 1 exists.
+        let p = check_2x2([[0.5, 2.0], [0.0, 0.5]], &[&[0.0], &[1.0]]);
+        assert!(!p.assumption2 && p.contractive_in_some_coordinates && p.unit_circle_eigenvalues == 0, "{p:?}");
+        // Defective: no eigenbasis; the Stein solutions get within 10 % of ρ.
+        assert_eq!(p.contraction_certificate, ContractionCertificate::Stein);
+        assert!(p.contraction_norm < 0.55, "{p:?}");
+    }
+
+    #[test]
+    fn a_rotation_seen_through_a_shear_has_norm_above_one_and_an_eigenbasis_of_norm_one() {
+        // A = S R S⁻¹, R a rotation by 0.3 rad, S = [[1, 3], [0, 1]]: ρ = 1, semisimple.
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        // (S R)[0] = [c − 3s, s + 3c], (S R)[1] = [−s, c]; times S⁻¹ = [[1, −3], [0, 1]].
+        let a = [[c - 3.0 * s, -3.0 * (c - 3.0 * s) + s + 3.0 * c], [-s, 3.0 * s + c]];
+        let p = check_2x2(a, &[&[0.0], &[1.0]]);
+        assert!(p.a_norm > 2.0 && !p.assumption2, "{p:?}");
+        assert!(p.contractive_in_some_coordinates && p.unit_circle_semisimple && p.unit_circle_eigenvalues == 2);
+        assert_eq!(p.contraction_certificate, ContractionCertificate::Eigenbasis);
+        assert!((p.contraction_norm - 1.0).abs() < 1e-12, "{p:?}");
+    }
+
+    #[test]
+    fn a_double_integrator_is_marginal_but_not_contractive_in_any_coordinates() {
+        let p = check_2x2([[1.0, 0.1], [0.0, 1.0]], &[&[0.005], &[0.1]]);
+        assert_eq!(p.unit_circle_eigenvalues, 2);
+        assert!(!p.unit_circle_semisimple && !p.contractive_in_some_coordinates, "{p:?}");
+        assert!(p.contraction_norm > 1.0);
+    }
+
+    #[test]
+    fn an_unstable_mode_and_an_uncontrollable_pair_are_reported() {
+        let p = check_2x2([[1.1, 0.0], [0.0, 0.5]], &[&[1.0], &[1.0]]);
+        assert!(!p.contractive_in_some_coordinates && p.controllable && (p.contraction_norm - 1.1).abs() < 1e-12);
+        let p = check_2x2([[0.5, 0.0], [0.0, 0.5]], &[&[1.0], &[0.0]]);
+        assert!(p.contractive_in_some_coordinates && !p.controllable && p.reachability_index.is_none());
+        assert_eq!(p.rank_r_kappa, 1);
+    }
+}

@@ -17,6 +17,9 @@ use crate::{
 pub(crate) fn run(RunArgs { config, out, size, seed, threads, shard, traces, quiet }: RunArgs) -> anyhow::Result<()> {
     let mut exp = Experiment::load(&config)?;
     exp.apply(&size.overrides(seed))?;
+    if let Some(line) = lbmpc_plant::assumption2(exp.plant.a(), exp.plant.b(), exp.controller.kappa)?.warning() {
+        eprintln!("warning: {line}");
+    }
     let dir = out.unwrap_or_else(|| match shard {
         Some(s) => PathBuf::from("runs").join(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
         None => PathBuf::from("runs").join(&exp.name),
@@ -75,7 +78,7 @@ pub(crate) fn bounds(BoundsArgs { config, json }: BoundsArgs) -> anyhow::Result<
     let exp = Experiment::load(&config)?;
     let report = lbmpc_studies::theorem::bounds_report(&exp)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        println!("{}", lbmpc_studies::theorem::bounds_json(&exp, &report)?);
     } else {
         print!("{}", lbmpc_studies::theorem::bounds_table(&report));
     }

@@ -11,6 +11,8 @@
 //! notation section prints the reverse order, which does not match ū).
 
 use alloc::format;
+use alloc::string::String;
+use alloc::vec::Vec;
 
 use faer::{Mat, MatRef};
 
@@ -213,6 +215,37 @@ pub struct Assumption2Report {
     pub full_rank: bool,
     /// Both parts hold.
     pub holds: bool,
+    /// The state dimension n (not serialized: the JSON keys stay as they were).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub n: usize,
+    /// The numerical rank of R_κ(A,B) under [`rank_tolerance`] (not serialized).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub rank: usize,
+}
+
+impl Assumption2Report {
+    /// One line naming each failing part with its value, `None` when the
+    /// assumption holds: what `lbmpc run` and `compare` and Python's `run`
+    /// print before they start.
+    pub fn warning(&self) -> Option<String> {
+        if self.holds {
+            return None;
+        }
+        let mut parts = Vec::new();
+        if !self.a_norm_ok {
+            parts.push(format!("‖A‖₂ = {:.6} > 1", self.a_norm));
+        }
+        if !self.full_rank {
+            parts.push(format!(
+                "rank R_κ(A,B) = {} < n = {} at κ = {} (σ_min = {:.3e})",
+                self.rank, self.n, self.kappa, self.sigma_min
+            ));
+        }
+        Some(format!(
+            "Assumption 2 fails: {}; the paper's guarantees do not cover this system (docs/spec.md §6)",
+            parts.join("; ")
+        ))
+    }
 }
 
 /// Checks Assumption 2 for (A, B, κ).
@@ -224,6 +257,7 @@ pub fn assumption2(a: MatRef<'_, f64>, b: MatRef<'_, f64>, kappa: usize) -> Resu
     let sigma_min = if s.len() < n { 0.0 } else { sigma_min(lifted.r_b()) };
     let tol = rank_tolerance(lifted.r_b().nrows(), lifted.r_b().ncols(), s.first().copied().unwrap_or(0.0));
     let full_rank = s.len() == n && sigma_min > tol;
+    let rank = s.iter().filter(|&&v| v > tol).count();
     let a_norm_ok = a_norm <= 1.0 + 1e-12;
-    Ok(Assumption2Report { a_norm, kappa, sigma_min, a_norm_ok, full_rank, holds: a_norm_ok && full_rank })
+    Ok(Assumption2Report { a_norm, kappa, sigma_min, a_norm_ok, full_rank, holds: a_norm_ok && full_rank, n, rank })
 }

@@ -80,6 +80,23 @@ fn assumption2_on_the_paper_system() {
     // An unstable A is reported, not rejected.
     let r = assumption2(mat(&[&[1.5]]).as_ref(), mat(&[&[1.0]]).as_ref(), 1).unwrap();
     assert!(!r.a_norm_ok && r.full_rank && !r.holds);
+    assert_eq!(
+        r.warning().unwrap(),
+        "Assumption 2 fails: ‖A‖₂ = 1.500000 > 1; the paper's guarantees do not cover this system (docs/spec.md §6)"
+    );
+    assert_eq!(assumption2(p.a(), p.b(), 1).unwrap().warning(), None);
+}
+
+#[test]
+fn the_warning_names_a_rank_deficient_lifting_with_its_rank() {
+    // B = e₁ and a diagonal A: R_1 = [e₁] has rank 1 < n = 2, and so has every R_κ.
+    let a = mat(&[&[0.5, 0.0], &[0.0, 0.5]]);
+    let b = mat(&[&[1.0], &[0.0]]);
+    let r = assumption2(a.as_ref(), b.as_ref(), 2).unwrap();
+    assert!(r.a_norm_ok && !r.full_rank && (r.rank, r.n) == (1, 2), "{r:?}");
+    let w = r.warning().unwrap();
+    assert!(w.starts_with("Assumption 2 fails: rank R_κ(A,B) = 1 < n = 2 at κ = 2 (σ_min = "), "{w}");
+    assert!(!w.contains('\n'));
 }
 
 #[test]

@@ -136,6 +136,7 @@ pub fn run<'py>(
     if threads == Some(0) {
         return Err(value_error("threads = 0: must be ≥ 1"));
     }
+    premise_warning(py, &exp)?;
     let options = RunOptions { threads, progress };
     let (summary, names, data) = py
         .detach(|| -> Result<(String, Vec<String>, Vec<f64>), SimError> {
@@ -150,13 +151,30 @@ pub fn run<'py>(
     Ok((summary, names, rows_out(py, data, cols)?))
 }
 
+/// A `UserWarning` (shown once per call site, as Python shows warnings)
+/// when the config breaks Assumption 2, with the line `lbmpc run` prints.
+fn premise_warning(py: Python<'_>, exp: &Experiment) -> PyResult<()> {
+    let report = lbmpc_plant::assumption2(exp.plant.a(), exp.plant.b(), exp.controller.kappa)
+        .map_err(|e| value_error(e.to_string()))?;
+    if let Some(line) = report.warning() {
+        let text = std::ffi::CString::new(line).map_err(|e| value_error(e.to_string()))?;
+        // stacklevel 2: the caller of `lbmpc.run`, not the package's wrapper.
+        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 2)?;
+    }
+    Ok(())
+}
+
 /// `lbmpc bounds --json` of a config.
 #[pyfunction]
 #[pyo3(signature = (config))]
 pub fn bounds(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<String> {
     let exp = load(&ConfigSource::of(config)?)?;
-    let report = py.detach(|| lbmpc_studies::theorem::bounds_report(&exp)).map_err(sim_error)?;
-    json_text(&report)
+    py.detach(|| {
+        let report = lbmpc_studies::theorem::bounds_report(&exp)?;
+        lbmpc_studies::theorem::bounds_json(&exp, &report)
+    })
+    .map(|text| text + "\n")
+    .map_err(sim_error)
 }
 
 /// `lbmpc check --json` of a config.

@@ -7,6 +7,7 @@ mod common;
 mod cli;
 mod compare_cli;
 mod outdir;
+mod premises_cli;
 mod shard;
 mod sweep;
 mod theorem_cli;

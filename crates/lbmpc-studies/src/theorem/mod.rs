@@ -81,6 +81,16 @@ pub fn bounds_report(exp: &Experiment) -> Result<TheoremReport> {
     lbmpc_bounds::theorem_report(&theorem_inputs(exp), &ew_settings(exp)).map_err(|e| bounds_error(exp, e))
 }
 
+/// The text of `lbmpc bounds --json`: `report` (of [`bounds_report`]) with
+/// the premises of the config's (A, B, κ) under `premises`
+/// ([`lbmpc_bounds::BoundsJson`]).
+pub fn bounds_json(exp: &Experiment, report: &TheoremReport) -> Result<String> {
+    let premises =
+        lbmpc_bounds::premises(exp.plant.a(), exp.plant.b(), exp.controller.kappa).map_err(|e| bounds_error(exp, e))?;
+    serde_json::to_string_pretty(&lbmpc_bounds::BoundsJson { report, premises })
+        .map_err(|e| SimError::Render { path: "bounds.json".into(), message: e.to_string() })
+}
+
 /// The verification settings of an experiment; `samples`/`seed` override
 /// `bounds.samples`/`bounds.seed`.
 pub fn check_settings(exp: &Experiment, samples: Option<usize>, seed: Option<u64>) -> CheckSettings {
