@@ -10,7 +10,7 @@ use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
 use crate::error::Result;
-use crate::settings::BaselineSettings;
+use crate::settings::{BaselineSettings, Exploration};
 use crate::step::Alternation;
 
 /// A solve whose value exceeds Y_DB by more than this (in ln Y) is wrong
@@ -43,6 +43,7 @@ pub enum BlockLaw {
 /// | `oracle` | true (A, B) | switching (eq. `eq:switch`) | none |
 /// | `oracle_mpc` | true (A, B) | MPC | none |
 /// | `ce_mpc` | RLS θ̂_t | MPC | U[−C, C] |
+/// | `ce_mpc_decaying` | RLS θ̂_t | MPC | U[−C_t, C_t], C_t = C·min(1, (t/t₀)^{−α}) |
 /// | `deadbeat_only` | RLS θ̂_t | π_DB | U[−C, C] |
 ///
 /// All nominal laws keep ‖π‖∞ ≤ u_max − C (the MPC box, the deadbeat
@@ -56,7 +57,8 @@ pub struct BlockController {
     settings: BaselineSettings,
     /// `None`: the model is known (the problem holds the true lifted model).
     rls: Option<Rls>,
-    excite: bool,
+    /// The excitation schedule; `None`: no excitation (the oracles).
+    exploration: Option<Exploration>,
     problem: MpcProblem,
     solver: Solver,
     mpc_mode: bool,
@@ -72,9 +74,12 @@ impl BlockController {
         law: BlockLaw,
         settings: &BaselineSettings,
         truth: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
-        excite: bool,
+        exploration: Option<Exploration>,
     ) -> Result<Self> {
         let cost = settings.validate()?;
+        if let Some(e) = exploration {
+            e.validate()?;
+        }
         let (n, m, kappa) = (settings.n(), settings.m(), settings.kappa);
         let (rls, problem) = match truth {
             Some((a, b)) => {
@@ -98,7 +103,7 @@ impl BlockController {
             law,
             settings: settings.clone(),
             rls,
-            excite,
+            exploration,
             problem,
             solver: Solver::new(&settings.solver)?,
             mpc_mode: false,
@@ -113,25 +118,33 @@ impl BlockController {
     /// estimation, no excitation (v̄ ≡ 0), nominal inputs in u_max − C. The
     /// reference of regret.
     pub fn oracle(settings: &BaselineSettings, a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Result<Self> {
-        Self::build("oracle", BlockLaw::Switching, settings, Some((a, b)), false)
+        Self::build("oracle", BlockLaw::Switching, settings, Some((a, b)), None)
     }
 
     /// `oracle_mpc`: π_MPC with the true (A, B) at every decision, no
     /// excitation, box u_max − C.
     pub fn oracle_mpc(settings: &BaselineSettings, a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Result<Self> {
-        Self::build("oracle_mpc", BlockLaw::Mpc, settings, Some((a, b)), false)
+        Self::build("oracle_mpc", BlockLaw::Mpc, settings, Some((a, b)), None)
     }
 
     /// `ce_mpc`: certainty-equivalent MPC on the RLS estimate without the
     /// hysteresis (π_MPC at every decision, π_DB when a solve fails), with
     /// Algorithm 1's excitation.
     pub fn ce_mpc(settings: &BaselineSettings) -> Result<Self> {
-        Self::build("ce_mpc", BlockLaw::Mpc, settings, None, true)
+        Self::build("ce_mpc", BlockLaw::Mpc, settings, None, Some(Exploration::Constant))
+    }
+
+    /// `ce_mpc_decaying`: `ce_mpc` whose excitation shrinks,
+    /// v̄ ~ U[−C_t, C_t]^{κm} with C_t = C·min(1, (t/t₀)^{−α}) at the
+    /// decision time t ([`Exploration::Power`]); the nominal box stays
+    /// u_max − C. The draws are those of `ce_mpc`, scaled by C_t/C.
+    pub fn ce_mpc_decaying(settings: &BaselineSettings, t0: usize, alpha: f64) -> Result<Self> {
+        Self::build("ce_mpc_decaying", BlockLaw::Mpc, settings, None, Some(Exploration::Power { t0, alpha }))
     }
 
     /// `deadbeat_only`: RLS plus the saturated deadbeat law plus the excitation.
     pub fn deadbeat_only(settings: &BaselineSettings) -> Result<Self> {
-        Self::build("deadbeat_only", BlockLaw::Deadbeat, settings, None, true)
+        Self::build("deadbeat_only", BlockLaw::Deadbeat, settings, None, Some(Exploration::Constant))
     }
 
     /// The nominal law.
@@ -187,12 +200,13 @@ impl BlockController {
         }
         let bound = self.settings.nominal_bound() * (1.0 - SATURATION_TOL);
         self.nominal_saturated = if mpc { norm_inf(&self.u_bar) >= bound } else { norm2(&self.u_bar) >= bound };
-        let (c, u_max) = (self.settings.c, self.settings.u_max);
+        let u_max = self.settings.u_max;
+        let half_width = self.exploration.map(|e| e.half_width(self.settings.c, self.step.t()));
         for u in &mut self.u_bar {
             if !u.is_finite() {
                 *u = 0.0;
             }
-            if self.excite {
+            if let Some(c) = half_width {
                 *u += c * (2.0 * rng.random::<f64>() - 1.0);
             }
             *u = u.clamp(-u_max, u_max);

@@ -15,6 +15,10 @@
 //! | `deadbeat_only` | RLS + π_DB + excitation | `controllaw_sat`, `controlall` |
 //! | `ce_lqr` | u = clip_{u_max−C}(−K(θ̂_t)x) + v, K the DARE gain of the estimate, re-solved every k steps | DARE ([`solve_dare`]) |
 //! | `ce_lqr_decaying` | the same with v ~ U[−C_t, C_t], C_t = C·(t/t₀)^{−1/3} after t₀ | |
+//! | `oracle_lqr` | u = clip_{u_max}(−K*x), K* the DARE gain of the true (A, B); average cost tr(P*W) where the clip never acts | DARE |
+//! | `ce_mpc_decaying` | `ce_mpc` with v̄ ~ U[−C_t, C_t], C_t = C·min(1, (t/t₀)^{−α}) | `MPCProblem`, `controlall` |
+//! | `ts_lqr` | Thompson sampling: every τ steps θ̃ ~ N(θ̂_t, β²V_t⁻¹) until stabilizable, u = clip_{u_max−C}(−K(θ̃)x) + v | DARE, `RLS` |
+//! | `gpc` | u = clip_{u_max−C}(−Kx + Σ_{i≤H} M^{[i]}ŵ_{t−i}) + v, M by online gradient descent on the counterfactual cost, after an exploration phase | |
 //!
 //! The block controllers ([`BlockController`]) decide every κ steps on the
 //! lifted model, exactly like Algorithm 1; the LQR baselines ([`CeLqr`])
@@ -52,15 +56,24 @@
 mod block;
 mod dare;
 mod error;
+mod gpc;
 mod lqr;
+mod oracle_lqr;
 mod settings;
 mod step;
+mod ts;
 
 pub use block::{BlockController, BlockLaw};
 pub use dare::{DareSolution, MAX_DOUBLINGS, RESIDUAL_TOL, SCHUR_MARGIN, solve_dare, spectral_radius};
 pub use error::{BaselineError, DareError, Result};
+pub use gpc::Gpc;
 pub use lqr::CeLqr;
-pub use settings::{BaselineSettings, Exploration, LqrSettings};
+pub use oracle_lqr::OracleLqr;
+pub use settings::{
+    BaselineSettings, DEFAULT_DECAY_ALPHA, DEFAULT_GPC_EXPLORE, DEFAULT_GPC_H, DEFAULT_GPC_LR, DEFAULT_TS_BETA,
+    DEFAULT_TS_EVERY, DEFAULT_TS_TRIES, Exploration, GpcGain, GpcSettings, LqrSettings, TsSettings,
+};
+pub use ts::TsLqr;
 
 #[cfg(test)]
 mod tests;

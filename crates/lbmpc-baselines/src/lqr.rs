@@ -2,7 +2,7 @@
 //! `ce_lqr_decaying`.
 
 use faer::{Mat, MatRef};
-use lbmpc_plant::{InputError, Policy, PolicyError, PolicyStats};
+use lbmpc_plant::{Policy, PolicyError, PolicyStats};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
@@ -46,20 +46,10 @@ impl CeLqr {
     pub fn new(settings: &BaselineSettings, lqr: LqrSettings) -> Result<Self> {
         settings.validate()?;
         let (n, m) = (settings.n(), settings.m());
-        for (what, mat, rows) in [("lqr_q", &lqr.q, n), ("lqr_r", &lqr.r, m)] {
-            if mat.nrows() != rows || mat.ncols() != rows {
-                return Err(InputError::shape(
-                    what,
-                    format!("{rows}×{rows}"),
-                    format!("{}×{}", mat.nrows(), mat.ncols()),
-                )
-                .into());
-            }
-        }
         lqr.validate(n, m)?;
         let name = match lqr.exploration {
             Exploration::Constant => "ce_lqr",
-            Exploration::Decaying { .. } => "ce_lqr_decaying",
+            Exploration::Decaying { .. } | Exploration::Power { .. } => "ce_lqr_decaying",
         };
         Ok(Self {
             name,
@@ -87,22 +77,12 @@ impl CeLqr {
 
     fn try_input(&mut self, x: &[f64], rng: &mut dyn Rng, u: &mut [f64]) -> Result<()> {
         self.step.check_input(x, u)?;
-        let (n, t) = (self.settings.n(), self.step.t());
+        let t = self.step.t();
         if t % self.lqr.every == 0 {
             self.update_gain();
         }
-        let bound = self.settings.nominal_bound();
-        let u_max = self.settings.u_max;
         let half_width = self.lqr.exploration.half_width(self.settings.c, t);
-        let mut saturated = false;
-        for (i, ui) in u.iter_mut().enumerate() {
-            let mut nominal = -(0..n).map(|j| self.gain[(i, j)] * x[j]).sum::<f64>();
-            if !nominal.is_finite() {
-                nominal = 0.0;
-            }
-            saturated |= nominal.abs() > bound;
-            *ui = (nominal.clamp(-bound, bound) + half_width * (2.0 * rng.random::<f64>() - 1.0)).clamp(-u_max, u_max);
-        }
+        let saturated = clipped_gain_input(self.gain.as_ref(), x, &self.settings, half_width, rng, u);
         self.step.applied(x, u);
         self.stats.steps += 1;
         self.stats.saturated_steps += usize::from(saturated);
@@ -137,4 +117,30 @@ impl Policy for CeLqr {
         self.step.reset();
         self.stats = PolicyStats::default();
     }
+}
+
+/// u = clip_{u_max−C}(−Kx) + h·(2r − 1) with r ~ U[0, 1) per component
+/// (m draws from `rng`, in component order), clamped to u_max against
+/// round-off; a non-finite −Kx (only from an overflowing estimate) is
+/// replaced by 0. Returns whether the clip cut −Kx. Allocation-free.
+pub(crate) fn clipped_gain_input(
+    gain: MatRef<'_, f64>,
+    x: &[f64],
+    settings: &BaselineSettings,
+    half_width: f64,
+    rng: &mut dyn Rng,
+    u: &mut [f64],
+) -> bool {
+    let bound = settings.nominal_bound();
+    let u_max = settings.u_max;
+    let mut saturated = false;
+    for (i, ui) in u.iter_mut().enumerate() {
+        let mut nominal = -(0..x.len()).map(|j| gain[(i, j)] * x[j]).sum::<f64>();
+        if !nominal.is_finite() {
+            nominal = 0.0;
+        }
+        saturated |= nominal.abs() > bound;
+        *ui = (nominal.clamp(-bound, bound) + half_width * (2.0 * rng.random::<f64>() - 1.0)).clamp(-u_max, u_max);
+    }
+    saturated
 }

@@ -136,7 +136,23 @@ pub enum Exploration {
         /// Warm-up length t₀ ≥ 1.
         t0: usize,
     },
+    /// v_t ~ U[−C_t, C_t]^m with C_t = C·min(1, (t/t₀)^{−α}): the schedule
+    /// of `ce_mpc_decaying`, with the exponent a setting (α = 1/4 by
+    /// default, [`DEFAULT_DECAY_ALPHA`]).
+    Power {
+        /// Warm-up length t₀ ≥ 1.
+        t0: usize,
+        /// Exponent α > 0.
+        alpha: f64,
+    },
 }
+
+/// The default exponent α of [`Exploration::Power`]: exploration of size
+/// t^{−1/4}, i.e. excitation power C_t² ∝ t^{−1/2}, the rate that balances
+/// the excitation cost Σ C_t² ∝ √T against the estimation error
+/// ∝ (Σ C_t²)^{−1/2} in the √T-regret arguments for certainty equivalence
+/// (Mania, Tu and Recht 2019; Simchowitz and Foster 2020).
+pub const DEFAULT_DECAY_ALPHA: f64 = 0.25;
 
 impl Exploration {
     /// The excitation half-width at time t for level C.
@@ -145,6 +161,20 @@ impl Exploration {
             Self::Constant => c,
             Self::Decaying { t0 } if t <= t0 => c,
             Self::Decaying { t0 } => c * (t as f64 / t0 as f64).powf(-1.0 / 3.0),
+            Self::Power { t0, .. } if t <= t0 => c,
+            Self::Power { t0, alpha } => c * (t as f64 / t0 as f64).powf(-alpha),
+        }
+    }
+
+    /// Checks t₀ ≥ 1 and α > 0 (errors name `decay_t0`, `decay_alpha`).
+    pub fn validate(self) -> Result<()> {
+        match self {
+            Self::Constant => Ok(()),
+            Self::Decaying { t0: 0 } | Self::Power { t0: 0, .. } => {
+                Err(InputError::invalid("decay_t0", 0.0, "the warm-up t₀ must be ≥ 1").into())
+            }
+            Self::Decaying { .. } => Ok(()),
+            Self::Power { alpha, .. } => positive("decay_alpha", alpha),
         }
     }
 }
@@ -181,13 +211,135 @@ impl LqrSettings {
         if self.every == 0 {
             return Err(InputError::invalid("lqr_every", 0.0, "must be ≥ 1").into());
         }
-        if let Exploration::Decaying { t0: 0 } = self.exploration {
-            return Err(InputError::invalid("decay_t0", 0.0, "the warm-up t₀ must be ≥ 1").into());
-        }
+        self.exploration.validate()?;
+        self.check_shapes(n, m)?;
         // A stable test pair: any failure now is the weights' fault.
         let a = Mat::<f64>::zeros(n, n);
         let b = Mat::<f64>::zeros(n, m);
         crate::dare::solve_dare(a.as_ref(), b.as_ref(), self.q.as_ref(), self.r.as_ref())?;
+        Ok(())
+    }
+}
+
+impl LqrSettings {
+    /// Q_lqr is n×n and R_lqr m×m (errors name `lqr_q`, `lqr_r`).
+    pub fn check_shapes(&self, n: usize, m: usize) -> Result<()> {
+        for (what, mat, rows) in [("lqr_q", &self.q, n), ("lqr_r", &self.r, m)] {
+            if mat.nrows() != rows || mat.ncols() != rows {
+                return Err(InputError::shape(
+                    what,
+                    format!("{rows}×{rows}"),
+                    format!("{}×{}", mat.nrows(), mat.ncols()),
+                )
+                .into());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Thompson sampling for LQR (`ts_lqr`): how often a model is sampled, the
+/// scale of the sampling covariance, and how many samples may be tried.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TsSettings {
+    /// Sample a new θ̃ (and its DARE gain) every this many steps (≥ 1).
+    pub every: usize,
+    /// θ̃ ~ N(θ̂_t, β² V_t⁻¹) row by row, V_t the regularized Gram matrix
+    /// (finite, > 0).
+    pub beta: f64,
+    /// Samples tried per update until one is stabilizable (≥ 1); if none
+    /// is, the last gain is kept and the refusal counted.
+    pub tries: usize,
+}
+
+/// Default `ts_every`: a new sample every 100 steps, the `lqr_every` of
+/// the certainty-equivalent LQR (Abeille and Lazaric 2018 update at a
+/// fixed period τ).
+pub const DEFAULT_TS_EVERY: usize = 100;
+/// Default β = 1: with unit noise variance N(θ̂_t, V_t⁻¹) is the posterior
+/// of Bayesian least squares under the prior N(0, ψ⁻¹I) — Thompson's
+/// posterior sampling (for noise of standard deviation σ take β = σ).
+pub const DEFAULT_TS_BETA: f64 = 1.0;
+/// Default number of samples tried per update.
+pub const DEFAULT_TS_TRIES: usize = 10;
+
+impl Default for TsSettings {
+    fn default() -> Self {
+        Self { every: DEFAULT_TS_EVERY, beta: DEFAULT_TS_BETA, tries: DEFAULT_TS_TRIES }
+    }
+}
+
+impl TsSettings {
+    /// Checks the ranges (errors name `ts_every`, `ts_beta`, `ts_tries`).
+    pub fn validate(&self) -> Result<()> {
+        if self.every == 0 {
+            return Err(InputError::invalid("ts_every", 0.0, "must be ≥ 1").into());
+        }
+        positive("ts_beta", self.beta)?;
+        if self.tries == 0 {
+            return Err(InputError::invalid("ts_tries", 0.0, "must be ≥ 1").into());
+        }
+        Ok(())
+    }
+}
+
+/// The fixed gain K of the disturbance-action controller `gpc`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GpcGain {
+    /// K = 0 (the plant is taken as stable, as in Agarwal et al. 2019's
+    /// experiments on stable systems).
+    Zero,
+    /// K = the certainty-equivalent LQR gain of the estimate at the end of
+    /// the exploration phase (a refusal keeps K = 0 and is counted).
+    CeLqr,
+}
+
+/// The disturbance-action controller `gpc` (Agarwal, Bullins, Hazan,
+/// Kakade and Singh 2019) after an exploration phase (Hazan, Kakade and
+/// Singh 2020).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpcSettings {
+    /// The memory H ≥ 1: u_t = −Kx_t + Σ_{i=1}^{H} M^{[i]} ŵ_{t−i}.
+    pub h: usize,
+    /// The step size η of online gradient descent (finite, > 0): the k-th
+    /// update after the exploration steps by η/√k (the η_k = Θ(1/√k) of
+    /// online gradient descent on convex losses).
+    pub lr: f64,
+    /// Exploration steps (≥ 1): only the excitation is applied while the
+    /// estimator learns; M = 0 and K is fixed at the end.
+    pub explore: usize,
+    /// The gain K.
+    pub gain: GpcGain,
+}
+
+/// Default memory H = 3, the default of the GPC agent of deluca (the
+/// reference code of the non-stochastic control papers; the theory takes
+/// H = Θ(log T) with constants of the system that a learner does not know).
+pub const DEFAULT_GPC_H: usize = 3;
+/// Default step size η = 0.005, deluca's GPC `lr_scale`.
+pub const DEFAULT_GPC_LR: f64 = 5e-3;
+/// Default exploration length: 100 steps (Hazan et al. 2020 explore for
+/// T^{2/3} steps, 400 for the paper's T = 8000; the `lqr_every` = 100
+/// warm-up of the LQR baselines is used instead so that the learners
+/// start alike).
+pub const DEFAULT_GPC_EXPLORE: usize = 100;
+
+impl Default for GpcSettings {
+    fn default() -> Self {
+        Self { h: DEFAULT_GPC_H, lr: DEFAULT_GPC_LR, explore: DEFAULT_GPC_EXPLORE, gain: GpcGain::Zero }
+    }
+}
+
+impl GpcSettings {
+    /// Checks the ranges (errors name `gpc_h`, `gpc_lr`, `gpc_explore`).
+    pub fn validate(&self) -> Result<()> {
+        if self.h == 0 {
+            return Err(InputError::invalid("gpc_h", 0.0, "the memory H must be ≥ 1").into());
+        }
+        positive("gpc_lr", self.lr)?;
+        if self.explore == 0 {
+            return Err(InputError::invalid("gpc_explore", 0.0, "must be ≥ 1").into());
+        }
         Ok(())
     }
 }

@@ -36,6 +36,11 @@ impl Alternation {
         Ok(check_len("u", u, self.u_prev.len())?)
     }
 
+    /// The last applied (x_t, u_t) (still held after `observe`).
+    pub(crate) fn last(&self) -> (&[f64], &[f64]) {
+        (&self.x_prev, &self.u_prev)
+    }
+
     /// Records the applied (x_t, u_t).
     pub(crate) fn applied(&mut self, x: &[f64], u: &[f64]) {
         self.x_prev.copy_from_slice(x);

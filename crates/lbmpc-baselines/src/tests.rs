@@ -117,18 +117,28 @@ fn paper_truth() -> (Mat<f64>, Mat<f64>) {
     (Mat::from_fn(2, 2, |i, j| [[c, c], [-c, c]][i][j]), Mat::from_fn(2, 2, |i, j| [[1.0, 0.2], [-0.3, 1.0]][i][j]))
 }
 
-/// All six baselines for these settings.
+/// All ten baselines for these settings (`every` is the period of the
+/// DARE, of the Thompson samples and, as `gpc_explore`, of GPC's
+/// exploration).
 fn all(settings: &BaselineSettings, a: &Mat<f64>, b: &Mat<f64>, every: usize) -> Vec<Box<dyn Policy>> {
     let (n, m) = (settings.n(), settings.m());
     let lqr = LqrSettings { every, ..LqrSettings::identity(n, m) };
     let decaying = LqrSettings { exploration: Exploration::Decaying { t0: 10 }, ..lqr.clone() };
+    let ts = TsSettings { every, ..TsSettings::default() };
+    let gpc = GpcSettings { explore: every, h: 3, ..GpcSettings::default() };
+    let gpc_lqr = GpcSettings { gain: GpcGain::CeLqr, ..gpc };
     vec![
         Box::new(BlockController::oracle(settings, a.as_ref(), b.as_ref()).unwrap()),
         Box::new(BlockController::oracle_mpc(settings, a.as_ref(), b.as_ref()).unwrap()),
         Box::new(BlockController::ce_mpc(settings).unwrap()),
         Box::new(BlockController::deadbeat_only(settings).unwrap()),
-        Box::new(CeLqr::new(settings, lqr).unwrap()),
+        Box::new(CeLqr::new(settings, lqr.clone()).unwrap()),
         Box::new(CeLqr::new(settings, decaying).unwrap()),
+        Box::new(OracleLqr::new(settings, &lqr, a.as_ref(), b.as_ref()).unwrap()),
+        Box::new(BlockController::ce_mpc_decaying(settings, 5, DEFAULT_DECAY_ALPHA).unwrap()),
+        Box::new(TsLqr::new(settings, &lqr, ts).unwrap()),
+        Box::new(Gpc::new(settings, &lqr, gpc).unwrap()),
+        Box::new(Gpc::new(settings, &lqr, gpc_lqr).unwrap()),
     ]
 }
 
@@ -283,4 +293,171 @@ fn bad_settings_are_plant_errors_naming_the_setting() {
     let e = CeLqr::new(&BaselineSettings::default(), lqr).unwrap_err();
     assert!(matches!(&e, BaselineError::Input(InputError::Shape { what, .. }) if what == "lqr_q"), "{e}");
     assert_eq!(e.to_string(), "lqr_q has shape 3×3, expected 2×2");
+}
+
+/// One closed-loop step of x⁺ = Ax + Bu + w with w ~ N(0, σ²I).
+fn plant_step(a: &Mat<f64>, b: &Mat<f64>, x: &[f64], u: &[f64], sigma: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    use rand_distr::{Distribution, StandardNormal};
+    (0..x.len())
+        .map(|i| {
+            let w: f64 = StandardNormal.sample(rng);
+            (0..x.len()).map(|j| a[(i, j)] * x[j]).sum::<f64>()
+                + (0..u.len()).map(|j| b[(i, j)] * u[j]).sum::<f64>()
+                + sigma * w
+        })
+        .collect()
+}
+
+/// Where the clip never acts, `oracle_lqr` is the optimal LQR controller,
+/// and its long-run average cost is J* = tr(P*W): checked against the mean
+/// of 200 independent episodes within 3 standard errors, and J* itself
+/// against the stationary covariance of the closed loop (Lyapunov
+/// iteration), which does not use P*.
+#[test]
+fn oracle_lqr_averages_the_optimal_cost_tr_pw() {
+    let (a, b) = paper_truth();
+    // u_max = 1000: the clip never acts for |x| of the order of the noise.
+    let settings = BaselineSettings { u_max: 1000.0, c: 1.0, ..BaselineSettings::default() };
+    let lqr = LqrSettings::identity(2, 2);
+    let mut oracle = OracleLqr::new(&settings, &lqr, a.as_ref(), b.as_ref()).unwrap();
+    let sigma = 1.0;
+    let w = Mat::<f64>::identity(2, 2) * (sigma * sigma);
+    let j_star = oracle.average_cost(w.as_ref()).unwrap();
+
+    // Independent of P*: Σ = LΣLᵀ + W with L = A − BK*, J = tr((Q + K*ᵀRK*)Σ).
+    let k = oracle.gain().to_owned();
+    let l = &a - &b * &k;
+    let mut cov = w.clone();
+    for _ in 0..2000 {
+        cov = &l * &cov * l.transpose() + &w;
+    }
+    let weight = &lqr.q + k.transpose() * &lqr.r * &k;
+    let j_lyap: f64 = (0..2).map(|i| (&weight * &cov)[(i, i)]).sum();
+    assert!((j_star - j_lyap).abs() <= 1e-10 * j_star, "tr(P*W) = {j_star} vs Lyapunov {j_lyap}");
+
+    let (episodes, burn_in, steps) = (200, 50, 2000);
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut means = Vec::with_capacity(episodes);
+    for _ in 0..episodes {
+        oracle.reset();
+        let (mut x, mut u, mut sum) = (vec![0.0; 2], vec![0.0; 2], 0.0);
+        for t in 0..burn_in + steps {
+            oracle.input(&x, &mut rng, &mut u).unwrap();
+            if t >= burn_in {
+                let xq: f64 = (0..2).map(|i| (0..2).map(|j| x[i] * lqr.q[(i, j)] * x[j]).sum::<f64>()).sum();
+                let ur: f64 = (0..2).map(|i| (0..2).map(|j| u[i] * lqr.r[(i, j)] * u[j]).sum::<f64>()).sum();
+                sum += xq + ur;
+            }
+            x = plant_step(&a, &b, &x, &u, sigma, &mut rng);
+            oracle.observe(&x).unwrap();
+        }
+        assert_eq!(oracle.stats().saturated_steps, 0, "the bound never binds");
+        means.push(sum / steps as f64);
+    }
+    let mean = means.iter().sum::<f64>() / episodes as f64;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (episodes - 1) as f64;
+    let se = (var / episodes as f64).sqrt();
+    eprintln!("oracle_lqr: J* = tr(P*W) = {j_star:.5}, Monte Carlo {mean:.5} ± {se:.5} (1 s.e.)");
+    assert!((mean - j_star).abs() <= 3.0 * se, "J* = {j_star}, Monte Carlo {mean} ± {se}");
+    assert!(se < 0.01 * j_star, "the check resolves 1 % of J*: s.e. {se}");
+}
+
+/// `oracle_lqr` clips to u_max (not u_max − C) and counts the clipped steps.
+#[test]
+fn oracle_lqr_clips_to_u_max() {
+    let (a, b) = paper_truth();
+    let settings = BaselineSettings::default();
+    let mut oracle = OracleLqr::new(&settings, &LqrSettings::identity(2, 2), a.as_ref(), b.as_ref()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let mut u = vec![0.0; 2];
+    oracle.input(&[100.0, -100.0], &mut rng, &mut u).unwrap();
+    assert!(u.iter().any(|v| v.abs() == settings.u_max), "u = {u:?}");
+    assert_eq!(oracle.stats().saturated_steps, 1);
+}
+
+/// `ce_mpc_decaying` is `ce_mpc` bit for bit up to t₀ (same draws, same
+/// half-width C) and applies smaller inputs' excitation after it.
+#[test]
+fn ce_mpc_decaying_is_ce_mpc_until_t0() {
+    let (a, b) = paper_truth();
+    let settings = BaselineSettings::default();
+    let t0 = 30;
+    let run = |p: &mut dyn Policy| -> Vec<u64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let (mut x, mut u, mut out) = (vec![5.0, -5.0], vec![0.0; 2], Vec::new());
+        for _ in 0..60 {
+            p.input(&x, &mut rng, &mut u).unwrap();
+            out.extend(u.iter().map(|v| v.to_bits()));
+            x = plant_step(&a, &b, &x, &u, 0.0, &mut ChaCha8Rng::seed_from_u64(0));
+            p.observe(&x).unwrap();
+        }
+        out
+    };
+    let ce = run(&mut BlockController::ce_mpc(&settings).unwrap());
+    let dec = run(&mut BlockController::ce_mpc_decaying(&settings, t0, 0.25).unwrap());
+    let first_difference = ce.iter().zip(&dec).position(|(x, y)| x != y).map(|i| i / 2);
+    assert_eq!(first_difference, Some(t0 + 1), "identical through t = t₀, different from t₀ + 1 on");
+    let e = Exploration::Power { t0: 100, alpha: 0.25 };
+    assert_eq!(e.half_width(3.0, 100).to_bits(), 3.0_f64.to_bits());
+    assert!((e.half_width(3.0, 1600) - 1.5).abs() < 1e-12);
+}
+
+/// Thompson sampling learns a gain that stabilizes the true plant, and an
+/// update whose samples are all unstabilizable keeps the gain and counts a
+/// refusal.
+#[test]
+fn ts_lqr_learns_and_counts_refusals() {
+    let (a, b) = paper_truth();
+    let settings = BaselineSettings::default();
+    let lqr = LqrSettings::identity(2, 2);
+    let mut ts = TsLqr::new(&settings, &lqr, TsSettings { every: 50, ..TsSettings::default() }).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let (mut x, mut u) = (vec![1.0, -1.0], vec![0.0; 2]);
+    for _ in 0..1000 {
+        ts.input(&x, &mut rng, &mut u).unwrap();
+        x = plant_step(&a, &b, &x, &u, 1.0, &mut rng);
+        ts.observe(&x).unwrap();
+    }
+    assert_eq!(ts.stats().gain_updates, 19, "at t = 50, 100, …, 950");
+    let closed = &a - &b * ts.gain();
+    assert!(spectral_radius(closed.as_ref()) < 1.0, "the sampled gain stabilizes the true plant");
+
+    // A spread of 10²⁰⁰: every sample overflows the DARE, which refuses it.
+    let mut ts = TsLqr::new(&settings, &lqr, TsSettings { every: 5, beta: 1e200, tries: 3 }).unwrap();
+    for _ in 0..6 {
+        ts.input(&[1.0, 1.0], &mut rng, &mut u).unwrap();
+        ts.observe(&[1.0, 1.0]).unwrap();
+    }
+    assert_eq!((ts.stats().gain_updates, ts.stats().gain_failures), (1, 1));
+    assert!(ts.gain().norm_l2() == 0.0, "the gain stays 0");
+}
+
+/// The settings of the new baselines are typed errors naming the setting.
+#[test]
+fn bad_learner_settings_name_the_setting() {
+    use lbmpc_plant::InputError;
+    let s = BaselineSettings::default();
+    let lqr = LqrSettings::identity(2, 2);
+    let named = |e: BaselineError| match e {
+        BaselineError::Input(InputError::Invalid { what, .. }) => what.to_string(),
+        other => panic!("not an invalid-setting error: {other}"),
+    };
+    assert_eq!(named(TsLqr::new(&s, &lqr, TsSettings { every: 0, ..TsSettings::default() }).unwrap_err()), "ts_every");
+    assert_eq!(named(TsLqr::new(&s, &lqr, TsSettings { beta: -1.0, ..TsSettings::default() }).unwrap_err()), "ts_beta");
+    assert_eq!(named(TsLqr::new(&s, &lqr, TsSettings { tries: 0, ..TsSettings::default() }).unwrap_err()), "ts_tries");
+    assert_eq!(named(Gpc::new(&s, &lqr, GpcSettings { h: 0, ..GpcSettings::default() }).unwrap_err()), "gpc_h");
+    assert_eq!(
+        named(Gpc::new(&s, &lqr, GpcSettings { lr: f64::NAN, ..GpcSettings::default() }).unwrap_err()),
+        "gpc_lr"
+    );
+    assert_eq!(
+        named(Gpc::new(&s, &lqr, GpcSettings { explore: 0, ..GpcSettings::default() }).unwrap_err()),
+        "gpc_explore"
+    );
+    let e = BlockController::ce_mpc_decaying(&s, 10, 0.0).unwrap_err();
+    assert_eq!(e.to_string(), "decay_alpha = 0 is invalid: must be finite and > 0");
+    assert_eq!(named(BlockController::ce_mpc_decaying(&s, 0, 0.25).unwrap_err()), "decay_t0");
+    // A true model without a stabilizing solution is refused by oracle_lqr.
+    let (a, b) = (Mat::<f64>::identity(2, 2) * 2.0, Mat::<f64>::zeros(2, 2));
+    assert!(matches!(OracleLqr::new(&s, &lqr, a.as_ref(), b.as_ref()), Err(BaselineError::Dare(_))));
 }

@@ -14,7 +14,7 @@ use lbmpc_studies::compare::{Bands, Comparison, ControllerKind, ControllerReport
 use crate::chart::{Res, band, err, labelled_line, legend, panel, render, time_mesh};
 
 /// One color per controller kind (in `ControllerKind::ALL` order).
-const COLORS: [RGBColor; 7] = [
+const COLORS: [RGBColor; 11] = [
     RGBColor(214, 39, 40),   // algorithm1
     RGBColor(0, 0, 0),       // oracle
     RGBColor(127, 127, 127), // oracle_mpc
@@ -22,6 +22,10 @@ const COLORS: [RGBColor; 7] = [
     RGBColor(44, 160, 44),   // deadbeat_only
     RGBColor(255, 127, 14),  // ce_lqr
     RGBColor(148, 103, 189), // ce_lqr_decaying
+    RGBColor(140, 86, 75),   // oracle_lqr
+    RGBColor(23, 190, 207),  // ce_mpc_decaying
+    RGBColor(227, 119, 194), // ts_lqr
+    RGBColor(188, 189, 34),  // gpc
 ];
 
 /// The color of a controller in every comparison figure.

@@ -375,6 +375,14 @@ impl Rls {
         Mat::from_fn(d, d, |i, j| self.state.gram[i * d + j] + self.state.gram_lo[i * d + j])
     }
 
+    /// The inverse regularized Gram matrix P_t = (Σ z zᵀ + ψI)⁻¹
+    /// ((n+m)×(n+m), exactly symmetric; I/ψ before the first sample), the
+    /// matrix V_t⁻¹ of the confidence ellipsoids of least squares. Borrowed,
+    /// allocation-free.
+    pub fn inverse_gram(&self) -> MatRef<'_, f64> {
+        self.state.p.as_mat()
+    }
+
     /// The number t of samples added since construction or [`Rls::reset`].
     pub fn samples(&self) -> usize {
         self.state.samples

@@ -5,7 +5,10 @@
 use std::path::Path;
 
 use faer::Mat;
-use lbmpc_baselines::{BaselineSettings, Exploration, LqrSettings};
+use lbmpc_baselines::{
+    BaselineSettings, DEFAULT_DECAY_ALPHA, DEFAULT_GPC_EXPLORE, DEFAULT_GPC_H, DEFAULT_GPC_LR, DEFAULT_TS_BETA,
+    DEFAULT_TS_EVERY, DEFAULT_TS_TRIES, Exploration, GpcGain, GpcSettings, LqrSettings, TsSettings,
+};
 use lbmpc_switch::ControllerConfig;
 use serde::{Deserialize, Serialize};
 
@@ -31,11 +34,37 @@ pub enum ControllerKind {
     CeLqr,
     /// `ce_lqr` with excitation C·(t/t₀)^{−1/3} after the warm-up t₀.
     CeLqrDecaying,
+    /// The true model's LQR gain clipped to u_max, no excitation: average
+    /// cost tr(P*W) where the clip never acts.
+    OracleLqr,
+    /// `ce_mpc` with excitation C·min(1, (t/t₀)^{−α}).
+    CeMpcDecaying,
+    /// Thompson sampling for LQR on the RLS posterior, clipped, with excitation.
+    TsLqr,
+    /// Gradient perturbation control after an exploration phase.
+    Gpc,
 }
 
 impl ControllerKind {
-    /// All seven, in report order.
-    pub const ALL: [Self; 7] = [
+    /// All eleven, in report order.
+    pub const ALL: [Self; 11] = [
+        Self::Algorithm1,
+        Self::Oracle,
+        Self::OracleMpc,
+        Self::CeMpc,
+        Self::DeadbeatOnly,
+        Self::CeLqr,
+        Self::CeLqrDecaying,
+        Self::OracleLqr,
+        Self::CeMpcDecaying,
+        Self::TsLqr,
+        Self::Gpc,
+    ];
+
+    /// The default of `[compare] controllers`: the first seven (the
+    /// learners of the literature, from `oracle_lqr` on, are run when
+    /// listed, so that a config without the key reports what it always did).
+    pub const DEFAULT: [Self; 7] = [
         Self::Algorithm1,
         Self::Oracle,
         Self::OracleMpc,
@@ -55,12 +84,16 @@ impl ControllerKind {
             Self::DeadbeatOnly => "deadbeat_only",
             Self::CeLqr => "ce_lqr",
             Self::CeLqrDecaying => "ce_lqr_decaying",
+            Self::OracleLqr => "oracle_lqr",
+            Self::CeMpcDecaying => "ce_mpc_decaying",
+            Self::TsLqr => "ts_lqr",
+            Self::Gpc => "gpc",
         }
     }
 
     /// Whether the controller knows the true model (no estimation error).
     pub fn knows_model(self) -> bool {
-        matches!(self, Self::Oracle | Self::OracleMpc)
+        matches!(self, Self::Oracle | Self::OracleMpc | Self::OracleLqr)
     }
 }
 
@@ -68,7 +101,8 @@ impl ControllerKind {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CompareConfig {
-    /// The controllers to run (default: all seven). `oracle` is always run,
+    /// The controllers to run (default: the seven of
+    /// [`ControllerKind::DEFAULT`]). `oracle` is always run,
     /// as the reference of regret, and reported only if listed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controllers: Option<Vec<ControllerKind>>,
@@ -82,6 +116,30 @@ pub struct CompareConfig {
     /// Warm-up t₀ of `ce_lqr_decaying` (default 100).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decay_t0: Option<i64>,
+    /// Exponent α of `ce_mpc_decaying`'s C·min(1, (t/t₀)^{−α}) (default 1/4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decay_alpha: Option<f64>,
+    /// Steps between two Thompson samples of `ts_lqr` (default 100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ts_every: Option<i64>,
+    /// Scale β of `ts_lqr`'s sampling covariance β²V_t⁻¹ (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ts_beta: Option<f64>,
+    /// Samples `ts_lqr` tries per update until one is stabilizable (default 10).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ts_tries: Option<i64>,
+    /// Memory H of `gpc` (default 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gpc_h: Option<i64>,
+    /// Step size η of `gpc`'s online gradient descent (default 0.005).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gpc_lr: Option<f64>,
+    /// Exploration steps of `gpc` before the disturbance-action law (default 100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gpc_explore: Option<i64>,
+    /// The fixed gain K of `gpc`: `"zero"` (default) or `"ce_lqr"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gpc_gain: Option<GpcGainName>,
     /// An episode diverges when |x_t| exceeds this (default 1e6).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub divergence: Option<f64>,
@@ -92,6 +150,16 @@ pub struct CompareConfig {
     /// into `c_sweep.csv` (each 0 < C < u_max).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub c_sweep: Option<Vec<f64>>,
+}
+
+/// `[compare] gpc_gain` as written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GpcGainName {
+    /// K = 0.
+    Zero,
+    /// K = the CE-LQR gain of the estimate at the end of the exploration.
+    CeLqr,
 }
 
 /// Default steps between DARE solves.
@@ -112,8 +180,14 @@ pub struct CompareSettings {
     pub baseline: BaselineSettings,
     /// Q_lqr, R_lqr (the first m×m block of `controller.r`), DARE period, t₀.
     pub lqr: LqrSettings,
-    /// Warm-up t₀ of `ce_lqr_decaying`.
+    /// Warm-up t₀ of `ce_lqr_decaying` and `ce_mpc_decaying`.
     pub decay_t0: usize,
+    /// Exponent α of `ce_mpc_decaying`.
+    pub decay_alpha: f64,
+    /// `ts_lqr`'s period, β and tries.
+    pub ts: TsSettings,
+    /// `gpc`'s memory, step size, exploration and gain.
+    pub gpc: GpcSettings,
     /// The divergence threshold on |x_t|.
     pub divergence: f64,
     /// Recorded time points (≥ 2).
@@ -142,7 +216,7 @@ impl CompareSettings {
             value: Some(value),
             reason,
         };
-        let mut controllers = table.controllers.clone().unwrap_or_else(|| ControllerKind::ALL.to_vec());
+        let mut controllers = table.controllers.clone().unwrap_or_else(|| ControllerKind::DEFAULT.to_vec());
         if controllers.is_empty() {
             return Err(err("controllers", "[]".into(), "must list at least one controller".into()));
         }
@@ -183,6 +257,28 @@ impl CompareSettings {
         let every = positive_int("lqr_every", table.lqr_every, DEFAULT_LQR_EVERY, 1)?;
         let decay_t0 = positive_int("decay_t0", table.decay_t0, DEFAULT_DECAY_T0, 1)?;
         let points = positive_int("points", table.points, DEFAULT_POINTS, 2)?;
+        let positive_real = |key: &str, value: Option<f64>, default: f64| -> Result<f64> {
+            match value {
+                None => Ok(default),
+                Some(v) if v.is_finite() && v > 0.0 => Ok(v),
+                Some(v) => Err(err(key, v.to_string(), "must be finite and > 0".into())),
+            }
+        };
+        let decay_alpha = positive_real("decay_alpha", table.decay_alpha, DEFAULT_DECAY_ALPHA)?;
+        let ts = TsSettings {
+            every: positive_int("ts_every", table.ts_every, DEFAULT_TS_EVERY, 1)?,
+            beta: positive_real("ts_beta", table.ts_beta, DEFAULT_TS_BETA)?,
+            tries: positive_int("ts_tries", table.ts_tries, DEFAULT_TS_TRIES, 1)?,
+        };
+        let gpc = GpcSettings {
+            h: positive_int("gpc_h", table.gpc_h, DEFAULT_GPC_H, 1)?,
+            lr: positive_real("gpc_lr", table.gpc_lr, DEFAULT_GPC_LR)?,
+            explore: positive_int("gpc_explore", table.gpc_explore, DEFAULT_GPC_EXPLORE, 1)?,
+            gain: match table.gpc_gain {
+                None | Some(GpcGainName::Zero) => GpcGain::Zero,
+                Some(GpcGainName::CeLqr) => GpcGain::CeLqr,
+            },
+        };
         let divergence = table.divergence.unwrap_or(DEFAULT_DIVERGENCE);
         if !(divergence.is_finite() && divergence > 0.0) {
             return Err(err("divergence", divergence.to_string(), "must be finite and > 0".into()));
@@ -222,7 +318,18 @@ impl CompareSettings {
         let r = Mat::from_fn(m, m, |i, j| c.r[(i, j)]);
         let lqr = LqrSettings { q, r, every, exploration: Exploration::Constant };
         lqr.validate(n, m).map_err(|e| err("lqr_q", format!("{:?}", table.lqr_q), e.to_string()))?;
-        Ok(Self { controllers, baseline, lqr, decay_t0, divergence, points, c_sweep: table.c_sweep })
+        Ok(Self {
+            controllers,
+            baseline,
+            lqr,
+            decay_t0,
+            decay_alpha,
+            ts,
+            gpc,
+            divergence,
+            points,
+            c_sweep: table.c_sweep,
+        })
     }
 
     /// The controllers run: the reported ones plus `oracle` (the regret

@@ -1,6 +1,6 @@
 //! The controllers of a comparison, built from the experiment.
 
-use lbmpc_baselines::{BlockController, CeLqr, Exploration, LqrSettings};
+use lbmpc_baselines::{BlockController, CeLqr, Exploration, Gpc, LqrSettings, OracleLqr, TsLqr};
 use lbmpc_plant::Policy;
 use lbmpc_switch::Controller;
 
@@ -32,6 +32,13 @@ pub fn build_policy(exp: &Experiment, settings: &CompareSettings, kind: Controll
         ControllerKind::CeLqrDecaying => Box::new(
             CeLqr::new(s, lqr(Exploration::Decaying { t0: settings.decay_t0 })).map_err(|e| fail(e.to_string()))?,
         ),
+        ControllerKind::OracleLqr => Box::new(OracleLqr::new(s, &settings.lqr, a, b).map_err(|e| fail(e.to_string()))?),
+        ControllerKind::CeMpcDecaying => Box::new(
+            BlockController::ce_mpc_decaying(s, settings.decay_t0, settings.decay_alpha)
+                .map_err(|e| fail(e.to_string()))?,
+        ),
+        ControllerKind::TsLqr => Box::new(TsLqr::new(s, &settings.lqr, settings.ts).map_err(|e| fail(e.to_string()))?),
+        ControllerKind::Gpc => Box::new(Gpc::new(s, &settings.lqr, settings.gpc).map_err(|e| fail(e.to_string()))?),
     };
     Ok(policy)
 }

@@ -59,7 +59,7 @@ pub use build::build_policy;
 pub use episode::{ControllerEpisode, Record, run_controller, time_grid};
 pub use lbmpc_sim::compare_config::{
     CompareConfig, CompareSettings, ControllerKind, DEFAULT_DECAY_T0, DEFAULT_DIVERGENCE, DEFAULT_LQR_EVERY,
-    DEFAULT_POINTS,
+    DEFAULT_POINTS, GpcGainName,
 };
 pub use output::{
     LogRegret, compare_csv, compare_json, compare_md, notes, summary_metrics, summary_table, write_compare,

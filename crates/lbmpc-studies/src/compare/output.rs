@@ -9,7 +9,7 @@ use super::episode::ControllerEpisode;
 use super::run::{Comparison, ControllerReport, Spread};
 use super::signed::SignedLog;
 use lbmpc_sim::Experiment;
-use lbmpc_sim::compare_config::CompareSettings;
+use lbmpc_sim::compare_config::{CompareSettings, ControllerKind};
 use lbmpc_sim::{Result, SimError};
 use lbmpc_sim::{fmt_number, write_atomic};
 
@@ -83,6 +83,24 @@ struct ExperimentJson {
     lqr_r: Vec<Vec<f64>>,
     lqr_every: usize,
     decay_t0: usize,
+    /// The settings of the literature's learners, each written only when its
+    /// controller runs (so that the outputs of the first seven stay as they were).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    decay_alpha: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ts_every: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ts_beta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ts_tries: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gpc_h: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gpc_lr: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gpc_explore: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gpc_gain: Option<&'static str>,
     divergence: f64,
     points: usize,
 }
@@ -157,6 +175,7 @@ pub fn compare_json(exp: &Experiment, settings: &CompareSettings, cmp: &Comparis
                 .collect(),
         })
         .collect();
+    let runs = |kind: ControllerKind| settings.controllers.contains(&kind);
     let doc = CompareJson {
         name: &exp.name,
         experiment: ExperimentJson {
@@ -172,6 +191,17 @@ pub fn compare_json(exp: &Experiment, settings: &CompareSettings, cmp: &Comparis
             lqr_r: lbmpc_plant::mat_to_rows(settings.lqr.r.as_ref()),
             lqr_every: settings.lqr.every,
             decay_t0: settings.decay_t0,
+            decay_alpha: runs(ControllerKind::CeMpcDecaying).then_some(settings.decay_alpha),
+            ts_every: runs(ControllerKind::TsLqr).then_some(settings.ts.every),
+            ts_beta: runs(ControllerKind::TsLqr).then_some(settings.ts.beta),
+            ts_tries: runs(ControllerKind::TsLqr).then_some(settings.ts.tries),
+            gpc_h: runs(ControllerKind::Gpc).then_some(settings.gpc.h),
+            gpc_lr: runs(ControllerKind::Gpc).then_some(settings.gpc.lr),
+            gpc_explore: runs(ControllerKind::Gpc).then_some(settings.gpc.explore),
+            gpc_gain: runs(ControllerKind::Gpc).then_some(match settings.gpc.gain {
+                lbmpc_baselines::GpcGain::Zero => "zero",
+                lbmpc_baselines::GpcGain::CeLqr => "ce_lqr",
+            }),
             divergence: settings.divergence,
             points: settings.points,
         },

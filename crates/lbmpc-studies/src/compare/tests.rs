@@ -52,7 +52,7 @@ fn algorithm1_inside_compare_reproduces_lbmpc_run_exactly() {
 fn the_oracle_has_zero_regret_and_runs_reproduce_for_any_thread_count() {
     let exp = paper(3, 300, "");
     let settings = exp.compare_settings().unwrap();
-    assert_eq!(settings.controllers, ControllerKind::ALL.to_vec());
+    assert_eq!(settings.controllers, ControllerKind::DEFAULT.to_vec());
     let one = run_compare(&exp, &settings, &options(1)).unwrap();
     let two = run_compare(&exp, &settings, &options(2)).unwrap();
     let again = run_compare(&exp, &settings, &options(2)).unwrap();
@@ -148,7 +148,9 @@ impl Policy for Recorder {
 
 #[test]
 fn every_controller_of_an_episode_sees_the_same_noise_and_excitation() {
-    let exp = paper(2, 250, "");
+    // All eleven (the default is the first seven).
+    let names: Vec<String> = ControllerKind::ALL.iter().map(|k| format!("\"{}\"", k.name())).collect();
+    let exp = paper(2, 250, &format!("\n[compare]\ncontrollers = [{}]\n", names.join(", ")));
     let settings = exp.compare_settings().unwrap();
     let grid = time_grid(exp.run.steps, settings.points);
     let (a, b) = (exp.plant.a(), exp.plant.b());
@@ -190,7 +192,10 @@ fn every_controller_of_an_episode_sees_the_same_noise_and_excitation() {
         }
         let exciting: Vec<&(ControllerKind, Vec<u64>)> = draws.iter().filter(|(_, d)| !d.is_empty()).collect();
         let names: Vec<&str> = exciting.iter().map(|(k, _)| k.name()).collect();
-        assert_eq!(names, ["algorithm1", "ce_mpc", "deadbeat_only", "ce_lqr", "ce_lqr_decaying"]);
+        assert_eq!(
+            names,
+            ["algorithm1", "ce_mpc", "deadbeat_only", "ce_lqr", "ce_lqr_decaying", "ce_mpc_decaying", "ts_lqr", "gpc"]
+        );
         for (kind, d) in &exciting {
             assert_eq!(d, &exciting[0].1, "{}: the same excitation draws as algorithm1", kind.name());
             assert_eq!(d.len(), 2 * exp.run.steps, "{}: m draws per step", kind.name());
@@ -210,6 +215,14 @@ fn bad_compare_keys_are_errors_naming_the_key() {
         ("controllers = []", "compare.controllers"),
         ("lqr_every = 0", "compare.lqr_every"),
         ("decay_t0 = -3", "compare.decay_t0"),
+        ("decay_alpha = 0.0", "compare.decay_alpha"),
+        ("ts_every = 0", "compare.ts_every"),
+        ("ts_beta = -1.0", "compare.ts_beta"),
+        ("ts_tries = 0", "compare.ts_tries"),
+        ("gpc_h = 0", "compare.gpc_h"),
+        ("gpc_lr = 0.0", "compare.gpc_lr"),
+        ("gpc_explore = 0", "compare.gpc_explore"),
+        ("gpc_gain = \"lqg\"", "compare.gpc_gain"),
         ("divergence = -1.0", "compare.divergence"),
         ("points = 1", "compare.points"),
         ("lqr_q = [1.0, 2.0]", "compare.lqr_q"),
