@@ -118,7 +118,8 @@ enum Command {
     /// Writes DIR/tube.csv, DIR/tube.json and DIR/tube.svg.
     Tube(TubeArgs),
     /// Compare Algorithm 1 with the known-model oracle and the baselines
-    /// (oracle_mpc, ce_mpc, deadbeat_only, ce_lqr, ce_lqr_decaying) on common
+    /// (oracle_mpc, ce_mpc, deadbeat_only, ce_lqr, ce_lqr_decaying; by name
+    /// also oracle_lqr, ce_mpc_decaying, ts_lqr, gpc) on common
     /// random numbers: the same noise w_t for every controller in an episode,
     /// the same excitation draws for those that excite. Writes compare.json,
     /// compare.csv, compare.md and regret.svg, states.svg,
@@ -286,7 +287,9 @@ pub(crate) struct TubeArgs {
 #[derive(Debug, clap::Args)]
 pub(crate) struct CompareArgs {
     /// The experiment config (TOML; an optional [compare] table chooses
-    /// controllers, lqr_q, lqr_every, decay_t0, divergence, points, c_sweep).
+    /// controllers, lqr_q, lqr_every, decay_t0, decay_alpha, ts_every, ts_beta,
+    /// ts_tries, gpc_h, gpc_lr, gpc_explore, gpc_gain, divergence, points,
+    /// c_sweep).
     config: PathBuf,
     /// Output directory [default: runs/<name>/compare/].
     #[arg(long, value_name = "DIR")]

@@ -1,6 +1,8 @@
-//! `lbmpc compare` of all seven controllers on the paper's experiment
-//! (configs/paper.toml: 20 episodes × 8000 steps from x₀ = [20, −20]) on
-//! all cores, and one episode of each controller alone on one thread.
+//! `lbmpc compare` of the default seven controllers on the paper's
+//! experiment (configs/paper.toml: 20 episodes × 8000 steps from
+//! x₀ = [20, −20]) on all cores, of all eleven
+//! (configs/compare/learners_paper.toml), and one episode of each
+//! controller alone on one thread.
 //!
 //! Run: `cargo bench -p lbmpc-studies --bench compare`. Target: the
 //! whole comparison in ≤ 3 s on the 2-core reference machine; see
@@ -50,5 +52,20 @@ fn per_controller(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, whole_comparison, per_controller);
+/// All eleven controllers (configs/compare/learners_paper.toml: the paper's
+/// experiment with the literature's learners). Target: ≤ 5 s.
+fn all_eleven(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/compare/learners_paper.toml");
+    let exp = Experiment::load(&path).expect("configs/compare/learners_paper.toml loads");
+    let settings = exp.compare_settings().expect("its [compare]");
+    let mut group = c.benchmark_group("compare_paper");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements((11 * exp.run.episodes * exp.run.steps) as u64));
+    group.bench_function(BenchmarkId::new("all_eleven", "20x8000"), |b| {
+        b.iter(|| black_box(run_compare(&exp, &settings, &CompareOptions::default()).expect("runs").wall_s));
+    });
+    group.finish();
+}
+
+criterion_group!(benches, whole_comparison, all_eleven, per_controller);
 criterion_main!(benches);

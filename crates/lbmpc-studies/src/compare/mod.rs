@@ -4,7 +4,8 @@
 //!
 //! - **Controllers** ([`ControllerKind`]): `algorithm1` (lbmpc-switch,
 //!   unchanged), `oracle`, `oracle_mpc`, `ce_mpc`, `deadbeat_only`,
-//!   `ce_lqr`, `ce_lqr_decaying`; all driven through
+//!   `ce_lqr`, `ce_lqr_decaying` (the default seven), and by name
+//!   `oracle_lqr`, `ce_mpc_decaying`, `ts_lqr`, `gpc`; all driven through
 //!   [`lbmpc_plant::Policy`].
 //! - **Common random numbers**: in episode e every controller gets fresh
 //!   copies of the episode's two streams ([`lbmpc_sim::episode_rng`] with
