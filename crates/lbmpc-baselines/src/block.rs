@@ -5,7 +5,7 @@
 use faer::MatRef;
 use lbmpc_mpc::{CostValue, MpcInfo, MpcProblem, MpcSolver, Solver};
 use lbmpc_plant::matrix::{norm_inf, norm2};
-use lbmpc_plant::{InputError, Policy, PolicyError, PolicyStats};
+use lbmpc_plant::{Policy, PolicyError, PolicyStats};
 use lbmpc_rls::Rls;
 use rand::{Rng, RngExt};
 
@@ -83,14 +83,7 @@ impl BlockController {
         let (n, m, kappa) = (settings.n(), settings.m(), settings.kappa);
         let (rls, problem) = match truth {
             Some((a, b)) => {
-                if a.nrows() != n || a.ncols() != n || b.nrows() != n || b.ncols() != m {
-                    return Err(InputError::shape(
-                        "true (A, B)",
-                        format!("{n}×{n} and {n}×{m} (as a0, b0)"),
-                        format!("{}×{} and {}×{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),
-                    )
-                    .into());
-                }
+                settings.check_truth(a, b)?;
                 (None, MpcProblem::new(a, b, kappa, cost)?)
             }
             None => (

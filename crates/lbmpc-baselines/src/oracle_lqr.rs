@@ -40,14 +40,7 @@ impl OracleLqr {
         settings.validate()?;
         let (n, m) = (settings.n(), settings.m());
         lqr.check_shapes(n, m)?;
-        if a.nrows() != n || a.ncols() != n || b.nrows() != n || b.ncols() != m {
-            return Err(InputError::shape(
-                "true (A, B)",
-                format!("{n}×{n} and {n}×{m} (as a0, b0)"),
-                format!("{}×{} and {}×{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),
-            )
-            .into());
-        }
+        settings.check_truth(a, b)?;
         let dare = solve_dare(a, b, lqr.q.as_ref(), lqr.r.as_ref())?;
         Ok(Self { u_max: settings.u_max, dare, step: Alternation::new(n, m), stats: PolicyStats::default() })
     }

@@ -85,6 +85,21 @@ impl BaselineSettings {
         self.u_max - self.c
     }
 
+    /// The true (A, B) of a known-model controller has the shapes of
+    /// (a0, b0) (an error names `true (A, B)`).
+    pub(crate) fn check_truth(&self, a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> Result<()> {
+        let (n, m) = (self.n(), self.m());
+        if a.nrows() != n || a.ncols() != n || b.nrows() != n || b.ncols() != m {
+            return Err(InputError::shape(
+                "true (A, B)",
+                format!("{n}×{n} and {n}×{m} (as a0, b0)"),
+                format!("{}×{} and {}×{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),
+            )
+            .into());
+        }
+        Ok(())
+    }
+
     /// Checks the settings (errors name the setting) and builds the MPC weights.
     pub fn validate(&self) -> Result<MpcCost> {
         if self.kappa == 0 {

@@ -371,7 +371,7 @@ fn oracle_lqr_clips_to_u_max() {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut u = vec![0.0; 2];
     oracle.input(&[100.0, -100.0], &mut rng, &mut u).unwrap();
-    assert!(u.iter().any(|v| v.abs() == settings.u_max), "u = {u:?}");
+    assert!(u.iter().any(|v| v.abs().to_bits() == settings.u_max.to_bits()), "u = {u:?}");
     assert_eq!(oracle.stats().saturated_steps, 1);
 }
 
