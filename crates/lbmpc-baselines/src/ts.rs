@@ -194,3 +194,34 @@ impl Policy for TsLqr {
         self.stats = PolicyStats::default();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use rand::{RngExt, SeedableRng};
+
+    use super::*;
+
+    /// L Lᵀ reproduces V⁻¹ (so each row of θ̃ − θ̂ has covariance β²V⁻¹),
+    /// also for a singular V⁻¹, and a non-finite matrix gives L = 0.
+    #[test]
+    fn the_sampling_factor_reproduces_the_inverse_gram_matrix() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let d = 5;
+        let g = Mat::from_fn(d, d, |_, _| rng.random::<f64>() - 0.5);
+        let spd = &g * g.transpose() + Mat::<f64>::identity(d, d) * 1e-3;
+        // Rank 2: a PSD matrix with three zero eigenvalues.
+        let h = Mat::from_fn(d, 2, |_, _| rng.random::<f64>() - 0.5);
+        let psd = &h * h.transpose();
+        for (what, p) in [("SPD", spd), ("rank 2", psd)] {
+            let mut l = vec![0.0; d * d];
+            cholesky_psd(p.as_ref(), &mut l);
+            let lm = Mat::from_fn(d, d, |i, j| l[i * d + j]);
+            let err = (&lm * lm.transpose() - &p).norm_l2() / p.norm_l2();
+            assert!(err < 1e-8, "{what}: ‖LLᵀ − P‖/‖P‖ = {err:e}");
+            assert!((0..d).all(|i| (i + 1..d).all(|j| l[i * d + j].to_bits() == 0)), "{what}: L is lower triangular");
+        }
+        let mut l = vec![1.0; d * d];
+        cholesky_psd(Mat::from_fn(d, d, |_, _| f64::NAN).as_ref(), &mut l);
+        assert!(l.iter().all(|v| v.to_bits() == 0), "a zero factor");
+    }
+}
