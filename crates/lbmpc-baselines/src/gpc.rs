@@ -16,7 +16,7 @@ use crate::step::Alternation;
 ///
 /// ```text
 /// t < T₀:  u_t = v_t                                   (exploration; v_t ~ U[−C, C]^m, RLS learns θ̂)
-/// t ≥ T₀:  u_t = clip_{u_max−C}(−K x_t + Σ_{i=1}^{H} M_t^{[i]} ŵ_{t−i}) + v_t
+/// t ≥ T₀:  u_t = clip_{u_max−C}(−K x_t + Σ_{i=1}^{H} M_t⁽ⁱ⁾ ŵ_{t−i}) + v_t
 ///          ŵ_t = x_{t+1} − Â_t x_t − B̂_t u_t            (the disturbance by the current estimate)
 ///          M_{t+1} = M_t − η_t ∇_M f_t(M_t),   η_t = η/√(t − T₀ + 1)   (deluca: η/(t + 1))
 /// ```
@@ -33,7 +33,7 @@ use crate::step::Alternation;
 /// **The bound.** The nominal input is projected (clipped) onto the box
 /// ‖·‖∞ ≤ u_max − C before the excitation is added, so ‖u_t‖∞ ≤ u_max at
 /// every step; a clipped step counts as saturated. M itself is not
-/// projected onto a norm ball (the paper's set M of ‖M^{[i]}‖ ≤ κ³(1 − γ)^i
+/// projected onto a norm ball (the paper's set M of ‖M⁽ⁱ⁾‖ ≤ κ³(1 − γ)^i
 /// needs the strong-stability constants κ, γ that a learner does not know);
 /// a non-finite M or ŵ (only from an overflowing estimate) gives the
 /// nominal input 0.
@@ -49,7 +49,7 @@ pub struct Gpc {
     rls: Rls,
     /// K (m×n).
     gain: Mat<f64>,
-    /// M^{[1..H]}: H blocks of m×n, row-major, block i−1 for M^{[i]}.
+    /// M⁽¹⁾ … M⁽ᴴ⁾: H blocks of m×n, row-major, block i−1 for M⁽ⁱ⁾.
     m_blocks: Vec<f64>,
     grad: Vec<f64>,
     /// ŵ_{t−2H}, …, ŵ_{t−1} (2H × n, oldest first).
@@ -106,7 +106,7 @@ impl Gpc {
         self.gain.as_ref()
     }
 
-    /// M^{[i]} (m×n, row-major) for i = 1..=H; `None` for another i.
+    /// M⁽ⁱ⁾ (m×n, row-major) for i = 1..=H; `None` for another i.
     pub fn m_block(&self, i: usize) -> Option<&[f64]> {
         let mn = self.settings.m() * self.settings.n();
         (1..=self.gpc.h).contains(&i).then(|| &self.m_blocks[(i - 1) * mn..i * mn])
@@ -117,7 +117,7 @@ impl Gpc {
         let (n, m, h) = (self.settings.n(), self.settings.m(), self.gpc.h);
         let Self { rls, lqr, gain, m_blocks, grad, w_hist, ys, vs, gy, gy_next, gv, .. } = self;
         let (a, b, k) = (rls.a_hat(), rls.b_hat(), gain.as_ref());
-        // Forward: y_0 = 0; v_j = −K y_j + Σ_i M^{[i]} ŵ_{t−H+j−i}; y_{j+1} = Â y_j + B̂ v_j + ŵ_{t−H+j}
+        // Forward: y_0 = 0; v_j = −K y_j + Σ_i M⁽ⁱ⁾ ŵ_{t−H+j−i}; y_{j+1} = Â y_j + B̂ v_j + ŵ_{t−H+j}
         // (ŵ_{t−H+j} is w_hist[H + j]).
         ys[..n].fill(0.0);
         for j in 0..=h {
@@ -155,7 +155,7 @@ impl Gpc {
             }
             std::mem::swap(gy, gy_next);
         }
-        // ∂M^{[i]} = Σ_j ∂v_j ŵ_{t−H+j−i}ᵀ.
+        // ∂M⁽ⁱ⁾ = Σ_j ∂v_j ŵ_{t−H+j−i}ᵀ.
         let mn = m * n;
         grad.fill(0.0);
         for j in 0..=h {
@@ -232,7 +232,7 @@ impl Gpc {
     }
 }
 
-/// out = −K y + Σ_{i=1}^{H} M^{[i]} ŵ[end − i] (ŵ[k] the k-th row of
+/// out = −K y + Σ_{i=1}^{H} M⁽ⁱ⁾ ŵ[end − i] (ŵ[k] the k-th row of
 /// `w_hist`). Allocation-free.
 fn dac_action(k: MatRef<'_, f64>, m_blocks: &[f64], w_hist: &[f64], h: usize, y: &[f64], end: usize, out: &mut [f64]) {
     let n = y.len();

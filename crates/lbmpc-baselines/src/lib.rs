@@ -18,7 +18,7 @@
 //! | `oracle_lqr` | u = clip_{u_max}(−K*x), K* the DARE gain of the true (A, B); average cost tr(P*W) where the clip never acts | DARE |
 //! | `ce_mpc_decaying` | `ce_mpc` with v̄ ~ U[−C_t, C_t], C_t = C·min(1, (t/t₀)^{−α}) | `MPCProblem`, `controlall` |
 //! | `ts_lqr` | Thompson sampling: every τ steps θ̃ ~ N(θ̂_t, β²V_t⁻¹) until stabilizable, u = clip_{u_max−C}(−K(θ̃)x) + v | DARE, `RLS` |
-//! | `gpc` | u = clip_{u_max−C}(−Kx + Σ_{i≤H} M^{[i]}ŵ_{t−i}) + v, M by online gradient descent on the counterfactual cost, after an exploration phase | |
+//! | `gpc` | u = clip_{u_max−C}(−Kx + Σ_{i≤H} M⁽ⁱ⁾ŵ_{t−i}) + v, M by online gradient descent on the counterfactual cost, after an exploration phase | |
 //!
 //! The block controllers ([`BlockController`]) decide every κ steps on the
 //! lifted model, exactly like Algorithm 1; the LQR baselines ([`CeLqr`])

@@ -314,7 +314,7 @@ pub enum GpcGain {
 /// Singh 2020).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GpcSettings {
-    /// The memory H ≥ 1: u_t = −Kx_t + Σ_{i=1}^{H} M^{[i]} ŵ_{t−i}.
+    /// The memory H ≥ 1: u_t = −Kx_t + Σ_{i=1}^{H} M⁽ⁱ⁾ ŵ_{t−i}.
     pub h: usize,
     /// The step size η of online gradient descent (finite, > 0): the k-th
     /// update after the exploration steps by η/√k (the η_k = Θ(1/√k) of
