@@ -5,7 +5,9 @@
 # slurm.conf, submits a sharded ensemble and a sharded sweep as job arrays
 # with dependent merge jobs (scripts/slurm/submit.sh), waits with a
 # deadline, compares the merged outputs byte for byte with local unsharded
-# runs, and stops the daemons it started by PID.
+# runs, then resubmits one task of each alone (`--array=i`: it must resume
+# exactly shard i/K) and compares again, and stops the daemons it started
+# by PID.
 #
 #   scripts/slurm/cluster-test.sh [LBMPC_BINARY]   (default: target/debug/lbmpc)
 #
@@ -164,4 +166,53 @@ for run in "$out"/local-sweep/runs/*/; do
     index=$(basename "$run")
     same "$out/sweep/merged/runs/$index/ensemble.csv" "$run/ensemble.csv"
 done
-echo "slurm cluster test: ok: 2 job arrays (4 + 3 tasks) and 2 dependent merges on $host; $compared files byte-identical to local runs"
+
+# A failed task resubmitted alone resumes exactly its shard (K is an
+# argument of the scripts, not the array's task count): ensemble shard 2
+# of 4 is removed and task 2 alone resubmitted (`--array=2`); in sweep shard
+# 1 of 3 one combination's result is removed and task 1 alone resubmitted,
+# which runs that combination only. Both are merged again and compared.
+rm -rf "$out/ensemble/shard-2"
+combos=$(find "$out/local-sweep/runs" -mindepth 1 -maxdepth 1 -type d | wc -l)
+mine=()
+for ((c = 1; c < combos; c += 3)); do mine+=("$c"); done
+((${#mine[@]} >= 2)) || { echo "slurm cluster test: FAILED: sweep shard 1/3 has fewer than 2 combinations" >&2; exit 1; }
+victim=${mine[0]} kept=${mine[1]}
+rm "$out/sweep/shard-1/runs/$victim/result.json"
+kept_before=$(sha256sum <"$out/sweep/shard-1/runs/$kept/result.json")
+resub_ens=$(sbatch --parsable --export=ALL --array=2 --output="$out/ensemble/logs/%x-%A_%a.out" \
+    scripts/slurm/ensemble.sbatch configs/paper.toml 4 "$out/ensemble" "${ens_flags[@]}")
+resub_sweep=$(sbatch --parsable --export=ALL --array=1 --output="$out/sweep/logs/%x-%A_%a.out" \
+    scripts/slurm/sweep.sbatch "$sweep_config" 3 "$out/sweep" "${sweep_flags[@]}")
+resub_ens=${resub_ens%%;*} resub_sweep=${resub_sweep%%;*}
+echo "slurm cluster test: resubmitted ensemble task 2 (job $resub_ens) and sweep task 1 (job $resub_sweep) alone"
+wait_until "the end of job $resub_ens" "$deadline_s" job_done "$resub_ens"
+wait_until "the end of job $resub_sweep" "$deadline_s" job_done "$resub_sweep"
+for job in "$resub_ens" "$resub_sweep"; do
+    state=$(scontrol -o show job "$job" | grep -o 'JobState=[A-Z_]*' | sort -u)
+    if [[ $state != JobState=COMPLETED ]]; then
+        echo "slurm cluster test: FAILED: resubmitted job $job ended with $state" >&2
+        cat "$out"/*/logs/*.out >&2 || true
+        exit 1
+    fi
+done
+grep -q '"shard": "2/4"' "$out/ensemble/shard-2/shard.json" || {
+    echo "slurm cluster test: FAILED: the resubmitted ensemble task did not write shard 2/4" >&2
+    exit 1
+}
+[[ -f $out/sweep/shard-1/runs/$victim/result.json ]] || {
+    echo "slurm cluster test: FAILED: the resubmitted sweep task did not run combination $victim again" >&2
+    exit 1
+}
+[[ $(sha256sum <"$out/sweep/shard-1/runs/$kept/result.json") == "$kept_before" ]] || {
+    echo "slurm cluster test: FAILED: the resubmitted sweep task ran the complete combination $kept again" >&2
+    exit 1
+}
+"$lbmpc" merge "$out"/ensemble/shard-{0,1,2,3} --out "$out/ensemble/merged-again" --quiet >/dev/null
+"$lbmpc" merge "$out"/sweep/shard-{0,1,2} --out "$out/sweep/merged-again" --quiet >/dev/null
+for f in ensemble.csv figure.svg states.svg estimation_error.svg; do
+    same "$out/ensemble/merged-again/$f" "$out/local-ensemble/$f"
+done
+same "$out/sweep/merged-again/sweep.csv" "$out/local-sweep/sweep.csv"
+same "$out/sweep/merged-again/runs/$victim/ensemble.csv" "$out/local-sweep/runs/$victim/ensemble.csv"
+echo "slurm cluster test: ok: 2 job arrays (4 + 3 tasks), 2 dependent merges and 2 single resubmitted tasks (--array=2 of 4, --array=1 of 3) on $host; $compared files byte-identical to local runs"

@@ -3,7 +3,9 @@
 # merge job, and prints the merge job's id:
 #   scripts/slurm/submit.sh run|sweep CONFIG K ROOT [lbmpc flags…]
 # Outputs: ROOT/shard-i/ per task, ROOT/merged/ after the merge, and the
-# jobs' logs in ROOT/logs/. Extra sbatch options: $SBATCH_ARGS (e.g.
+# jobs' logs in ROOT/logs/. K is passed to every task, so one failed task
+# can be resubmitted alone with the same K (docs/sweeps.md, "Sweep
+# shards"). Extra sbatch options: $SBATCH_ARGS (e.g.
 # "--partition=short --time=02:00:00"). The binary is $LBMPC (exported to
 # the jobs; default: lbmpc on PATH).
 set -euo pipefail
@@ -22,7 +24,7 @@ mkdir -p "$root/logs"
 export LBMPC=${LBMPC:-lbmpc}
 # shellcheck disable=SC2086 # SBATCH_ARGS is a list of options
 array=$(sbatch --parsable --export=ALL ${SBATCH_ARGS:-} --array="0-$((k - 1))" \
-    --output="$root/logs/%x-%A_%a.out" "$script" "$config" "$root" "$@")
+    --output="$root/logs/%x-%A_%a.out" "$script" "$config" "$k" "$root" "$@")
 array=${array%%;*}
 merge_flags=()
 # The sweep's heat-map metric applies to its merge too.

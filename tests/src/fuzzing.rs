@@ -340,3 +340,125 @@ pub fn fast_solver_bytes(data: &[u8]) {
         }
     }
 }
+
+/// `data` as text twice: as given, and with a fresh checksum
+/// ([`lbmpc_sim::checksum`]) so that the fuzzer reaches the field checks
+/// behind it; nothing if it is not UTF-8.
+fn as_written_and_sealed(data: &[u8]) -> Vec<String> {
+    let Ok(text) = std::str::from_utf8(data) else { return Vec::new() };
+    let body = lbmpc_sim::checksum::unseal(text).unwrap_or_else(|_| text.to_owned());
+    vec![text.to_owned(), lbmpc_sim::checksum::seal(&body)]
+}
+
+/// An error of a reader: one line that names the file it read.
+fn one_line_naming(e: &lbmpc_sim::SimError, file: &str) {
+    let text = e.to_string();
+    assert!(!text.contains('\n'), "{text}");
+    assert!(text.contains(file), "{text}");
+}
+
+/// Fuzz target `shard_manifest`: `merge`'s reader of `shard.json` on
+/// arbitrary bytes never panics and refuses with one line naming the file.
+pub fn shard_manifest_bytes(data: &[u8]) {
+    for text in as_written_and_sealed(data) {
+        if let Err(e) = lbmpc_sim::shard::check_manifest_text(&text, Path::new("s0/shard.json")) {
+            one_line_naming(&e, "s0/shard.json");
+        }
+    }
+}
+
+/// Fuzz target `sweep_files`: the readers of a sweep's `sweep.json` and of
+/// a combination's `result.json` (the bytes before and after the first NUL)
+/// never panic, refuse with one line naming the file, and accept only a
+/// manifest whose combination count is its grid's and a result of the
+/// combination asked for.
+pub fn sweep_files_bytes(data: &[u8]) {
+    use lbmpc_studies::sweep::{CombinationResult, Manifest};
+    let (manifest, result) = match data.iter().position(|&b| b == 0) {
+        Some(at) => (&data[..at], &data[at + 1..]),
+        None => (data, &[][..]),
+    };
+    for text in as_written_and_sealed(manifest) {
+        let m = match Manifest::parse(&text, Path::new("d/sweep.json")) {
+            Ok(m) => m,
+            Err(e) => {
+                one_line_naming(&e, "d/sweep.json");
+                continue;
+            }
+        };
+        let grid: usize = m.parameters.iter().map(|p| p.values.len()).product();
+        assert!(m.combinations >= 1 && m.combinations == grid, "{} combinations", m.combinations);
+        for text in as_written_and_sealed(result) {
+            for index in [0, m.combinations - 1] {
+                match CombinationResult::parse(&text, Path::new("d/runs/0/result.json"), index, &m) {
+                    Ok(r) => assert_eq!(r.index, index),
+                    Err(e) => one_line_naming(&e, "d/runs/0/result.json"),
+                }
+            }
+        }
+    }
+}
+
+/// The files of one shard folder (shard 0/1 of 2 episodes × 6 steps of a
+/// double integrator), made once per process.
+fn seed_shard() -> &'static [(String, Vec<u8>)] {
+    static FILES: std::sync::OnceLock<Vec<(String, Vec<u8>)>> = std::sync::OnceLock::new();
+    FILES.get_or_init(|| {
+        let text = "[system]\na = [[1.0, 0.1], [0.0, 1.0]]\nb = [[0.0], [1.0]]\n[run]\nepisodes = 2\nsteps = 6\n";
+        let file = Path::new("fuzz.toml");
+        let exp = Experiment::from_config(parse_config(text, file).expect("the seed config parses"), file)
+            .expect("the seed config is valid");
+        let dir = scratch_dir("seed");
+        let staging = lbmpc_sim::outdir::Staging::begin(&dir.join("s0"), lbmpc_sim::outdir::OutputKind::Shard)
+            .expect("a fresh folder can be staged");
+        let shard = lbmpc_sim::shard::Shard { index: 0, count: 1 };
+        let done = lbmpc_sim::shard::run_shard(&exp, shard, 1, staging, &|_| {}).expect("the seed shard runs");
+        let files = ["shard.json", "moments.bin", "mpc.u64", "quantiles.f64"]
+            .map(|f| (f.to_owned(), std::fs::read(done.dir.join(f)).expect("the seed shard wrote its files")));
+        let _ = std::fs::remove_dir_all(&dir);
+        files.to_vec()
+    })
+}
+
+/// A fresh folder of this process under the temporary directory.
+fn scratch_dir(what: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("lbmpc-fuzz-{what}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("the temporary directory is writable");
+    dir
+}
+
+/// Fuzz target `shard_folder`: `merge` of a shard folder one of whose files
+/// (chosen by the first byte: `shard.json`, sealed afresh half of the
+/// time, `moments.bin`, `mpc.u64` or `quantiles.f64`) is replaced by the
+/// rest of the bytes never panics, refuses with one line, and a merge it
+/// accepts has its episodes and an MPC fraction in [0, 1] at every step.
+pub fn shard_folder_bytes(data: &[u8]) {
+    let Some((&choice, bytes)) = data.split_first() else { return };
+    let mut files = seed_shard().to_vec();
+    let slot = usize::from(choice) % files.len();
+    files[slot].1 = match (slot, std::str::from_utf8(bytes)) {
+        (0, Ok(text)) if choice & 0x80 != 0 => {
+            let body = lbmpc_sim::checksum::unseal(text).unwrap_or_else(|_| text.to_owned());
+            lbmpc_sim::checksum::seal(&body).into_bytes()
+        }
+        _ => bytes.to_vec(),
+    };
+    let dir = scratch_dir("merge");
+    let shard = dir.join("s0");
+    std::fs::create_dir_all(&shard).expect("the shard folder can be made");
+    for (name, contents) in &files {
+        std::fs::write(shard.join(name), contents).expect("the shard's files can be written");
+    }
+    let merged =
+        lbmpc_sim::shard::merge(&[shard], &dir.join("out"), lbmpc_sim::shard::MixedPlatforms::Refuse, &NoFigures);
+    match merged {
+        Ok(m) => {
+            assert_eq!(m.ensemble.episodes.len(), m.experiment.run.episodes);
+            let f = &m.ensemble.series.mpc_fraction;
+            assert!(f.iter().all(|v| (0.0..=1.0).contains(v) || v.is_nan()), "{f:?}");
+        }
+        Err(e) => assert!(!e.to_string().contains('\n'), "{e}"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

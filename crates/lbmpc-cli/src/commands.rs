@@ -22,13 +22,11 @@ pub(crate) fn run(RunArgs { config, out, size, seed, threads, shard, traces, qui
         None => PathBuf::from("runs").join(&exp.name),
     });
     let threads = threads.get();
-    let workers = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let block = match shard {
-        Some(s) => lbmpc_sim::shard::shard_episodes(exp.run.episodes, s)?.len(),
-        None => exp.run.episodes,
-    };
-    let estimate = lbmpc_sim::resources::estimate(&exp, block, workers, shard.is_some(), traces);
-    lbmpc_sim::resources::check(&estimate, &dir, workers)?;
+    let workers = workers(threads);
+    if let Some(s) = shard {
+        lbmpc_sim::shard::shard_episodes(exp.run.episodes, s)?;
+    }
+    lbmpc_sim::resources::check_run(&exp, shard, workers, traces, &dir)?;
     // Before the first step: an unusable --out is refused now.
     let staging = Staging::begin(&dir, if shard.is_some() { OutputKind::Shard } else { OutputKind::Run })?;
     let options = RunOptions { threads, progress: !quiet && std::io::stderr().is_terminal() };
@@ -68,6 +66,11 @@ pub(crate) fn run(RunArgs { config, out, size, seed, threads, shard, traces, qui
         println!("  {}", dir.join(f).display());
     }
     Ok(())
+}
+
+/// The worker count of `--threads` (default: the available parallelism).
+fn workers(threads: Option<usize>) -> usize {
+    threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 /// `lbmpc bounds`.
@@ -114,6 +117,8 @@ pub(crate) fn compare(CompareArgs { config, out, size, seed, threads, quiet }: C
     let mut exp = Experiment::load(&config)?;
     exp.apply(&size.overrides(seed))?;
     let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("compare"));
+    let settings = exp.compare_settings()?;
+    lbmpc_studies::compare::check_compare_memory(&exp, &settings, workers(threads.get()))?;
     // Before the first step: an unusable --out is refused now.
     let staging = Staging::begin(&dir, OutputKind::Compare)?;
     print!("{}", compare_outputs(&exp, staging, threads.get(), quiet)?);
@@ -214,6 +219,7 @@ pub(crate) fn tube(TubeArgs { config, out, size, delta, threads, quiet }: TubeAr
     let delta = delta.or(exp.config.bounds.as_ref().and_then(|b| b.delta)).unwrap_or(0.05);
     let options = lbmpc_studies::tube::TubeOptions { delta, threads: threads.get(), ..Default::default() };
     let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&exp.name).join("tube"));
+    lbmpc_studies::tube::check_tube_resources(&exp, &dir)?;
     // Before the first step: an unusable --out is refused now.
     let staging = Staging::begin(&dir, OutputKind::Tube)?;
     let tube = lbmpc_studies::tube::measure_tube(&exp, &options)?;

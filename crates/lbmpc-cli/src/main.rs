@@ -150,8 +150,9 @@ pub(crate) struct RunArgs {
     seed: Option<u64>,
     #[command(flatten)]
     threads: ThreadArgs,
-    /// Run only block i of K of the episodes (contiguous, K ≤
-    /// min(episodes, 1024)) and write its partial aggregates into DIR
+    /// Run only block i of K of the episodes (contiguous, K at most the
+    /// C = ⌈E/⌈E/1024⌉⌉ chunks of the E episodes: E up to 1024 episodes,
+    /// between 512 and 1024 above) and write its partial aggregates into DIR
     /// [default: runs/<name>.shard-i-of-K/]; `lbmpc merge` turns the K
     /// shard folders into the outputs of the unsharded run, byte for byte.
     #[arg(long, value_name = "i/K")]
@@ -206,8 +207,8 @@ pub(crate) struct CheckArgs {
     /// "samples", …}]}) instead of a table.
     #[arg(long)]
     json: bool,
-    /// Samples per state scale (overrides [bounds] samples; ≥ 1).
-    #[arg(long, value_name = "N")]
+    /// Samples per state scale, 1..=100000000 (overrides [bounds] samples).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=lbmpc_sim::MAX_SAMPLES))]
     samples: Option<u64>,
     /// Seed of the Monte Carlo samples and base seed of the closed-loop
     /// episodes (overrides [bounds] seed).
@@ -337,11 +338,27 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            let message = format!("{e:#}").replace('\n', " ");
-            eprintln!("error: {message}");
+            eprintln!("error: {}", message(&e));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes on one line, each cause once: a cause whose
+/// text the message already holds (the OS reason of an I/O error, which
+/// the library's message includes) is not repeated.
+fn message(e: &anyhow::Error) -> String {
+    let mut message = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !message.contains(&text) {
+            if !message.is_empty() {
+                message.push_str(": ");
+            }
+            message.push_str(&text);
+        }
+    }
+    message.replace('\n', " ")
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {

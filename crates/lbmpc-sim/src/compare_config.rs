@@ -100,6 +100,10 @@ pub const DEFAULT_LQR_EVERY: usize = 100;
 pub const DEFAULT_DECAY_T0: usize = 100;
 /// Default divergence threshold on |x_t|.
 pub const DEFAULT_DIVERGENCE: f64 = 1e6;
+/// The largest accepted `points` (beyond T + 1 every step is recorded anyway).
+pub const MAX_POINTS: usize = 1_000_000;
+/// The most values accepted in `c_sweep` (each is a whole comparison).
+pub const MAX_C_VALUES: usize = 1000;
 /// Default number of recorded time points.
 pub const DEFAULT_POINTS: usize = 1000;
 
@@ -159,7 +163,11 @@ impl CompareSettings {
             }
             Some(Weight::Diagonal(d)) => {
                 if d.len() != n {
-                    return Err(err("lqr_q", format!("{d:?}"), format!("has {} entries, expected n = {n}", d.len())));
+                    return Err(err(
+                        "lqr_q",
+                        crate::values::list_text(d),
+                        format!("has {} entries, expected n = {n}", d.len()),
+                    ));
                 }
                 if let Some((i, v)) = d.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
                     return Err(err(&format!("lqr_q[{i}]"), v.to_string(), "must be finite and ≥ 0".into()));
@@ -168,21 +176,24 @@ impl CompareSettings {
             }
             Some(Weight::Matrix(rows)) => {
                 if rows.len() != n || rows.iter().any(|r| r.len() != n) {
-                    return Err(err("lqr_q", format!("{rows:?}"), format!("must be {n}×{n}")));
+                    return Err(err("lqr_q", crate::values::rows_text(rows), format!("must be {n}×{n}")));
                 }
                 Mat::from_fn(n, n, |i, j| rows[i][j])
             }
         };
-        let positive_int = |key: &str, value: Option<i64>, default: usize, min: i64| -> Result<usize> {
+        let positive_int = |key: &str, value: Option<i64>, default: usize, min: i64, max: i64| -> Result<usize> {
             match value {
                 None => Ok(default),
-                Some(v) if v >= min => usize::try_from(v).map_err(|_| err(key, v.to_string(), "is too large".into())),
-                Some(v) => Err(err(key, v.to_string(), format!("must be ≥ {min}"))),
+                Some(v) if (min..=max).contains(&v) => {
+                    usize::try_from(v).map_err(|_| err(key, v.to_string(), "is too large".into()))
+                }
+                Some(v) => Err(err(key, v.to_string(), format!("must be in {min}..={max}"))),
             }
         };
-        let every = positive_int("lqr_every", table.lqr_every, DEFAULT_LQR_EVERY, 1)?;
-        let decay_t0 = positive_int("decay_t0", table.decay_t0, DEFAULT_DECAY_T0, 1)?;
-        let points = positive_int("points", table.points, DEFAULT_POINTS, 2)?;
+        let steps = crate::experiment::MAX_STEPS;
+        let every = positive_int("lqr_every", table.lqr_every, DEFAULT_LQR_EVERY, 1, steps)?;
+        let decay_t0 = positive_int("decay_t0", table.decay_t0, DEFAULT_DECAY_T0, 1, steps)?;
+        let points = positive_int("points", table.points, DEFAULT_POINTS, 2, MAX_POINTS as i64)?;
         let divergence = table.divergence.unwrap_or(DEFAULT_DIVERGENCE);
         if !(divergence.is_finite() && divergence > 0.0) {
             return Err(err("divergence", divergence.to_string(), "must be finite and > 0".into()));
@@ -191,6 +202,13 @@ impl CompareSettings {
         if let Some(cs) = &table.c_sweep {
             if cs.is_empty() {
                 return Err(err("c_sweep", "[]".into(), "must list at least one value".into()));
+            }
+            if cs.len() > MAX_C_VALUES {
+                return Err(err(
+                    "c_sweep",
+                    format!("[… {} values]", cs.len()),
+                    format!("must list at most {MAX_C_VALUES} values (each is a whole comparison)"),
+                ));
             }
             if let Some((i, c)) = cs.iter().enumerate().find(|(_, c)| !(c.is_finite() && **c > 0.0 && **c < u_max)) {
                 return Err(err(
@@ -221,7 +239,9 @@ impl CompareSettings {
         // which is R itself for κ = 1.
         let r = Mat::from_fn(m, m, |i, j| c.r[(i, j)]);
         let lqr = LqrSettings { q, r, every, exploration: Exploration::Constant };
-        lqr.validate(n, m).map_err(|e| err("lqr_q", format!("{:?}", table.lqr_q), e.to_string()))?;
+        // The value as written (I when lqr_q is left out), never Rust debug text.
+        let shown = table.lqr_q.as_ref().map_or_else(|| "I".to_owned(), ToString::to_string);
+        lqr.validate(n, m).map_err(|e| err("lqr_q", shown, e.to_string()))?;
         Ok(Self { controllers, baseline, lqr, decay_t0, divergence, points, c_sweep: table.c_sweep })
     }
 

@@ -54,6 +54,35 @@ pub struct EpisodeTrace {
     pub stats: ControllerStats,
 }
 
+impl EpisodeSummary {
+    /// Each number in its range for an episode of `steps` steps (the
+    /// norms and the largest input ≥ 0, the MPC fraction in [0, 1], NaN
+    /// allowed where nothing was recorded; the switches and the divergence
+    /// step at most `steps`), or `FIELD = VALUE: REASON` of the first that
+    /// is not. For the per-episode numbers read back from a shard.
+    pub fn check(&self, steps: usize) -> std::result::Result<(), String> {
+        let non_negative = [
+            ("final_state_norm", self.final_state_norm),
+            ("mean_state_norm_second_half", self.mean_state_norm_second_half),
+            ("final_estimation_error", self.final_estimation_error),
+            ("max_abs_input", self.max_abs_input),
+        ];
+        if let Some((field, v)) = non_negative.iter().find(|(_, v)| *v < 0.0) {
+            return Err(format!("{field} = {v}: must be ≥ 0"));
+        }
+        if self.mpc_fraction < 0.0 || self.mpc_fraction > 1.0 {
+            return Err(format!("mpc_fraction = {}: must be in [0, 1]", self.mpc_fraction));
+        }
+        if self.switches > steps {
+            return Err(format!("switches = {}: must be at most steps = {steps}", self.switches));
+        }
+        if let Some(t) = self.diverged_at.filter(|&t| t > steps) {
+            return Err(format!("diverged_at = {t}: must be at most steps = {steps}"));
+        }
+        Ok(())
+    }
+}
+
 /// Runs episode `episode` of `exp` for `exp.run.steps` steps with
 /// Algorithm 1 in the closed loop ([`crate::closed_loop`]); `progress` is
 /// called with the number of steps done since its last call.

@@ -56,6 +56,7 @@
 //! ```
 
 pub mod aggregate;
+pub mod checksum;
 pub mod closed_loop;
 pub mod compare_config;
 pub mod config;

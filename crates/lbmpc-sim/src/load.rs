@@ -76,8 +76,47 @@ fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-/// Reads `path` and parses it.
+/// The largest config file lbmpc reads (4 MiB: the shipped configs are a
+/// few KiB, a 64 × 64 matrix swept over ten values is under 1 MiB).
+pub const MAX_CONFIG_BYTES: u64 = 4 << 20;
+
+/// Reads `path` and parses it; a file larger than [`MAX_CONFIG_BYTES`] is
+/// refused without being read whole.
 pub fn read_config(path: &Path) -> Result<Config> {
-    let text = std::fs::read_to_string(path).map_err(|e| SimError::io(path, "cannot read the config", e))?;
+    let text = read_config_text(path)?;
     parse_config(&text, path)
+}
+
+/// The text of the config file `path`, at most [`MAX_CONFIG_BYTES`].
+pub fn read_config_text(path: &Path) -> Result<String> {
+    read_capped(path, "cannot read the config", MAX_CONFIG_BYTES)
+}
+
+/// Reads the UTF-8 text of `path`, refusing a file of more than `cap`
+/// bytes: at most `cap + 1` bytes are read, so `/dev/zero` or a huge file
+/// costs nothing. Errors are [`SimError::Io`] with `action` (e.g. "cannot
+/// read the config"); a file too large has kind
+/// [`std::io::ErrorKind::FileTooLarge`] and a reason that names the cap.
+pub fn read_capped(path: &Path, action: &'static str, cap: u64) -> Result<String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| SimError::io(path, action, e))?;
+    let mut bytes = Vec::new();
+    file.take(cap.saturating_add(1)).read_to_end(&mut bytes).map_err(|e| SimError::io(path, action, e))?;
+    if bytes.len() as u64 > cap {
+        let reason = format!("larger than {} ({cap} bytes), the most lbmpc reads of such a file", size_text(cap));
+        return Err(SimError::io(path, action, std::io::Error::new(std::io::ErrorKind::FileTooLarge, reason)));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let reason = format!("is not UTF-8 text (byte {})", e.utf8_error().valid_up_to());
+        SimError::io(path, action, std::io::Error::new(std::io::ErrorKind::InvalidData, reason))
+    })
+}
+
+/// `4 MiB`, `1 GiB`, or bytes.
+fn size_text(bytes: u64) -> String {
+    match bytes {
+        b if b >= 1 << 30 && b % (1 << 30) == 0 => format!("{} GiB", b >> 30),
+        b if b >= 1 << 20 && b % (1 << 20) == 0 => format!("{} MiB", b >> 20),
+        b => format!("{b} bytes"),
+    }
 }

@@ -6,7 +6,8 @@
 //! Shard i/K runs chunks ⌊i·C/K⌋ … ⌊(i+1)·C/K⌋ − 1 of the C =
 //! [`chunk_count`] chunks of [`chunk_size`] episodes, so a merge repeats the
 //! operations of an unsharded run exactly ([`crate::aggregate`]); K ≤ C =
-//! min(E, 1024). A shard folder (format [`FORMAT`]) holds:
+//! ⌈E/⌈E/1024⌉⌉ (C = E up to 1024 episodes, 512 < C ≤ 1024 above: e.g.
+//! 750 chunks of 2 for E = 1500). A shard folder (format [`FORMAT`]) holds:
 //!
 //! - `shard.json`: the manifest — format, code version (package version
 //!   and a digest of the executable), the platform it ran on
@@ -79,8 +80,12 @@ impl std::str::FromStr for Shard {
     }
 }
 
-/// The version of the shard folder layout (2: the chunks' second moments).
-pub const FORMAT: u32 = 2;
+/// The version of the shard folder layout (2: the chunks' second moments;
+/// 3: the manifest's checksum).
+pub const FORMAT: u32 = 3;
+/// The largest `shard.json` lbmpc reads (1 GiB: about 2.5 million episodes'
+/// numbers; a larger block of episodes is split into more shards).
+pub const MAX_MANIFEST_BYTES: u64 = 1 << 30;
 /// The manifest's file name; its presence makes a folder a shard folder.
 pub const MANIFEST: &str = "shard.json";
 
@@ -108,8 +113,11 @@ pub fn shard_episodes(episodes: usize, shard: Shard) -> Result<Range<usize>> {
         return Err(SimError::Usage {
             option: "--shard".into(),
             reason: format!(
-                "{shard}: K = {} is more than the {chunks} blocks of {episodes} episodes (K ≤ min(episodes, 1024))",
-                shard.count
+                "{shard}: K = {} is more than the {chunks} chunks of {} episode{} that {episodes} episodes are cut \
+                 into (K ≤ ⌈E/⌈E/1024⌉⌉ = {chunks})",
+                shard.count,
+                chunk_size(episodes),
+                if chunk_size(episodes) == 1 { "" } else { "s" }
             ),
         });
     }
@@ -257,10 +265,9 @@ pub fn run_shard(
             .map_err(|e| SimError::Render { path: exp.file.clone(), message: e.to_string() })?,
     };
     let path = staging.path().join(MANIFEST);
-    let mut json = serde_json::to_string_pretty(&manifest)
+    let json = serde_json::to_string_pretty(&manifest)
         .map_err(|e| SimError::Render { path: path.clone(), message: e.to_string() })?;
-    json.push('\n');
-    std::fs::write(&path, json).map_err(io(&path, "cannot write"))?;
+    std::fs::write(&path, crate::checksum::seal(&json)).map_err(io(&path, "cannot write"))?;
     let dir = staging.commit()?;
     let diverged = block.episodes.iter().filter(|e| e.diverged_at.is_some()).count();
     Ok(ShardRun { dir, episodes: range, wall_s: block.wall_s, diverged })
@@ -309,20 +316,105 @@ struct FormatOnly {
 }
 
 fn read_manifest(dir: &Path) -> Result<Manifest> {
+    check_merge_folder(dir)?;
     let path = dir.join(MANIFEST);
-    let text = std::fs::read_to_string(&path).map_err(io(&path, "cannot read"))?;
-    let not_a_manifest = |e: serde_json::Error| bad(&path, format!("not a shard manifest: {e}"));
-    let FormatOnly { format } = serde_json::from_str(&text).map_err(not_a_manifest)?;
+    let text = crate::load::read_capped(&path, "cannot read the shard manifest", MAX_MANIFEST_BYTES)?;
+    parse_manifest(&text, &path)
+}
+
+/// Parses and checks the text of a `shard.json` (`path`, for messages):
+/// the format first (so that a folder of another format is named as
+/// such), then the checksum ([`crate::checksum`]), then every field.
+fn parse_manifest(text: &str, path: &Path) -> Result<Manifest> {
+    let not_a_manifest = |e: serde_json::Error| bad(path, format!("not a shard manifest: {e}"));
+    let FormatOnly { format } = serde_json::from_str(text).map_err(not_a_manifest)?;
     if format != FORMAT {
         return Err(bad(
-            &path,
+            path,
             format!(
                 "shard format {format}, but this lbmpc reads format {FORMAT} only (format 2 added the \
-                 variances): run the shards again with this lbmpc"
+                 variances, format 3 the checksum): run the shards again with this lbmpc"
             ),
         ));
     }
-    serde_json::from_str(&text).map_err(not_a_manifest)
+    let body = crate::checksum::unseal(text).map_err(|reason| bad(path, reason))?;
+    let m: Manifest = serde_json::from_str(&body).map_err(not_a_manifest)?;
+    m.validate().map_err(|reason| bad(path, reason))?;
+    Ok(m)
+}
+
+/// Checks the manifest of a shard folder (`shard.json`'s text, `path` for
+/// messages) as `merge` does, without reading the rest of the folder: for
+/// fuzzing and tests.
+pub fn check_manifest_text(text: &str, path: &Path) -> Result<()> {
+    parse_manifest(text, path).map(|_| ())
+}
+
+/// Refuses a folder given to `merge` that does not exist or is not a
+/// folder, naming it (rather than a file inside it).
+pub fn check_merge_folder(dir: &Path) -> Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(meta) if meta.is_dir() => Ok(()),
+        Ok(_) => Err(bad(dir, "is not a folder (merge takes the output folders of shards or of a sweep)")),
+        Err(e) => Err(SimError::io(dir, "cannot open the folder to merge", e)),
+    }
+}
+
+/// `value` of `field` in 1..=`max` (`min` = 1) or why not.
+fn in_range(field: &str, value: usize, min: usize, max: usize) -> std::result::Result<(), String> {
+    if (min..=max).contains(&value) { Ok(()) } else { Err(format!("{field} = {value}: must be in {min}..={max}")) }
+}
+
+impl Manifest {
+    /// Every field in its range and consistent with the others, or the
+    /// first that is not (`FIELD = VALUE: REASON`).
+    fn validate(&self) -> std::result::Result<(), String> {
+        use crate::experiment::{MAX_DIM, MAX_EPISODES, MAX_STEPS};
+        in_range("total_episodes", self.total_episodes, 1, MAX_EPISODES as usize)?;
+        in_range("steps", self.steps, 1, MAX_STEPS as usize)?;
+        in_range("n", self.n, 1, MAX_DIM)?;
+        in_range("threads", self.threads, 1, crate::MAX_THREADS)?;
+        let chunks = chunk_count(self.total_episodes);
+        in_range("count", self.count, 1, chunks)
+            .map_err(|e| format!("{e} (K ≤ the {chunks} chunks of {} episodes)", self.total_episodes))?;
+        if self.index >= self.count {
+            return Err(format!("index = {}: must be in 0..{} (count = {})", self.index, self.count, self.count));
+        }
+        if self.shard != format!("{}/{}", self.index, self.count) {
+            return Err(format!("shard = {:?}: must be \"{}/{}\" (index/count)", self.shard, self.index, self.count));
+        }
+        let range = shard_episodes(self.total_episodes, Shard { index: self.index, count: self.count })
+            .map_err(|e| e.to_string())?;
+        if self.first_episode != range.start || self.episodes != range.len() {
+            return Err(format!(
+                "first_episode = {}, episodes = {}: shard {} of {} episodes is episodes {}..{}",
+                self.first_episode, self.episodes, self.shard, self.total_episodes, range.start, range.end
+            ));
+        }
+        if self.per_episode.len() != self.episodes {
+            return Err(format!(
+                "per_episode: {} entries, expected episodes = {}",
+                self.per_episode.len(),
+                self.episodes
+            ));
+        }
+        if !(self.wall_s.is_finite() && self.wall_s >= 0.0) {
+            return Err(format!("wall_s = {}: must be finite and ≥ 0", self.wall_s));
+        }
+        for (k, e) in self.per_episode.iter().enumerate() {
+            e.check(self.steps).map_err(|reason| format!("per_episode[{k}].{reason}"))?;
+        }
+        let run = self.config.get("run");
+        let config_int = |key: &str| run.and_then(|r| r.get(key)).and_then(serde_json::Value::as_u64);
+        if config_int("episodes") != Some(self.total_episodes as u64) || config_int("steps") != Some(self.steps as u64)
+        {
+            return Err(format!(
+                "config.run: episodes and steps must be total_episodes = {} and steps = {}",
+                self.total_episodes, self.steps
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Whether [`merge`] combines shards that ran on different platforms.
@@ -445,37 +537,69 @@ pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms, figures: &dyn 
         .map_err(|e| bad(first_dir, format!("the manifest's config does not load: {e}")))?;
     let exp = Experiment::from_config(config, &first.file)?;
     let (n, steps, total) = (exp.n(), exp.run.steps, exp.run.episodes);
-    let mut agg = Aggregator::new(n, steps, total, 0, total);
     let q = n + 2;
+    // Before anything is allocated: every shard matches the config, its
+    // files have exactly their lengths, and the merge fits in memory.
+    let grid = crate::aggregate::quantile_times(steps, total, n).len();
+    for (dir, m) in &shards {
+        if (m.n, m.steps, m.total_episodes) != (n, steps, total) {
+            return Err(bad(
+                &dir.join(MANIFEST),
+                format!(
+                    "n = {}, steps = {}, total_episodes = {}: its config has n = {n}, {steps} steps, {total} episodes",
+                    m.n, m.steps, m.total_episodes
+                ),
+            ));
+        }
+        let range = shard_episodes(total, Shard { index: m.index, count: m.count })?;
+        if m.first_episode != range.start || m.episodes != range.len() || m.per_episode.len() != range.len() {
+            return Err(bad(dir, "its episode range does not match its shard number"));
+        }
+        let chunks = range.len().div_ceil(chunk_size(total));
+        check_len(&dir.join("moments.bin"), 8 * chunks * Moments::words(steps, q))?;
+        check_len(&dir.join("mpc.u64"), 8 * (steps + 1))?;
+        check_len(&dir.join("quantiles.f64"), 8 * grid * q * range.len())?;
+    }
+    let size = crate::resources::Size { n, steps, episodes: total };
+    let need = crate::resources::ensemble_estimate(&size, total, 1, false, false).memory;
+    crate::resources::check_memory("the merge", need, &[])?;
+    let mut agg = Aggregator::new(n, steps, total, 0, total);
     let mut chunk = Moments::new(steps, q);
     let mut episodes = Vec::with_capacity(total);
     let mut stats = ControllerStats::default();
     let (mut wall_s, mut threads) = (0.0, 0);
     for (dir, m) in &shards {
         let range = shard_episodes(total, Shard { index: m.index, count: m.count })?;
-        if m.first_episode != range.start || m.episodes != range.len() || m.per_episode.len() != range.len() {
-            return Err(bad(dir, "its episode range does not match its shard number"));
-        }
         let path = dir.join("moments.bin");
         let chunks = range.len().div_ceil(agg.chunk_size);
-        check_len(&path, 8 * chunks * Moments::words(steps, q))?;
         let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
-        for _ in 0..chunks {
+        for k in 0..chunks {
             chunk.read(&mut r).map_err(truncated(&path))?;
+            // At most the chunk's episodes were recorded at any t.
+            let in_chunk = (range.len() - k * agg.chunk_size).min(agg.chunk_size) as u64;
+            if let Some((t, c)) = chunk.count.iter().enumerate().find(|(_, c)| **c > in_chunk) {
+                return Err(bad(
+                    &path,
+                    format!("chunk {k}: count at t = {t} is {c}, more than its {in_chunk} episodes"),
+                ));
+            }
             agg.total.merge(&chunk);
         }
         let path = dir.join("mpc.u64");
         let bytes = std::fs::read(&path).map_err(io(&path, "cannot read"))?;
-        if bytes.len() != 8 * (steps + 1) {
-            return Err(bad(&path, format!("has {} bytes, expected {}", bytes.len(), 8 * (steps + 1))));
-        }
         let words = bytes.chunks_exact(8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
-        for (slot, w) in agg.in_mpc.iter_mut().zip(words) {
+        for (t, (slot, w)) in agg.in_mpc.iter_mut().zip(words).enumerate() {
+            // Episodes in MPC mode at t: at most the shard's episodes.
+            if w > range.len() as u64 {
+                return Err(bad(
+                    &path,
+                    format!("count at t = {t} is {w}, more than the shard's {} episodes", range.len()),
+                ));
+            }
             *slot += w;
         }
         let path = dir.join("quantiles.f64");
         let mut local = vec![0.0; agg.times.len() * q * range.len()];
-        check_len(&path, 8 * local.len())?;
         let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
         read_f64s(&mut r, &mut local).map_err(truncated(&path))?;
         for (row, values) in local.chunks_exact(range.len().max(1)).enumerate() {

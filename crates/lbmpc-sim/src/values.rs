@@ -23,6 +23,29 @@ pub enum Weight {
     Matrix(Rows),
 }
 
+/// A list of numbers as written in TOML, `[1, 0.5]`.
+pub fn list_text(values: &[f64]) -> String {
+    let items: Vec<String> = values.iter().map(f64::to_string).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// A matrix as written in TOML, `[[1, 0], [0, 1]]`.
+pub fn rows_text(rows: &Rows) -> String {
+    let items: Vec<String> = rows.iter().map(|r| list_text(r)).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// As written in TOML: `0.1`, `[0.1, 0.2]` or `[[1, 0], [0, 1]]`.
+impl std::fmt::Display for Weight {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Weight::Scalar(v) => write!(f, "{v}"),
+            Weight::Diagonal(d) => f.write_str(&list_text(d)),
+            Weight::Matrix(rows) => f.write_str(&rows_text(rows)),
+        }
+    }
+}
+
 /// A per-component noise parameter: one number for every component, or one
 /// entry per state component.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

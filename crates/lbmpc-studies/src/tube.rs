@@ -262,3 +262,33 @@ mod tests {
         assert!((binomial_cdf(100, 100, 0.3) - 1.0).abs() < 1e-12);
     }
 }
+
+/// Bytes per CSV cell of `tube.csv`, generously (17 significant digits and a comma).
+const CSV_CELL_BYTES: u64 = 24;
+
+/// The peak memory of [`measure_tube`] and [`write_tube`], bytes: every
+/// episode's trace (the quantiles at each t need all of them), the sorted
+/// column, the four series and the text of `tube.csv`.
+pub fn tube_memory(size: &lbmpc_sim::resources::Size) -> u64 {
+    let (e, t1) = (size.episodes as u64, size.steps as u64 + 1);
+    let trace = size.trace_bytes().saturating_add(std::mem::size_of::<EpisodeTrace>() as u64);
+    lbmpc_sim::resources::BASE_BYTES
+        .saturating_add(e.saturating_mul(trace + 8))
+        .saturating_add(t1.saturating_mul(4 * 8 + 5 * CSV_CELL_BYTES))
+}
+
+/// Refuses a tube of `exp` that needs more memory than the machine has
+/// (naming `--episodes` or `--steps` and the value that would fit), or more
+/// disk than `out` has.
+pub fn check_tube_resources(exp: &Experiment, out: &std::path::Path) -> Result<()> {
+    use lbmpc_sim::resources::{Knob, Size, check_disk, check_memory};
+    let size = Size::of(exp);
+    let episodes = |v: u64| tube_memory(&Size { episodes: v as usize, ..size });
+    let steps = |v: u64| tube_memory(&Size { steps: v as usize, ..size });
+    let knobs = [
+        Knob { flag: "--episodes", value: size.episodes as u64, best: 1, need: &episodes },
+        Knob { flag: "--steps", value: size.steps as u64, best: 1, need: &steps },
+    ];
+    check_memory("the tube", tube_memory(&size), &knobs)?;
+    check_disk((size.steps as u64 + 1).saturating_mul(5 * CSV_CELL_BYTES) + (4 << 20), out, "or lower --steps")
+}

@@ -61,6 +61,21 @@ fn fast_solver_corpus() {
     replay("fast_solver", lbmpc_tests::fuzzing::fast_solver_bytes);
 }
 
+#[test]
+fn shard_manifest_corpus() {
+    replay("shard_manifest", lbmpc_tests::fuzzing::shard_manifest_bytes);
+}
+
+#[test]
+fn sweep_files_corpus() {
+    replay("sweep_files", lbmpc_tests::fuzzing::sweep_files_bytes);
+}
+
+#[test]
+fn shard_folder_corpus() {
+    replay("shard_folder", lbmpc_tests::fuzzing::shard_folder_bytes);
+}
+
 /// Opt-in random inputs through every target (not coverage-guided; for a
 /// machine without cargo-fuzz): `LBMPC_FUZZ_CASES=20000 cargo test --release
 /// -p lbmpc-tests -- --ignored fuzz_corpus::`. A failing input is
@@ -71,11 +86,14 @@ fn random_inputs_through_every_target() {
     use rand::{RngExt, SeedableRng};
     let cases: usize = std::env::var("LBMPC_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000);
     let seed: u64 = std::env::var("LBMPC_FUZZ_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(13);
-    let targets: [Target; 4] = [
+    let targets: [Target; 7] = [
         ("config_bytes", lbmpc_tests::fuzzing::config_bytes),
         ("config_structured", lbmpc_tests::fuzzing::config_structured),
         ("evaluate", lbmpc_tests::fuzzing::evaluate_bytes),
         ("fast_solver", lbmpc_tests::fuzzing::fast_solver_bytes),
+        ("shard_manifest", lbmpc_tests::fuzzing::shard_manifest_bytes),
+        ("sweep_files", lbmpc_tests::fuzzing::sweep_files_bytes),
+        ("shard_folder", lbmpc_tests::fuzzing::shard_folder_bytes),
     ];
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/findings");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);

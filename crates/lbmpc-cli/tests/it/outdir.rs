@@ -80,7 +80,7 @@ fn merge_refuses_a_shard_name_that_would_leave_runs() {
     for bad in ["../victim", s(&victim), ".", "a/b"] {
         let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
         v["name"] = serde_json::Value::String(bad.to_owned());
-        std::fs::write(&manifest, serde_json::to_string(&v).unwrap()).unwrap();
+        crate::common::write_sealed(&manifest, &v);
         let err = fails_in(&dir, &["merge", "--quiet", s(&shard)]);
         assert!(err.contains("shard.json") && err.contains("name = ") && err.contains("plain folder name"), "{err}");
     }
@@ -220,8 +220,9 @@ fn compare_replaces_its_own_output_whole_and_refuses_foreign_files_before_comput
         "a stale file of the older config stayed"
     );
     std::fs::write(out.join("mine.txt"), "mine").unwrap();
-    // Far too large to finish within the test: refused before any step.
-    let huge = ["--episodes", "100000", "--steps", "100000", "--out", s(&out)];
+    // Far too long to finish within the test (but within the memory of a
+    // small machine, which is checked first): refused before any step.
+    let huge = ["--episodes", "1000", "--steps", "100000", "--out", s(&out)];
     for cmd in ["compare", "tube", "run"] {
         let err = fails_in(&dir, &[&[cmd, &paper_config()][..], &huge].concat());
         // compare names the foreign file; the others refuse compare's folder.

@@ -113,11 +113,16 @@ fn merge_refuses_missing_mixed_and_repeated_shards() {
     // A shard of format 1 (no second moments) is named as such.
     let manifest = Path::new(&a).join("shard.json");
     let text = std::fs::read_to_string(&manifest).unwrap();
-    std::fs::write(&manifest, text.replacen("\"format\": 2", "\"format\": 1", 1)).unwrap();
+    std::fs::write(&manifest, text.replacen("\"format\": 3", "\"format\": 1", 1)).unwrap();
     let err = fails(&["merge", "--out", &out, &a, &b]);
     assert!(err.contains("shard format 1") && err.contains("run the shards again"), "{err}");
     let err = fails(&["run", &config, "--episodes", "6", "--shard", "0/7"]);
-    assert!(err.contains("--shard") && err.contains("K ≤ min(episodes, 1024)"), "{err}");
+    assert!(err.contains("--shard") && err.contains("K ≤ ⌈E/⌈E/1024⌉⌉ = 6"), "{err}");
+    // Above 1024 episodes the chunks hold several episodes: 1500 episodes
+    // are 750 chunks of 2, so K = 751 is refused although it is below
+    // both E and 1024.
+    let err = fails(&["run", &config, "--episodes", "1500", "--steps", "1", "--shard", "0/751"]);
+    assert!(err.contains("750 chunks of 2 episodes") && err.contains("= 750"), "{err}");
 }
 
 #[test]
@@ -144,7 +149,7 @@ fn merge_refuses_shards_of_different_platforms_unless_allowed() {
     assert!(here.contains(" math "), "{here}");
     assert_eq!(ok(&["platform"]).trim_end(), here, "`lbmpc platform` prints what the manifest records");
     m["platform"] = serde_json::Value::from("x86_64-linux scalar math 0123456789abcdef");
-    std::fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    crate::common::write_sealed(&manifest, &m);
     let out = dir.join("m");
     let err = fails(&["merge", "--out", out.to_str().unwrap(), &shards[0], &shards[1]]);
     assert!(err.contains("ran on platform `x86_64-linux scalar math 0123456789abcdef`"), "{err}");

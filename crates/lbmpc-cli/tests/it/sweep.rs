@@ -146,7 +146,7 @@ fn three_shards_in_separate_processes_merge_to_the_unsharded_bytes() {
     let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
     let here = r["platform"].as_str().expect("result.json records the platform").to_owned();
     r["platform"] = serde_json::Value::from("x86_64-linux scalar math 0123456789abcdef");
-    std::fs::write(&result, serde_json::to_string_pretty(&r).unwrap()).unwrap();
+    crate::common::write_sealed(&result, &r);
     let mixed = dir.join("mixed");
     let o = lbmpc(&["merge", s(&shards[0]), s(&shards[1]), s(&shards[2]), "--out", s(&mixed), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -307,3 +307,65 @@ pub fn run_compare(exp: &Experiment, settings: &CompareSettings, options: &Compa
     reports.sort_by_key(|r| r.kind);
     Ok(Comparison { grid, controllers: reports, assumption2, steps, episodes, wall_s, threads })
 }
+
+/// The sizes of a comparison that its memory depends on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CompareSize {
+    /// Episodes E.
+    pub episodes: usize,
+    /// Steps T.
+    pub steps: usize,
+    /// `[compare] points`.
+    pub points: usize,
+    /// The controllers run per episode ([`CompareSettings::run_order`]).
+    pub controllers: usize,
+    /// The values of `[compare] c_sweep` (0 without it).
+    pub c_values: usize,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// The peak memory of [`run_compare`] and then [`run_c_sweep`](super::run_c_sweep), bytes: the
+/// per-episode values at the recorded times while a comparison runs (four
+/// numbers and two log values per controller, time and episode, twice
+/// for the growth of their vectors), the records of the episodes in
+/// flight (4 per thread), and the finished comparisons kept for the
+/// outputs (the main one and one per C value).
+pub fn compare_memory(s: &CompareSize) -> u64 {
+    let g = time_grid(s.steps, s.points).len() as u64;
+    let (e, c) = (s.episodes as u64, s.controllers as u64);
+    let per_value = 4 * 8 + 2 * std::mem::size_of::<SignedLog>() as u64;
+    let episode = std::mem::size_of::<ControllerEpisode>() as u64;
+    let accumulators = (2 * per_value * g).saturating_add(episode).saturating_mul(c).saturating_mul(e);
+    let in_flight = (4 * s.threads as u64).saturating_mul(c).saturating_mul(4 * 8 * g + episode);
+    let finished = (episode + 8 + std::mem::size_of::<SignedLog>() as u64)
+        .saturating_mul(e)
+        .saturating_add(6 * 4 * 8 * g)
+        .saturating_mul(c)
+        .saturating_mul(1 + s.c_values as u64);
+    lbmpc_sim::resources::BASE_BYTES.saturating_add(accumulators).saturating_add(in_flight).saturating_add(finished)
+}
+
+/// Refuses a comparison of `exp` with `settings` on `threads` workers that
+/// needs more memory than the machine has, naming the flags (and
+/// `compare.points`) that would make it fit.
+pub fn check_compare_memory(exp: &Experiment, settings: &CompareSettings, threads: usize) -> Result<()> {
+    let size = CompareSize {
+        episodes: exp.run.episodes,
+        steps: exp.run.steps,
+        points: settings.points,
+        controllers: settings.run_order().len(),
+        c_values: settings.c_sweep.as_ref().map_or(0, Vec::len),
+        threads,
+    };
+    let episodes = |v: u64| compare_memory(&CompareSize { episodes: v as usize, ..size });
+    let points = |v: u64| compare_memory(&CompareSize { points: v as usize, ..size });
+    let workers = |v: u64| compare_memory(&CompareSize { threads: v as usize, ..size });
+    use lbmpc_sim::resources::Knob;
+    let knobs = [
+        Knob { flag: "--episodes", value: size.episodes as u64, best: 1, need: &episodes },
+        Knob { flag: "compare.points", value: size.points as u64, best: 2, need: &points },
+        Knob { flag: "--threads", value: threads as u64, best: 1, need: &workers },
+    ];
+    lbmpc_sim::resources::check_memory("the comparison", compare_memory(&size), &knobs)
+}

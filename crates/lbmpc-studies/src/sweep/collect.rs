@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::figures::StudyFigures;
 use crate::sweep::record::{
-    CombinationResult, Manifest, Metric, claim_dir, read_result, result_path, run_dir, write_shared,
+    CombinationResult, Manifest, Metric, claim_dir, manifest_path, read_result, result_path, run_dir, write_shared,
 };
 use crate::sweep::table::{sweep_csv, timing_csv};
 use lbmpc_sim::write_atomic;
@@ -72,7 +72,7 @@ pub fn finish(dir: &Path, metric: Metric, figures: &dyn StudyFigures) -> Result<
     let mut results: Vec<CombinationResult> = Vec::with_capacity(manifest.combinations);
     let mut missing = Vec::new();
     for index in 0..manifest.combinations {
-        match read_result(dir, index) {
+        match read_result(dir, index, &manifest)? {
             Some(r) => results.push(r),
             None => missing.push(index),
         }
@@ -155,6 +155,17 @@ pub fn merge(dirs: &[PathBuf], out: &Path, metric: Metric, figures: &dyn StudyFi
         option: "DIR".into(),
         reason: "merge needs at least one sweep directory".into(),
     })?;
+    for dir in dirs {
+        lbmpc_sim::shard::check_merge_folder(dir)?;
+        if !manifest_path(dir).exists() && !lbmpc_sim::shard::is_shard_dir(dir) {
+            return Err(SimError::SweepDir {
+                dir: dir.to_owned(),
+                reason: "is neither a sweep folder (it has no sweep.json) nor a shard folder of a run (no \
+                         shard.json)"
+                    .to_owned(),
+            });
+        }
+    }
     let (text, manifest) = Manifest::read(first)?;
     for dir in &dirs[1..] {
         if Manifest::read(dir)?.0 != text {
@@ -167,12 +178,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path, metric: Metric, figures: &dyn StudyFi
     claim_dir(out, &text)?;
     let mut copied = 0;
     for index in 0..manifest.combinations {
-        if read_result(out, index).is_some() {
+        if read_result(out, index, &manifest)?.is_some() {
             continue;
         }
-        if let Some(dir) = dirs.iter().find(|d| read_result(d, index).is_some()) {
-            copy_run(dir, out, index)?;
-            copied += 1;
+        for dir in dirs {
+            if read_result(dir, index, &manifest)?.is_some() {
+                copy_run(dir, out, index)?;
+                copied += 1;
+                break;
+            }
         }
     }
     match finish(out, metric, figures)? {

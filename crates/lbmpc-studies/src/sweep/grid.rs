@@ -51,7 +51,7 @@ impl SweepGrid {
     /// `[sweep]` table; the combinations are checked by
     /// [`experiment`](Self::experiment).
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| SimError::io(path, "cannot read the config", e))?;
+        let text = lbmpc_sim::load::read_config_text(path)?;
         Self::from_table(parse_table(&text, path)?, path)
     }
 

@@ -25,8 +25,13 @@ use lbmpc_sim::quantile_sorted;
 use lbmpc_sim::{Result, SimError};
 
 /// The version of the files' layout; a directory of another version is a
-/// different sweep.
-pub const FORMAT: u32 = 1;
+/// different sweep (2: `sweep.json` and `result.json` carry a checksum).
+pub const FORMAT: u32 = 2;
+/// The largest `sweep.json` lbmpc reads (the base config is at most
+/// [`lbmpc_sim::load::MAX_CONFIG_BYTES`]; its values are listed twice).
+pub const MAX_MANIFEST_BYTES: u64 = 16 * lbmpc_sim::load::MAX_CONFIG_BYTES;
+/// The largest `result.json` lbmpc reads (a few KiB are usual).
+pub const MAX_RESULT_BYTES: u64 = 64 << 20;
 
 /// A per-episode number of `summary.json`, as a sweep metric.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
@@ -237,27 +242,86 @@ impl Manifest {
         })
     }
 
-    /// The bytes of `sweep.json`.
+    /// The bytes of `sweep.json` (with its checksum, [`lbmpc_sim::checksum`]).
     pub fn to_text(&self) -> String {
-        let mut text = serde_json::to_string_pretty(self).unwrap_or_default();
-        text.push('\n');
-        text
+        lbmpc_sim::checksum::seal(&serde_json::to_string_pretty(self).unwrap_or_default())
     }
 
     /// Reads `dir/sweep.json`: its text and its contents.
     pub fn read(dir: &Path) -> Result<(String, Self)> {
         let path = manifest_path(dir);
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| SimError::io(&path, "cannot read the sweep manifest", e))?;
-        let manifest: Self = serde_json::from_str(&text)
-            .map_err(|e| SimError::SweepDir { dir: path.clone(), reason: format!("not a sweep manifest: {e}") })?;
-        if manifest.format != FORMAT {
-            return Err(SimError::SweepDir {
-                dir: path,
-                reason: format!("sweep format {} (this lbmpc reads format {FORMAT})", manifest.format),
-            });
-        }
+        let text = lbmpc_sim::load::read_capped(&path, "cannot read the sweep manifest", MAX_MANIFEST_BYTES)?;
+        let manifest = Self::parse(&text, &path)?;
         Ok((text, manifest))
+    }
+
+    /// Parses and checks the text of a `sweep.json` (`path`, for messages):
+    /// the format first, then the checksum, then every field.
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let bad = |reason: String| SimError::SweepDir { dir: path.to_owned(), reason };
+        let not_a_manifest = |e: serde_json::Error| bad(format!("not a sweep manifest: {e}"));
+        #[derive(Deserialize)]
+        struct FormatOnly {
+            format: u32,
+        }
+        let FormatOnly { format } = serde_json::from_str(text).map_err(not_a_manifest)?;
+        if format != FORMAT {
+            return Err(bad(format!(
+                "sweep format {format} (this lbmpc reads format {FORMAT}; format 2 added the checksum): run the \
+                 sweep again into a new directory"
+            )));
+        }
+        let body = lbmpc_sim::checksum::unseal(text).map_err(bad)?;
+        let manifest: Self = serde_json::from_str(&body).map_err(not_a_manifest)?;
+        manifest.validate().map_err(bad)?;
+        Ok(manifest)
+    }
+
+    /// Every field in its range and consistent with the others.
+    fn validate(&self) -> std::result::Result<(), String> {
+        let mut product: usize = 1;
+        for (j, p) in self.parameters.iter().enumerate() {
+            if p.values.is_empty() || p.values.len() != p.labels.len() {
+                return Err(format!(
+                    "parameters[{j}] ({}): {} values and {} labels, expected the same number ≥ 1",
+                    p.path,
+                    p.values.len(),
+                    p.labels.len()
+                ));
+            }
+            if j > 0 && self.parameters[j - 1].path >= p.path {
+                return Err(format!("parameters[{j}] ({}): the paths must be sorted and distinct", p.path));
+            }
+            product = product.saturating_mul(p.values.len());
+        }
+        let max = crate::sweep::grid::MAX_COMBINATIONS;
+        if self.combinations != product || !(1..=max).contains(&self.combinations) {
+            return Err(format!(
+                "combinations = {}: must be the product of the parameters' value counts ({product}), in 1..={max}",
+                self.combinations
+            ));
+        }
+        check_override("episodes", self.episodes, lbmpc_sim::MAX_EPISODES as usize)?;
+        check_override("steps", self.steps, lbmpc_sim::MAX_STEPS as usize)
+    }
+
+    /// The index of each parameter's value in combination `index` (the
+    /// last parameter varies fastest).
+    fn digits(&self, mut index: usize) -> Vec<usize> {
+        let mut digits = vec![0; self.parameters.len()];
+        for (d, p) in digits.iter_mut().zip(&self.parameters).rev() {
+            let len = p.values.len().max(1);
+            *d = index % len;
+            index /= len;
+        }
+        digits
+    }
+}
+
+fn check_override(field: &str, value: Option<usize>, max: usize) -> std::result::Result<(), String> {
+    match value {
+        Some(v) if !(1..=max).contains(&v) => Err(format!("{field} = {v}: must be in 1..={max}")),
+        _ => Ok(()),
     }
 }
 
@@ -319,7 +383,7 @@ pub(crate) fn claim_dir(dir: &Path, manifest_text: &str) -> Result<()> {
         }
     }
     std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
-    match std::fs::read_to_string(&path) {
+    match lbmpc_sim::load::read_capped(&path, "cannot read the sweep manifest", MAX_MANIFEST_BYTES) {
         Ok(existing) if existing == manifest_text => Ok(()),
         Ok(_) => Err(SimError::SweepDir {
             dir: path,
@@ -327,8 +391,10 @@ pub(crate) fn claim_dir(dir: &Path, manifest_text: &str) -> Result<()> {
                      choose another output directory or delete this one"
                 .to_owned(),
         }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_shared(&path, manifest_text.as_bytes()),
-        Err(e) => Err(SimError::io(&path, "cannot read the sweep manifest", e)),
+        Err(SimError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            write_shared(&path, manifest_text.as_bytes())
+        }
+        Err(e) => Err(e),
     }
 }
 
@@ -347,11 +413,118 @@ pub fn result_path(dir: &Path, index: usize) -> PathBuf {
     run_dir(dir, index).join("result.json")
 }
 
-/// The result of combination `index` in `dir`, if it is complete (its
-/// `result.json` exists, parses and names `index`).
-pub fn read_result(dir: &Path, index: usize) -> Option<CombinationResult> {
-    let text = std::fs::read_to_string(result_path(dir, index)).ok()?;
-    serde_json::from_str::<CombinationResult>(&text).ok().filter(|r| r.index == index)
+/// The result of combination `index` of the sweep `manifest` in `dir`:
+/// `None` if it is not complete (no `result.json`), an error naming the
+/// file and the field if its `result.json` is not one lbmpc wrote for this
+/// combination ([`CombinationResult::parse`]).
+pub fn read_result(dir: &Path, index: usize, manifest: &Manifest) -> Result<Option<CombinationResult>> {
+    let path = result_path(dir, index);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = lbmpc_sim::load::read_capped(&path, "cannot read the combination's result", MAX_RESULT_BYTES)?;
+    CombinationResult::parse(&text, &path, index, manifest).map(Some)
+}
+
+impl CombinationResult {
+    /// The bytes of `result.json` (with its checksum).
+    pub fn to_text(&self) -> Result<String> {
+        serde_json::to_string_pretty(self)
+            .map(|json| lbmpc_sim::checksum::seal(&json))
+            .map_err(|e| SimError::Render { path: PathBuf::from("result.json"), message: e.to_string() })
+    }
+
+    /// Parses and checks the text of combination `index`'s `result.json`
+    /// (`path`, for messages) against the sweep's `manifest`: the checksum,
+    /// then every field — the index, the parameter values of that
+    /// combination, the sizes, and the `sweep.csv` row, which must be the
+    /// row of the stored metrics and verdicts.
+    pub fn parse(text: &str, path: &Path, index: usize, manifest: &Manifest) -> Result<Self> {
+        let bad = |reason: String| SimError::SweepDir { dir: path.to_owned(), reason };
+        let body = lbmpc_sim::checksum::unseal(text).map_err(bad)?;
+        let r: Self = serde_json::from_str(&body).map_err(|e| bad(format!("not a combination's result: {e}")))?;
+        r.validate(index, manifest).map_err(bad)?;
+        Ok(r)
+    }
+
+    fn validate(&self, index: usize, m: &Manifest) -> std::result::Result<(), String> {
+        if self.index != index {
+            return Err(format!("index = {}: this is the result file of combination {index}", self.index));
+        }
+        let digits = m.digits(index);
+        if self.parameters.len() != m.parameters.len() {
+            return Err(format!("parameters: {} entries, the sweep has {}", self.parameters.len(), m.parameters.len()));
+        }
+        for (j, ((p, mp), &d)) in self.parameters.iter().zip(&m.parameters).zip(&digits).enumerate() {
+            if p.path != mp.path || p.value != mp.values[d] {
+                return Err(format!(
+                    "parameters[{j}]: {} = {}, but combination {index} has {} = {}",
+                    p.path, p.value, mp.path, mp.values[d]
+                ));
+            }
+        }
+        check_override("episodes", Some(self.episodes), lbmpc_sim::MAX_EPISODES as usize)?;
+        check_override("steps", Some(self.steps), lbmpc_sim::MAX_STEPS as usize)?;
+        for (field, given, stored) in [("episodes", m.episodes, self.episodes), ("steps", m.steps, self.steps)] {
+            if given.is_some_and(|g| g != stored) {
+                return Err(format!("{field} = {stored}: the sweep ran with --{field} {}", given.unwrap_or(0)));
+            }
+        }
+        check_override("threads", Some(self.threads), lbmpc_sim::MAX_THREADS)?;
+        if !(self.wall_s.is_finite() && self.wall_s >= 0.0) {
+            return Err(format!("wall_s = {}: must be finite and ≥ 0", self.wall_s));
+        }
+        if let Some(m) = Metric::ALL.iter().find(|m| !self.metrics.0.contains_key(m)) {
+            return Err(format!("metrics: {} is missing", m.name()));
+        }
+        let fraction = self.metrics.get(Metric::MpcFraction);
+        if let Some(v) =
+            [fraction.mean, fraction.q05, fraction.q50, fraction.q95].into_iter().find(|v| *v < 0.0 || *v > 1.0)
+        {
+            return Err(format!("metrics.mpc_fraction: {v} is not in [0, 1]"));
+        }
+        self.check_row(m, &digits)
+    }
+
+    /// The row must be the one [`crate::sweep::table::row`] writes for the
+    /// stored values (a verdict stored as JSON `null` may be written as a
+    /// non-finite number in the row).
+    fn check_row(&self, m: &Manifest, digits: &[usize]) -> std::result::Result<(), String> {
+        let diverged_text = self.row.rsplit(',').next().unwrap_or_default();
+        let diverged: usize = diverged_text.parse().ok().filter(|&d| d <= self.episodes).ok_or_else(|| {
+            format!("row: diverged = {diverged_text:?}, expected a count of at most {} episodes", self.episodes)
+        })?;
+        let labels: Vec<String> = m.parameters.iter().zip(digits).map(|(p, &d)| p.labels[d].clone()).collect();
+        let expected = crate::sweep::table::row_of_labels(self.index, &labels, &self.metrics, &self.verdicts, diverged);
+        if self.row == expected {
+            return Ok(());
+        }
+        let paths: Vec<&str> = m.parameters.iter().map(|p| p.path.as_str()).collect();
+        let header = crate::sweep::table::header(&paths);
+        let (names, want, got): (Vec<&str>, Vec<&str>, Vec<&str>) =
+            (header.split(',').collect(), expected.split(',').collect(), self.row.split(',').collect());
+        if want.len() == got.len() {
+            let differs = want
+                .iter()
+                .zip(&got)
+                .position(|(w, g)| w != g && !(w.is_empty() && g.parse::<f64>().is_ok_and(|v| !v.is_finite())));
+            match differs {
+                None => return Ok(()),
+                Some(k) => {
+                    let name = names.get(k).copied().unwrap_or("?");
+                    return Err(format!(
+                        "row: column {name} is {:?}, but the stored metrics and verdicts give {:?}",
+                        got[k], want[k]
+                    ));
+                }
+            }
+        }
+        Err(format!(
+            "row: {} columns, expected {} (the sweep's sweep.csv row of this combination)",
+            got.len(),
+            want.len()
+        ))
+    }
 }
 
 /// Writes `bytes` to `path` atomically through a temporary file named after

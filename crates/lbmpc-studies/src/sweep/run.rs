@@ -13,12 +13,14 @@ use crate::figures::StudyFigures;
 use crate::sweep::collect::{Completion, finish};
 use crate::sweep::grid::SweepGrid;
 use crate::sweep::record::{
-    CombinationResult, Manifest, Metric, Metrics, ParameterValue, claim_dir, read_result, result_path, run_dir,
+    CombinationResult, MAX_MANIFEST_BYTES, Manifest, Metric, Metrics, ParameterValue, claim_dir, manifest_path,
+    read_result, result_path, run_dir,
 };
 use crate::sweep::table;
 use crate::sweep::verdict::{Verdicts, theorem};
 use lbmpc_sim::Experiment;
 use lbmpc_sim::Overrides;
+use lbmpc_sim::resources::{BASE_BYTES, Knob, Size, check_disk, check_memory, ensemble_estimate};
 pub use lbmpc_sim::shard::Shard;
 use lbmpc_sim::{Result, SimError};
 use lbmpc_sim::{ensemble_in_current_pool, thread_pool};
@@ -151,13 +153,18 @@ pub fn run_sweep(grid: &SweepGrid, dir: &Path, options: &SweepOptions, figures: 
         (0..grid.combinations()).filter(|&i| options.shard.is_none_or(|s| s.contains(i))).collect();
     // Complete combinations are skipped; if `dir` holds another sweep,
     // `claim_dir` refuses it below, before anything runs.
+    let manifest = Manifest::new(grid, &options.overrides)?;
+    let text = manifest.to_text();
+    let same_sweep = lbmpc_sim::load::read_capped(&manifest_path(dir), "cannot read", MAX_MANIFEST_BYTES)
+        .is_ok_and(|existing| existing == text);
     let mut keep = vec![false; grid.combinations()];
     for &i in &selected {
-        keep[i] = read_result(dir, i).is_none();
+        keep[i] = !same_sweep || read_result(dir, i, &manifest)?.is_none();
     }
     let pending = pool.install(|| prepare(grid, &options.overrides, &keep))?;
-    let manifest = Manifest::new(grid, &options.overrides)?;
-    claim_dir(dir, &manifest.to_text())?;
+    let sizes: Vec<Size> = pending.iter().map(|p| Size::of(&p.exp)).collect();
+    check_sweep_resources(&sizes, threads, dir)?;
+    claim_dir(dir, &text)?;
     // Each combination's folder is replaced whole when it runs: checked now,
     // after removing what the sweep itself left in it when it was killed.
     for p in &pending {
@@ -274,13 +281,46 @@ fn run_combination(
         theorem: p.theorem.clone(),
     };
     let path = result_path(dir, p.index);
-    let mut json = serde_json::to_string_pretty(&result)
-        .map_err(|e| SimError::Render { path: path.clone(), message: e.to_string() })?;
-    json.push('\n');
+    let json = result.to_text()?;
     // Last: its presence marks the combination complete.
     write_atomic(&path, json.as_bytes())?;
     progress.combinations.inc(1);
     Ok(())
+}
+
+/// The peak memory of running the combinations of `sizes` on `threads`
+/// workers, bytes: up to one combination per worker at a time (the
+/// largest ones, each with the data of an unsharded run) and one episode
+/// trace per worker.
+pub fn sweep_memory(sizes: &[Size], threads: usize) -> u64 {
+    let mut data: Vec<u64> = sizes
+        .iter()
+        .map(|s| ensemble_estimate(s, s.episodes, 0, false, false).memory.saturating_sub(BASE_BYTES))
+        .collect();
+    data.sort_unstable_by(|a, b| b.cmp(a));
+    let trace = sizes.iter().map(Size::trace_bytes).max().unwrap_or(0);
+    let running = data.iter().take(threads.max(1)).fold(0u64, |a, &d| a.saturating_add(d));
+    BASE_BYTES.saturating_add((threads as u64).saturating_mul(trace)).saturating_add(running)
+}
+
+/// Refuses, before anything is written, a sweep whose combinations `sizes`
+/// need more memory than the machine has on `threads` workers (naming
+/// `--steps`, `--episodes` or `--threads` and the value that would fit),
+/// or more disk than `dir` has.
+fn check_sweep_resources(sizes: &[Size], threads: usize, dir: &Path) -> Result<()> {
+    let with = |f: &dyn Fn(Size) -> Size| -> Vec<Size> { sizes.iter().map(|&s| f(s)).collect() };
+    let steps = |v: u64| sweep_memory(&with(&|s| Size { steps: v as usize, ..s }), threads);
+    let episodes = |v: u64| sweep_memory(&with(&|s| Size { episodes: v as usize, ..s }), threads);
+    let workers = |v: u64| sweep_memory(sizes, v as usize);
+    let max = |f: fn(&Size) -> usize| sizes.iter().map(f).max().unwrap_or(1) as u64;
+    let knobs = [
+        Knob { flag: "--steps", value: max(|s| s.steps), best: 1, need: &steps },
+        Knob { flag: "--episodes", value: max(|s| s.episodes), best: 1, need: &episodes },
+        Knob { flag: "--threads", value: threads as u64, best: 1, need: &workers },
+    ];
+    check_memory("the sweep", sweep_memory(sizes, threads), &knobs)?;
+    let disk = sizes.iter().fold(0u64, |a, s| a.saturating_add(ensemble_estimate(s, s.episodes, 0, false, false).disk));
+    check_disk(disk, dir, "or lower --steps")
 }
 
 #[cfg(test)]

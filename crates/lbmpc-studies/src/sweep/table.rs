@@ -65,10 +65,17 @@ pub fn header(paths: &[&str]) -> String {
 
 /// The `sweep.csv` row of one combination (without the newline).
 pub fn row(index: usize, values: &[&toml::Value], metrics: &Metrics, v: &Verdicts, diverged: usize) -> String {
+    let labels: Vec<String> = values.iter().map(|v| value_text(v)).collect();
+    row_of_labels(index, &labels, metrics, v, diverged)
+}
+
+/// [`row`] with the parameter values as `sweep.csv` writes them (the
+/// manifest's `labels`).
+pub fn row_of_labels(index: usize, labels: &[String], metrics: &Metrics, v: &Verdicts, diverged: usize) -> String {
     let opt = |x: Option<f64>| x.map(fmt_number).unwrap_or_default();
     let opt_int = |x: Option<u64>| x.map(|x| x.to_string()).unwrap_or_default();
     let mut cols: Vec<String> = vec![index.to_string()];
-    cols.extend(values.iter().map(|v| csv_field(&value_text(v))));
+    cols.extend(labels.iter().map(|l| csv_field(l)));
     for m in Metric::ALL {
         let s = metrics.get(m);
         // Empty when every episode diverged.
@@ -90,7 +97,7 @@ pub fn row(index: usize, values: &[&toml::Value], metrics: &Metrics, v: &Verdict
         v.corollary.to_string(),
         diverged.to_string(),
     ]);
-    debug_assert_eq!(cols.len(), 1 + values.len() + 3 * Metric::ALL.len() + VERDICT_COLUMNS.len() + 1);
+    debug_assert_eq!(cols.len(), 1 + labels.len() + 3 * Metric::ALL.len() + VERDICT_COLUMNS.len() + 1);
     cols.join(",")
 }
 

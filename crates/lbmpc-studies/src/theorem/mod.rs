@@ -110,8 +110,9 @@ pub fn check_episodes<'a>(exp: &'a Experiment, settings: &CheckSettings) -> Algo
 
 /// `lbmpc check`: the numerical verification, one item per lemma.
 pub fn check_report(exp: &Experiment, samples: Option<usize>, seed: Option<u64>) -> Result<CheckReport> {
-    if samples == Some(0) {
-        return Err(SimError::Usage { option: "--samples".into(), reason: "must be ≥ 1".into() });
+    if let Some(v) = samples.filter(|&v| v == 0 || v as u64 > lbmpc_sim::MAX_SAMPLES) {
+        let max = lbmpc_sim::MAX_SAMPLES;
+        return Err(SimError::Usage { option: "--samples".into(), reason: format!("= {v}: must be in 1..={max}") });
     }
     let settings = check_settings(exp, samples, seed);
     let mut episodes = check_episodes(exp, &settings);

@@ -35,3 +35,14 @@ pub fn stdout(o: &Output) -> String {
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
+
+/// Writes `value` (a manifest or result lbmpc wrote, edited) to `path` as
+/// lbmpc writes such files: pretty JSON with a fresh checksum
+/// (`lbmpc_sim::checksum`), so that what is checked is the edit itself.
+pub fn write_sealed(path: &Path, value: &serde_json::Value) {
+    let mut value = value.clone();
+    if let Some(object) = value.as_object_mut() {
+        object.remove(lbmpc_sim::checksum::KEY);
+    }
+    std::fs::write(path, lbmpc_sim::checksum::seal(&serde_json::to_string_pretty(&value).unwrap())).unwrap();
+}
