@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Writes the outputs of a fixed set of small `lbmpc` commands into OUT, with
 # the wall-clock fields (summary.json "timing", timing.csv, "wall_s",
-# "time_per_step_s", the time column of the compare table) removed, and
+# "time_per_step_s", the time column of the compare table) removed, the
+# "checksum" of the files lbmpc reads back too (a sweep result's covers its
+# wall_s), and
 # prints one SHA-256 line per file. Two
 # binaries that print the same lines write the same bytes for every command
 # here: a refactoring that must change no output runs it with the binary
@@ -38,7 +40,7 @@ find "$out" -name '*.json' -print0 | xargs -0 python3 -c '
 import json, sys
 def strip(v):
     if isinstance(v, dict):
-        return {k: strip(x) for k, x in v.items() if k not in ("timing", "wall_s", "time_per_step_s")}
+        return {k: strip(x) for k, x in v.items() if k not in ("timing", "wall_s", "time_per_step_s", "checksum")}
     if isinstance(v, list):
         return [strip(x) for x in v]
     return v

@@ -450,8 +450,12 @@ pub fn shard_folder_bytes(data: &[u8]) {
     for (name, contents) in &files {
         std::fs::write(shard.join(name), contents).expect("the shard's files can be written");
     }
-    let merged =
-        lbmpc_sim::shard::merge(&[shard], &dir.join("out"), lbmpc_sim::shard::MixedPlatforms::Refuse, &NoFigures);
+    let merged = lbmpc_sim::shard::merge(
+        &[shard],
+        &dir.join("out"),
+        lbmpc_sim::shard::MixedPlatforms::Refuse,
+        &lbmpc_sim::NoFigures,
+    );
     match merged {
         Ok(m) => {
             assert_eq!(m.ensemble.episodes.len(), m.experiment.run.episodes);

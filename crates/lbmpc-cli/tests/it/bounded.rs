@@ -3,7 +3,7 @@
 //! ranges, `sweep`, `compare` and `tube` check their memory up front,
 //! shard and sweep files carry a checksum and are checked field by field.
 
-use crate::common::{lbmpc, paper_config, stderr, stdout};
+use crate::common::{fails, lbmpc, ok, paper_config, stderr};
 use lbmpc_sim::checksum::{seal, unseal};
 use std::path::{Path, PathBuf};
 
@@ -13,21 +13,6 @@ fn scratch_in(name: &str) -> PathBuf {
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = lbmpc(args);
-    assert!(out.status.success(), "{args:?}: {}", stderr(&out));
-    stdout(&out)
-}
-
-/// The one-line error of a command that must fail with exit code 2.
-fn fails(args: &[&str]) -> String {
-    let out = lbmpc(args);
-    assert_eq!(out.status.code(), Some(2), "{args:?} did not exit 2: {}", stdout(&out));
-    let err = stderr(&out);
-    assert!(err.starts_with("error: ") && err.lines().count() == 1, "{args:?}: {err}");
-    err
 }
 
 fn sweep_config(dir: &Path) -> PathBuf {

@@ -2,25 +2,11 @@
 //! byte), merge refusals, divergence as a result, and `--out` refused
 //! before the first step.
 
-use crate::common::{lbmpc, paper_config, stderr, stdout};
+use crate::common::{fails, lbmpc, ok, paper_config, stderr};
 use std::path::{Path, PathBuf};
 
 fn scratch_in(name: &str) -> PathBuf {
     crate::common::scratch("lbmpc-sim-shard", name)
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = lbmpc(args);
-    assert!(out.status.success(), "{args:?}: {}", stderr(&out));
-    stdout(&out)
-}
-
-fn fails(args: &[&str]) -> String {
-    let out = lbmpc(args);
-    assert_eq!(out.status.code(), Some(2), "{args:?} did not exit 2: {}", stdout(&out));
-    let err = stderr(&out);
-    assert!(err.starts_with("error: ") && err.lines().count() == 1, "{args:?}: {err}");
-    err
 }
 
 /// `summary.json` without its `timing` object (the only part that may differ).

@@ -46,3 +46,20 @@ pub fn write_sealed(path: &Path, value: &serde_json::Value) {
     }
     std::fs::write(path, lbmpc_sim::checksum::seal(&serde_json::to_string_pretty(&value).unwrap())).unwrap();
 }
+
+/// Runs `lbmpc` with `args`, which must succeed; its stdout.
+pub fn ok(args: &[&str]) -> String {
+    let out = lbmpc(args);
+    assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+    stdout(&out)
+}
+
+/// Runs `lbmpc` with `args`, which must fail with exit code 2 and a
+/// one-line `error: …` on stderr; that line.
+pub fn fails(args: &[&str]) -> String {
+    let out = lbmpc(args);
+    assert_eq!(out.status.code(), Some(2), "{args:?} did not exit 2: {}", stdout(&out));
+    let err = stderr(&out);
+    assert!(err.starts_with("error: ") && err.lines().count() == 1, "{args:?}: {err}");
+    err
+}
