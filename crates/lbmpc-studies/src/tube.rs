@@ -246,23 +246,6 @@ pub fn write_tube(
     Ok(files)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn band_order_statistics_match_the_binomial_by_hand() {
-        // n = 100, q = 0.85: mean 85, sd 3.57; the 95% band is about 85 ± 7.
-        let (l, u) = band_order_statistics(100, 0.85, 0.05);
-        assert!(binomial_cdf(l - 1, 100, 0.85) <= 0.025 && binomial_cdf(l, 100, 0.85) > 0.025, "{l}");
-        assert!(binomial_cdf(u - 1, 100, 0.85) >= 0.975 && binomial_cdf(u - 2, 100, 0.85) < 0.975, "{u}");
-        assert!((77..=79).contains(&l) && (91..=93).contains(&u), "{l} {u}");
-        // Too few episodes for 95%: the sample range.
-        assert_eq!(band_order_statistics(3, 0.85, 0.05), (1, 3));
-        assert!((binomial_cdf(100, 100, 0.3) - 1.0).abs() < 1e-12);
-    }
-}
-
 /// Bytes per CSV cell of `tube.csv`, generously (17 significant digits and a comma).
 const CSV_CELL_BYTES: u64 = 24;
 
@@ -291,4 +274,21 @@ pub fn check_tube_resources(exp: &Experiment, out: &std::path::Path) -> Result<(
     ];
     check_memory("the tube", tube_memory(&size), &knobs)?;
     check_disk((size.steps as u64 + 1).saturating_mul(5 * CSV_CELL_BYTES) + (4 << 20), out, "or lower --steps")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn band_order_statistics_match_the_binomial_by_hand() {
+        // n = 100, q = 0.85: mean 85, sd 3.57; the 95% band is about 85 ± 7.
+        let (l, u) = band_order_statistics(100, 0.85, 0.05);
+        assert!(binomial_cdf(l - 1, 100, 0.85) <= 0.025 && binomial_cdf(l, 100, 0.85) > 0.025, "{l}");
+        assert!(binomial_cdf(u - 1, 100, 0.85) >= 0.975 && binomial_cdf(u - 2, 100, 0.85) < 0.975, "{u}");
+        assert!((77..=79).contains(&l) && (91..=93).contains(&u), "{l} {u}");
+        // Too few episodes for 95%: the sample range.
+        assert_eq!(band_order_statistics(3, 0.85, 0.05), (1, 3));
+        assert!((binomial_cdf(100, 100, 0.3) - 1.0).abs() < 1e-12);
+    }
 }
