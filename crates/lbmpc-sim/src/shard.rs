@@ -568,8 +568,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms, figures: &dyn 
     let mut episodes = Vec::with_capacity(total);
     let mut stats = ControllerStats::default();
     let (mut wall_s, mut threads) = (0.0, 0);
+    // The shard's episodes recorded at each t (its chunks' counts summed).
+    let mut recorded = vec![0u64; steps + 1];
     for (dir, m) in &shards {
         let range = shard_episodes(total, Shard { index: m.index, count: m.count })?;
+        recorded.fill(0);
         let path = dir.join("moments.bin");
         let chunks = range.len().div_ceil(agg.chunk_size);
         let mut r = BufReader::new(std::fs::File::open(&path).map_err(io(&path, "cannot read"))?);
@@ -583,17 +586,20 @@ pub fn merge(dirs: &[PathBuf], out: &Path, mixed: MixedPlatforms, figures: &dyn 
                     format!("chunk {k}: count at t = {t} is {c}, more than its {in_chunk} episodes"),
                 ));
             }
+            for (r, c) in recorded.iter_mut().zip(&chunk.count) {
+                *r += c;
+            }
             agg.total.merge(&chunk);
         }
         let path = dir.join("mpc.u64");
         let bytes = std::fs::read(&path).map_err(io(&path, "cannot read"))?;
         let words = bytes.chunks_exact(8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])));
         for (t, (slot, w)) in agg.in_mpc.iter_mut().zip(words).enumerate() {
-            // Episodes in MPC mode at t: at most the shard's episodes.
-            if w > range.len() as u64 {
+            // Episodes in MPC mode at t: at most those recorded at t.
+            if w > recorded[t] {
                 return Err(bad(
                     &path,
-                    format!("count at t = {t} is {w}, more than the shard's {} episodes", range.len()),
+                    format!("count at t = {t} is {w}, more than the {} episodes the shard recorded at t", recorded[t]),
                 ));
             }
             *slot += w;
