@@ -419,7 +419,7 @@ impl Deadbeat {
 /// exceeds the machine's available memory, before anything is allocated.
 pub(crate) fn check_mpc_memory(n: usize, p: usize, horizon: usize) -> PyResult<()> {
     let what = format!("the MPC problem of n = {n}, κm = {p}, N = {horizon} (lower horizon or kappa)");
-    lbmpc_sim::resources::check_memory("horizon", &what, lbmpc_sim::resources::mpc_workspace(n, p, horizon))
+    lbmpc_sim::resources::check_workspace_memory("horizon", &what, lbmpc_sim::resources::mpc_workspace(n, p, horizon))
         .map_err(crate::errors::sim_error)
 }
 

@@ -52,9 +52,8 @@ impl ConfigSource {
     fn table(&self) -> PyResult<(toml::Table, PathBuf)> {
         match self {
             Self::File(path) => {
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    sim_error(SimError::Io { path: path.clone(), action: "cannot read the config", source: e })
-                })?;
+                // The CLI's reader: at most its size cap is read.
+                let text = lbmpc_sim::load::read_config_text(path).map_err(sim_error)?;
                 Ok((lbmpc_sim::load::parse_table(&text, path).map_err(sim_error)?, path.clone()))
             }
             Self::Table(table) => Ok((table.clone(), PathBuf::from(DICT_FILE))),

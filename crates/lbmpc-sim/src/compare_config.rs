@@ -168,6 +168,14 @@ pub const DEFAULT_LQR_EVERY: usize = 100;
 pub const DEFAULT_DECAY_T0: usize = 100;
 /// Default divergence threshold on |x_t|.
 pub const DEFAULT_DIVERGENCE: f64 = 1e6;
+/// The largest accepted `points` (beyond T + 1 every step is recorded anyway).
+pub const MAX_POINTS: usize = 1_000_000;
+/// The most values accepted in `c_sweep` (each is a whole comparison).
+pub const MAX_C_VALUES: usize = 1000;
+/// The most stabilizability tries of a Thompson sample (`ts_tries`).
+pub const MAX_TS_TRIES: i64 = 1000;
+/// The longest disturbance memory of `gpc` (`gpc_h`, 1000 steps).
+pub const MAX_GPC_H: i64 = 1000;
 /// Default number of recorded time points.
 pub const DEFAULT_POINTS: usize = 1000;
 
@@ -233,7 +241,11 @@ impl CompareSettings {
             }
             Some(Weight::Diagonal(d)) => {
                 if d.len() != n {
-                    return Err(err("lqr_q", format!("{d:?}"), format!("has {} entries, expected n = {n}", d.len())));
+                    return Err(err(
+                        "lqr_q",
+                        crate::values::list_text(d),
+                        format!("has {} entries, expected n = {n}", d.len()),
+                    ));
                 }
                 if let Some((i, v)) = d.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
                     return Err(err(&format!("lqr_q[{i}]"), v.to_string(), "must be finite and ≥ 0".into()));
@@ -242,21 +254,24 @@ impl CompareSettings {
             }
             Some(Weight::Matrix(rows)) => {
                 if rows.len() != n || rows.iter().any(|r| r.len() != n) {
-                    return Err(err("lqr_q", format!("{rows:?}"), format!("must be {n}×{n}")));
+                    return Err(err("lqr_q", crate::values::rows_text(rows), format!("must be {n}×{n}")));
                 }
                 Mat::from_fn(n, n, |i, j| rows[i][j])
             }
         };
-        let positive_int = |key: &str, value: Option<i64>, default: usize, min: i64| -> Result<usize> {
+        let positive_int = |key: &str, value: Option<i64>, default: usize, min: i64, max: i64| -> Result<usize> {
             match value {
                 None => Ok(default),
-                Some(v) if v >= min => usize::try_from(v).map_err(|_| err(key, v.to_string(), "is too large".into())),
-                Some(v) => Err(err(key, v.to_string(), format!("must be ≥ {min}"))),
+                Some(v) if (min..=max).contains(&v) => {
+                    usize::try_from(v).map_err(|_| err(key, v.to_string(), "is too large".into()))
+                }
+                Some(v) => Err(err(key, v.to_string(), format!("must be in {min}..={max}"))),
             }
         };
-        let every = positive_int("lqr_every", table.lqr_every, DEFAULT_LQR_EVERY, 1)?;
-        let decay_t0 = positive_int("decay_t0", table.decay_t0, DEFAULT_DECAY_T0, 1)?;
-        let points = positive_int("points", table.points, DEFAULT_POINTS, 2)?;
+        let steps = crate::experiment::MAX_STEPS;
+        let every = positive_int("lqr_every", table.lqr_every, DEFAULT_LQR_EVERY, 1, steps)?;
+        let decay_t0 = positive_int("decay_t0", table.decay_t0, DEFAULT_DECAY_T0, 1, steps)?;
+        let points = positive_int("points", table.points, DEFAULT_POINTS, 2, MAX_POINTS as i64)?;
         let positive_real = |key: &str, value: Option<f64>, default: f64| -> Result<f64> {
             match value {
                 None => Ok(default),
@@ -266,14 +281,14 @@ impl CompareSettings {
         };
         let decay_alpha = positive_real("decay_alpha", table.decay_alpha, DEFAULT_DECAY_ALPHA)?;
         let ts = TsSettings {
-            every: positive_int("ts_every", table.ts_every, DEFAULT_TS_EVERY, 1)?,
+            every: positive_int("ts_every", table.ts_every, DEFAULT_TS_EVERY, 1, steps)?,
             beta: positive_real("ts_beta", table.ts_beta, DEFAULT_TS_BETA)?,
-            tries: positive_int("ts_tries", table.ts_tries, DEFAULT_TS_TRIES, 1)?,
+            tries: positive_int("ts_tries", table.ts_tries, DEFAULT_TS_TRIES, 1, MAX_TS_TRIES)?,
         };
         let gpc = GpcSettings {
-            h: positive_int("gpc_h", table.gpc_h, DEFAULT_GPC_H, 1)?,
+            h: positive_int("gpc_h", table.gpc_h, DEFAULT_GPC_H, 1, MAX_GPC_H)?,
             lr: positive_real("gpc_lr", table.gpc_lr, DEFAULT_GPC_LR)?,
-            explore: positive_int("gpc_explore", table.gpc_explore, DEFAULT_GPC_EXPLORE, 1)?,
+            explore: positive_int("gpc_explore", table.gpc_explore, DEFAULT_GPC_EXPLORE, 1, steps)?,
             gain: match table.gpc_gain {
                 None | Some(GpcGainName::Zero) => GpcGain::Zero,
                 Some(GpcGainName::CeLqr) => GpcGain::CeLqr,
@@ -287,6 +302,13 @@ impl CompareSettings {
         if let Some(cs) = &table.c_sweep {
             if cs.is_empty() {
                 return Err(err("c_sweep", "[]".into(), "must list at least one value".into()));
+            }
+            if cs.len() > MAX_C_VALUES {
+                return Err(err(
+                    "c_sweep",
+                    format!("[… {} values]", cs.len()),
+                    format!("must list at most {MAX_C_VALUES} values (each is a whole comparison)"),
+                ));
             }
             if let Some((i, c)) = cs.iter().enumerate().find(|(_, c)| !(c.is_finite() && **c > 0.0 && **c < u_max)) {
                 return Err(err(
@@ -317,7 +339,9 @@ impl CompareSettings {
         // which is R itself for κ = 1.
         let r = Mat::from_fn(m, m, |i, j| c.r[(i, j)]);
         let lqr = LqrSettings { q, r, every, exploration: Exploration::Constant };
-        lqr.validate(n, m).map_err(|e| err("lqr_q", format!("{:?}", table.lqr_q), e.to_string()))?;
+        // The value as written (I when lqr_q is left out), never Rust debug text.
+        let shown = table.lqr_q.as_ref().map_or_else(|| "I".to_owned(), ToString::to_string);
+        lqr.validate(n, m).map_err(|e| err("lqr_q", shown, e.to_string()))?;
         Ok(Self {
             controllers,
             baseline,
