@@ -36,6 +36,15 @@ def test_a_continuous_system_is_refused_with_advice() -> None:
         lbmpc.Plant(object())
 
 
+@pytest.mark.parametrize("dt", [-1, -0.1, float("nan"), float("inf"), "0.1"])
+def test_a_sample_time_that_is_not_a_positive_number_is_refused(dt: object) -> None:
+    from types import SimpleNamespace
+
+    sys = SimpleNamespace(A=A, B=B, dt=dt)
+    with pytest.raises(ValueError, match=r"dt = .*: the sample time must be True or a finite number > 0"):
+        lbmpc.Plant(sys)
+
+
 def test_a_discretized_system_runs_in_closed_loop() -> None:
     # A damped oscillator, sampled at 0.5 s; one input, so κ = 2.
     cont = control.ss([[0.0, 1.0], [-1.0, -0.2]], [[0.0], [1.0]], np.eye(2), np.zeros((2, 1)))

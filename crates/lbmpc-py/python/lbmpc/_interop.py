@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 from typing import Any, Tuple
 
 import numpy as np
@@ -28,6 +30,10 @@ def system_matrices(sys: Any) -> Tuple[np.ndarray, np.ndarray]:
             "lbmpc needs a discrete-time model x⁺ = A x + B u + w: discretize it first, "
             "e.g. control.c2d(sys, Ts)"
         )
+    if dt is not True:
+        step = float(dt) if isinstance(dt, numbers.Real) else math.nan
+        if not (math.isfinite(step) and step > 0):
+            raise ValueError(f"system: dt = {dt!r}: the sample time must be True or a finite number > 0")
     a = np.asarray(sys.A, dtype=np.float64)
     b = np.asarray(sys.B, dtype=np.float64)
     c = getattr(sys, "C", None)
