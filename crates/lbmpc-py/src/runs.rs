@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use lbmpc_sim::shard::Shard;
 use lbmpc_sim::{Ensemble, Experiment, Overrides, RunOptions, SimError, Summary, limits, resources, run_ensemble};
 use lbmpc_studies::sweep::{Metric, SweepGrid, SweepOptions};
-use numpy::PyArray2;
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
@@ -171,18 +171,96 @@ fn overrides(episodes: Option<&IntArg>, steps: Option<&IntArg>, seed: Option<&In
 /// Refuses a run whose memory estimate (the CLI's, `lbmpc_sim::resources`)
 /// exceeds what the machine has available. Python's `run` writes no files,
 /// so only memory is checked.
-fn check_memory(exp: &Experiment, threads: Option<usize>) -> PyResult<()> {
+/// With `traces`, the traces held in memory are added to the estimate
+/// (what `--traces` writes, plus the inputs: [`resources::held_traces`]).
+fn check_memory(exp: &Experiment, threads: Option<usize>, traces: bool) -> PyResult<()> {
     let workers = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let mut estimate = resources::estimate(exp, exp.run.episodes, workers, false, false);
     estimate.disk = 0;
-    resources::check(&estimate, Path::new("."), workers).map_err(sim_error)
+    resources::check(&estimate, Path::new("."), workers).map_err(sim_error)?;
+    if traces {
+        let bytes = estimate.memory + resources::held_traces(exp, exp.run.episodes);
+        resources::check_memory("traces", "the run with every episode's trace", bytes).map_err(sim_error)?;
+    }
+    Ok(())
 }
 
+/// Every episode's trace, filled episode by episode as the ensemble folds
+/// them in: the numbers of the CLI's `--traces` files (NaN, and `false` for
+/// the mode, from a diverged episode's divergence on) and the inputs.
+struct HeldTraces {
+    /// Episodes filled so far.
+    filled: usize,
+    steps: usize,
+    n: usize,
+    m: usize,
+    /// (E, T+1, n).
+    x: Vec<f64>,
+    /// (E, T, m).
+    u: Vec<f64>,
+    /// (E, T+1).
+    x_norm: Vec<f64>,
+    /// (E, T+1).
+    est_err: Vec<f64>,
+    /// (E, T): whether u_t came from the MPC law.
+    mpc: Vec<bool>,
+}
+
+impl HeldTraces {
+    fn new(exp: &Experiment) -> Self {
+        let (e, steps, n, m) = (exp.run.episodes, exp.run.steps, exp.n(), exp.m());
+        Self {
+            filled: 0,
+            steps,
+            n,
+            m,
+            x: vec![f64::NAN; e * (steps + 1) * n],
+            u: vec![f64::NAN; e * steps * m],
+            x_norm: vec![f64::NAN; e * (steps + 1)],
+            est_err: vec![f64::NAN; e * (steps + 1)],
+            mpc: vec![false; e * steps],
+        }
+    }
+
+    /// Copies the next episode's trace in.
+    fn append(&mut self, trace: &lbmpc_sim::EpisodeTrace) {
+        let (e, t1, t) = (self.filled, self.steps + 1, self.steps);
+        let put = |dst: &mut [f64], len: usize, src: &[f64]| dst[e * len..e * len + src.len()].copy_from_slice(src);
+        put(&mut self.x, t1 * self.n, &trace.x);
+        put(&mut self.u, t * self.m, &trace.u);
+        put(&mut self.x_norm, t1, &trace.x_norm);
+        put(&mut self.est_err, t1, &trace.est_err);
+        let flags = &trace.mpc[..trace.mpc.len().min(t)];
+        self.mpc[e * t..e * t + flags.len()].copy_from_slice(flags);
+        self.filled += 1;
+    }
+
+    /// The arrays by name, shaped.
+    fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let episodes = self.filled;
+        let (t1, t) = (self.steps + 1, self.steps);
+        let dict = PyDict::new(py);
+        dict.set_item("x", PyArray1::from_vec(py, self.x).reshape([episodes, t1, self.n])?)?;
+        dict.set_item("u", PyArray1::from_vec(py, self.u).reshape([episodes, t, self.m])?)?;
+        dict.set_item("x_norm", PyArray1::from_vec(py, self.x_norm).reshape([episodes, t1])?)?;
+        dict.set_item("est_err", PyArray1::from_vec(py, self.est_err).reshape([episodes, t1])?)?;
+        dict.set_item("mpc", PyArray1::from_vec(py, self.mpc).reshape([episodes, t])?)?;
+        Ok(dict)
+    }
+}
+
+/// What [`run`] returns: `summary.json`'s text, the names and rows of
+/// `ensemble.csv`'s columns and, with `traces`, the traces' arrays by name.
+type RunOutput<'py> = (String, Vec<String>, Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyDict>>);
+
 /// The ensemble of a config (the CLI's `lbmpc run` without writing files):
-/// returns `summary.json`'s text and the columns of `ensemble.csv`.
-/// The GIL is released for the ensemble; Ctrl-C stops it.
+/// returns `summary.json`'s text and the columns of `ensemble.csv`, and
+/// with `traces` every episode's trace (the numbers of `--traces`, plus
+/// the inputs). The GIL is released for the ensemble; Ctrl-C stops it.
 #[pyfunction]
-#[pyo3(signature = (config, episodes = None, steps = None, seed = None, threads = None, progress = false))]
+#[pyo3(signature = (config, episodes = None, steps = None, seed = None, threads = None, progress = false,
+                    traces = false))]
+#[allow(clippy::too_many_arguments)] // keyword arguments of the Python API (named at every call site)
 pub fn run<'py>(
     py: Python<'py>,
     config: &Bound<'_, PyAny>,
@@ -191,23 +269,35 @@ pub fn run<'py>(
     seed: Option<IntArg>,
     threads: Option<IntArg>,
     progress: bool,
-) -> PyResult<(String, Vec<String>, Bound<'py, PyArray2<f64>>)> {
+    traces: bool,
+) -> PyResult<RunOutput<'py>> {
     let overrides = overrides(episodes.as_ref(), steps.as_ref(), seed.as_ref())?;
     let threads = opt_usize(threads.as_ref(), "threads", limits::THREADS)?;
     let mut exp = load(&ConfigSource::of(config)?)?;
     exp.apply(&overrides).map_err(sim_error)?;
-    check_memory(&exp, threads)?;
+    check_memory(&exp, threads, traces)?;
     let options = RunOptions { threads, progress };
-    let (summary, names, data) = interruptible(py, || -> Result<(String, Vec<String>, Vec<f64>), SimError> {
-        let ens = run_ensemble(&exp, &options)?;
+    type Done = (String, Vec<String>, Vec<f64>, Option<HeldTraces>);
+    let (summary, names, data, held) = interruptible(py, || -> Result<Done, SimError> {
+        let (ens, held) = if traces {
+            let mut held = HeldTraces::new(&exp);
+            let ens = lbmpc_sim::run_ensemble_with_each(&exp, &options, true, &mut |t| {
+                held.append(t);
+                Ok(())
+            })?;
+            (ens, Some(held))
+        } else {
+            (run_ensemble(&exp, &options)?, None)
+        };
         let summary = serde_json::to_string_pretty(&Summary::new(&exp, &ens))
             .map_err(|e| SimError::Render { path: "summary.json".into(), message: e.to_string() })?;
         let (names, data) = ensemble_columns(&ens);
-        Ok((summary + "\n", names, data))
+        Ok((summary + "\n", names, data, held))
     })?
     .map_err(sim_error)?;
     let cols = names.len();
-    Ok((summary, names, rows_out(py, data, cols)?))
+    let held = held.map(|h| h.into_dict(py)).transpose()?;
+    Ok((summary, names, rows_out(py, data, cols)?, held))
 }
 
 /// `lbmpc bounds --json` of a config.

@@ -489,6 +489,7 @@ mod tests {
                     x_norm: Vec::new(),
                     est_err: Vec::new(),
                     mpc: Vec::new(),
+                    u: Vec::new(),
                     summary: EpisodeSummary {
                         final_state_norm: 0.0,
                         mean_state_norm_second_half: 0.0,

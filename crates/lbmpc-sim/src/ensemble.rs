@@ -11,7 +11,7 @@ use lbmpc_switch::ControllerStats;
 use rayon::prelude::*;
 
 use crate::aggregate::{Aggregator, ChunkSink, Series};
-use crate::episode::{EpisodeSummary, EpisodeTrace, run_episode};
+use crate::episode::{EpisodeSummary, EpisodeTrace, record_episode};
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
 
@@ -131,16 +131,31 @@ pub fn run_ensemble_with_traces(
     options: &RunOptions,
     traces_dir: &std::path::Path,
 ) -> Result<Ensemble> {
-    let (pool, threads) = thread_pool(options.threads)?;
     let mut writer = crate::traces::TraceWriter::create(traces_dir, exp.run.episodes, exp.run.steps, exp.n())?;
+    let ens = run_ensemble_with_each(exp, options, false, &mut |t| writer.append(t))?;
+    writer.finish()?;
+    Ok(ens)
+}
+
+/// [`run_ensemble`], showing every episode's full trace to `on_trace`, in
+/// episode order, before it is dropped (at most one trace per worker is in
+/// memory at once); with `inputs`, the traces also hold the inputs
+/// ([`EpisodeTrace::u`]). The ensemble is the same either way.
+pub fn run_ensemble_with_each(
+    exp: &Experiment,
+    options: &RunOptions,
+    inputs: bool,
+    on_trace: &mut (dyn FnMut(&EpisodeTrace) -> Result<()> + Send),
+) -> Result<Ensemble> {
+    let (pool, threads) = thread_pool(options.threads)?;
     let progress = Progress::new((exp.run.episodes * exp.run.steps) as u64, options.progress);
     let report = |k: usize| progress.inc(k);
     let block = pool.install(|| {
-        run_block(exp, 0, exp.run.episodes, threads, &report, &mut ChunkSink::Fold, &mut |t| writer.append(t))
+        let episodes = Episodes { first: 0, count: exp.run.episodes, inputs };
+        run_block(exp, episodes, threads, &report, &mut ChunkSink::Fold, on_trace)
     });
     progress.finish();
     let block = block?;
-    writer.finish()?;
     Ok(Ensemble {
         series: block.agg.series(),
         episodes: block.episodes,
@@ -156,7 +171,8 @@ pub fn run_ensemble_with_traces(
 /// Sweeps call this from inside their own pool, so the episodes of several
 /// combinations share the workers.
 pub fn ensemble_in_current_pool(exp: &Experiment, threads: usize, report: &(dyn Fn(usize) + Sync)) -> Result<Ensemble> {
-    let block = run_block(exp, 0, exp.run.episodes, threads, report, &mut ChunkSink::Fold, &mut |_| Ok(()))?;
+    let episodes = Episodes { first: 0, count: exp.run.episodes, inputs: false };
+    let block = run_block(exp, episodes, threads, report, &mut ChunkSink::Fold, &mut |_| Ok(()))?;
     Ok(Ensemble {
         series: block.agg.series(),
         episodes: block.episodes,
@@ -179,14 +195,22 @@ pub(crate) struct Block {
     pub(crate) wall_s: f64,
 }
 
+/// Which episodes a block runs: `first .. first + count`, with their
+/// inputs recorded if `inputs`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Episodes {
+    pub(crate) first: usize,
+    pub(crate) count: usize,
+    pub(crate) inputs: bool,
+}
+
 /// Runs episodes `first .. first + count` in batches of `threads` on the
 /// current pool and folds each batch in episode order; completed chunk sums
 /// go to `sink`, and every trace is shown to `on_trace` (in order) before
 /// it is dropped. At most `threads` traces are in memory at once.
 pub(crate) fn run_block(
     exp: &Experiment,
-    first: usize,
-    count: usize,
+    Episodes { first, count, inputs }: Episodes,
     threads: usize,
     report: &(dyn Fn(usize) + Sync),
     sink: &mut ChunkSink<'_>,
@@ -204,7 +228,7 @@ pub(crate) fn run_block(
     while next < first + count {
         let end = (next + batch).min(first + count);
         let traces: Result<Vec<EpisodeTrace>> =
-            (next..end).into_par_iter().map(|e| run_episode(exp, e, report)).collect();
+            (next..end).into_par_iter().map(|e| record_episode(exp, e, report, inputs)).collect();
         for trace in traces? {
             agg.fold(&trace, sink).map_err(|e| SimError::Usage {
                 option: "--shard".into(),
@@ -235,6 +259,32 @@ mod tests {
         let (pool, threads) = thread_pool(Some(1)).unwrap();
         assert_eq!((pool.current_num_threads(), threads), (1, 1));
         assert!((1..=MAX_THREADS).contains(&thread_pool(None).unwrap().1));
+    }
+
+    #[test]
+    fn recording_the_inputs_changes_no_number_of_the_run() {
+        let text = "[system]\na = [[1.0, 0.1], [0.0, 1.0]]\nb = [[0.0], [1.0]]\n[run]\nepisodes = 3\nsteps = 200\n";
+        let file = std::path::Path::new("e.toml");
+        let exp = Experiment::from_config(crate::load::parse_config(text, file).unwrap(), file).unwrap();
+        let options = RunOptions { threads: Some(2), progress: false };
+        let plain = run_ensemble(&exp, &options).unwrap();
+        let mut seen = Vec::new();
+        let with = run_ensemble_with_each(&exp, &options, true, &mut |t| {
+            seen.push(t.clone());
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(serde_json::to_string(&plain.episodes).unwrap(), serde_json::to_string(&with.episodes).unwrap());
+        assert_eq!(seen.len(), 3);
+        for (e, trace) in seen.iter().enumerate() {
+            let alone = crate::run_episode(&exp, e, &|_| {}).unwrap();
+            assert!(alone.u.is_empty());
+            assert_eq!((&alone.x, &alone.est_err, &alone.mpc), (&trace.x, &trace.est_err, &trace.mpc));
+            assert_eq!(trace.u.len(), exp.run.steps * exp.m());
+            let u_max = exp.controller.switch.u_max;
+            assert!(trace.u.iter().all(|u| u.abs() <= u_max), "episode {e}");
+            assert!(trace.u.iter().any(|&u| u != 0.0));
+        }
     }
 
     #[test]

@@ -48,6 +48,10 @@ pub struct EpisodeTrace {
     /// Whether u_t was computed in MPC mode (T+1; entry T repeats the mode
     /// in force after the last decision).
     pub mpc: Vec<bool>,
+    /// u_t, time-major (T·m), when the episode was run with
+    /// [`run_episode_with_inputs`]; empty otherwise (the ensemble statistics
+    /// do not need it).
+    pub u: Vec<f64>,
     /// The summary numbers.
     pub summary: EpisodeSummary,
     /// The controller's counters.
@@ -58,6 +62,26 @@ pub struct EpisodeTrace {
 /// Algorithm 1 in the closed loop ([`crate::closed_loop`]); `progress` is
 /// called with the number of steps done since its last call.
 pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) + Sync)) -> Result<EpisodeTrace> {
+    record_episode(exp, episode, progress, false)
+}
+
+/// [`run_episode`], also recording every input u_t in [`EpisodeTrace::u`]
+/// (the same episode: recording changes no number).
+pub fn run_episode_with_inputs(
+    exp: &Experiment,
+    episode: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<EpisodeTrace> {
+    record_episode(exp, episode, progress, true)
+}
+
+/// The episode, with its inputs recorded if `inputs`.
+pub(crate) fn record_episode(
+    exp: &Experiment,
+    episode: usize,
+    progress: &(dyn Fn(usize) + Sync),
+    inputs: bool,
+) -> Result<EpisodeTrace> {
     let fail = |message: String| SimError::Run { file: exp.file.clone(), episode, message };
     let (n, m, steps) = (exp.n(), exp.m(), exp.run.steps);
     let mut controller = Controller::new(exp.controller.clone()).map_err(|e| fail(e.to_string()))?;
@@ -73,6 +97,7 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
             x_norm: Vec::with_capacity(steps + 1),
             est_err: Vec::with_capacity(steps + 1),
             mpc: Vec::with_capacity(steps + 1),
+            u: Vec::with_capacity(if inputs { steps * m } else { 0 }),
             summary: EpisodeSummary {
                 final_state_norm: 0.0,
                 mean_state_norm_second_half: 0.0,
@@ -85,6 +110,7 @@ pub fn run_episode(exp: &Experiment, episode: usize, progress: &(dyn Fn(usize) +
             stats: ControllerStats::default(),
         },
         pending: (0.0, 0.0),
+        inputs,
         max_abs_input: 0.0,
         mpc_steps: 0,
     };
@@ -123,6 +149,8 @@ struct RunRecorder<'a> {
     trace: EpisodeTrace,
     /// |x_t| and ‖θ̂_t − θ*‖₂ of the state awaiting its input.
     pending: (f64, f64),
+    /// Whether u_t is recorded.
+    inputs: bool,
     max_abs_input: f64,
     mpc_steps: usize,
 }
@@ -156,6 +184,9 @@ impl Recorder<Controller> for RunRecorder<'_> {
     fn input(&mut self, _t: usize, x: &[f64], u: &[f64], controller: &Controller) {
         let mpc = controller.mode() == Mode::Mpc;
         self.record(x, mpc);
+        if self.inputs {
+            self.trace.u.extend_from_slice(u);
+        }
         self.mpc_steps += usize::from(mpc);
         self.max_abs_input = self.max_abs_input.max(norm_inf(u));
     }

@@ -78,9 +78,10 @@ mod values;
 pub use aggregate::{Band, Series, quantile_sorted};
 pub use closed_loop::{Stream, episode_rng};
 pub use ensemble::{
-    Ensemble, MAX_THREADS, RunOptions, ensemble_in_current_pool, run_ensemble, run_ensemble_with_traces, thread_pool,
+    Ensemble, MAX_THREADS, RunOptions, ensemble_in_current_pool, run_ensemble, run_ensemble_with_each,
+    run_ensemble_with_traces, thread_pool,
 };
-pub use episode::{EpisodeSummary, EpisodeTrace, ErrorNorm, run_episode};
+pub use episode::{EpisodeSummary, EpisodeTrace, ErrorNorm, run_episode, run_episode_with_inputs};
 pub use error::{Result, SimError};
 pub use experiment::{
     Experiment, MAX_DIM, MAX_EPISODES, MAX_HORIZON, MAX_KAPPA, MAX_SAMPLES, MAX_STEPS, RunSettings, mpc_cost,

@@ -43,7 +43,7 @@ pub fn estimate(exp: &Experiment, local_episodes: usize, threads: usize, shard: 
     let q = n + 2;
     let e = local_episodes as u64;
     let grid = quantile_times(exp.run.steps, exp.run.episodes, exp.n()).len() as u64;
-    let trace_bytes = t1 * (8 * n + 17);
+    let trace_bytes = trace_bytes(exp);
     let in_flight = threads as u64 * trace_bytes;
     let quantiles = grid * q * e * 8;
     // Moments (count, sum, M2) of the totals and, with chunks of several
@@ -61,6 +61,22 @@ pub fn estimate(exp: &Experiment, local_episodes: usize, threads: usize, shard: 
     };
     let disk = outputs + if traces { e * trace_bytes } else { 0 };
     Estimate { memory, in_flight, quantiles, disk }
+}
+
+/// Bytes of one episode's trace as `--traces` writes it ([`crate::traces`]):
+/// x_t (n doubles), |x_t| and ‖θ̂_t − θ*‖₂ (a double each) and the mode (a
+/// byte) at each of the T + 1 steps.
+fn trace_bytes(exp: &Experiment) -> u64 {
+    (exp.run.steps as u64 + 1) * (8 * exp.n() as u64 + 17)
+}
+
+/// Bytes of `episodes` traces held in memory rather than streamed to disk
+/// (Python's `run(..., traces=True)`): what `--traces` writes for them
+/// ([`estimate`]'s disk share) plus the inputs u_t (T·m doubles per
+/// episode).
+pub fn held_traces(exp: &Experiment, episodes: usize) -> u64 {
+    let inputs = exp.run.steps as u64 * exp.m() as u64 * 8;
+    episodes as u64 * (trace_bytes(exp) + inputs)
 }
 
 /// Bytes of one controller's MPC workspace for state dimension `n`,
@@ -184,6 +200,15 @@ mod tests {
         let one = estimate(&exp(100, 1_000_000), 100, 1, false, false);
         let many = estimate(&exp(100, 1_000_000), 100, 64, false, false);
         assert_eq!(many.in_flight, 64 * one.in_flight);
+    }
+
+    #[test]
+    fn held_traces_are_the_written_traces_plus_the_inputs() {
+        let e = exp(20, 8000);
+        let written = estimate(&e, 20, 1, false, true).disk - estimate(&e, 20, 1, false, false).disk;
+        // n = 2, m = 1: 8001 · (16 + 17) bytes written per episode, 8000 · 8 of inputs.
+        assert_eq!(written, 20 * 8001 * 33);
+        assert_eq!(held_traces(&e, 20), written + 20 * 8000 * 8);
     }
 
     #[test]

@@ -35,7 +35,7 @@ use lbmpc_switch::ControllerStats;
 use serde::{Deserialize, Serialize};
 
 use crate::aggregate::{Aggregator, ChunkSink, Moments, chunk_count, chunk_size, read_f64s, write_f64s};
-use crate::ensemble::{Ensemble, run_block};
+use crate::ensemble::{Ensemble, Episodes, run_block};
 use crate::episode::EpisodeSummary;
 use crate::error::{Result, SimError};
 use crate::experiment::Experiment;
@@ -223,7 +223,14 @@ pub fn run_shard(
     let mut moments = create(&moments_path)?;
     let block = {
         let mut sink = ChunkSink::Write(&mut moments);
-        run_block(exp, range.start, range.len(), threads, report, &mut sink, &mut |_| Ok(()))?
+        run_block(
+            exp,
+            Episodes { first: range.start, count: range.len(), inputs: false },
+            threads,
+            report,
+            &mut sink,
+            &mut |_| Ok(()),
+        )?
     };
     moments.flush().map_err(io(&moments_path, "cannot write"))?;
     let counts_path = staging.path().join("mpc.u64");

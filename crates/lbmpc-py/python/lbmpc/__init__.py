@@ -63,6 +63,7 @@ __all__ = [
     "Rls",
     "RunResult",
     "SweepResult",
+    "Traces",
     "bounds",
     "check",
     "evaluate",
@@ -73,6 +74,57 @@ __all__ = [
     "sweep",
     "system_matrices",
 ]
+
+
+def _need(module: str, method: str) -> Any:
+    """Imports an optional dependency of ``method``, or says how to get it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as err:
+        raise ImportError(f"{method} needs {module}: pip install {module}") from err
+
+
+@dataclass(frozen=True)
+class Traces:
+    """Every episode's trace of :func:`run` with ``traces=True``: the numbers
+    of the CLI's ``lbmpc run --traces`` files, bit for bit, plus the inputs.
+
+    Attributes:
+        x: float64 (E, T + 1, n), the states x_t.
+        u: float64 (E, T, m), the inputs u_t (‖u_t‖∞ ≤ u_max).
+        x_norm: float64 (E, T + 1), |x_t|.
+        est_err: float64 (E, T + 1), ‖θ̂_t − θ*‖₂.
+        mpc: bool (E, T), whether u_t came from the MPC law.
+
+    A diverged episode's entries from its divergence on are NaN (``False``
+    in ``mpc``), as in ``traces/*.npy``.
+    """
+
+    x: np.ndarray
+    u: np.ndarray
+    x_norm: np.ndarray
+    est_err: np.ndarray
+    mpc: np.ndarray
+
+    def to_pandas(self) -> Any:
+        """One row per episode and step: a ``pandas.DataFrame`` indexed by
+        (``episode``, ``t``) with columns ``x1`` … ``xn``, ``u1`` … ``um``,
+        ``x_norm``, ``est_err`` and ``mpc`` (at t = T, where no input was
+        applied, ``u`` is NaN and ``mpc`` False). Needs pandas."""
+        pd = _need("pandas", "Traces.to_pandas")
+        episodes, t1, n = self.x.shape
+        m = self.u.shape[2]
+        u = np.full((episodes, t1, m), np.nan)
+        u[:, : t1 - 1] = self.u
+        mpc = np.zeros((episodes, t1), dtype=bool)
+        mpc[:, : t1 - 1] = self.mpc
+        columns: Dict[str, np.ndarray] = {f"x{i + 1}": self.x[:, :, i].ravel() for i in range(n)}
+        columns.update({f"u{j + 1}": u[:, :, j].ravel() for j in range(m)})
+        columns.update(x_norm=self.x_norm.ravel(), est_err=self.est_err.ravel(), mpc=mpc.ravel())
+        index = pd.MultiIndex.from_product([range(episodes), range(t1)], names=["episode", "t"])
+        return pd.DataFrame(columns, index=index)
 
 
 @dataclass(frozen=True)
@@ -96,12 +148,51 @@ class RunResult:
         table: the same numbers as one (T + 1, k) array, columns in
             ``columns`` order.
         columns: the column names.
+        traces: every episode's trace (:class:`Traces`) with
+            ``run(..., traces=True)``, else None.
     """
 
     summary: Dict[str, Any]
     series: Dict[str, np.ndarray]
     table: np.ndarray
     columns: List[str] = field(default_factory=list)
+    traces: Optional[Traces] = None
+
+    def to_pandas(self) -> Any:
+        """``ensemble.csv`` as a ``pandas.DataFrame`` indexed by ``t`` (the
+        columns of :attr:`series`, same order). Needs pandas; the traces
+        have their own :meth:`Traces.to_pandas`."""
+        pd = _need("pandas", "RunResult.to_pandas")
+        frame = pd.DataFrame({name: self.series[name] for name in self.columns if name != "t"})
+        frame.index = pd.Index(self.series["t"].astype(np.int64), name="t")
+        return frame
+
+    def to_xarray(self) -> Any:
+        """An ``xarray.Dataset``: the ensemble columns along ``t`` and, with
+        traces, ``x`` (episode, t, state), ``u`` (episode, step, input),
+        ``x_norm``, ``est_err`` (episode, t) and ``mpc`` (episode, step),
+        where ``step`` is t = 0, …, T − 1. Needs xarray."""
+        xr = _need("xarray", "RunResult.to_xarray")
+        t = self.series["t"].astype(np.int64)
+        data: Dict[str, Any] = {name: ("t", self.series[name]) for name in self.columns if name != "t"}
+        if self.traces is not None:
+            tr = self.traces
+            data.update(
+                x=(("episode", "t", "state"), tr.x),
+                u=(("episode", "step", "input"), tr.u),
+                x_norm=(("episode", "t"), tr.x_norm),
+                est_err=(("episode", "t"), tr.est_err),
+                mpc=(("episode", "step"), tr.mpc),
+            )
+        coords: Dict[str, Any] = {"t": t}
+        if self.traces is not None:
+            coords.update(
+                episode=np.arange(self.traces.x.shape[0]),
+                step=t[:-1],
+                state=[f"x{i + 1}" for i in range(self.traces.x.shape[2])],
+                input=[f"u{j + 1}" for j in range(self.traces.u.shape[2])],
+            )
+        return xr.Dataset(data, coords=coords)
 
     @property
     def episodes(self) -> List[Dict[str, Any]]:
@@ -151,6 +242,7 @@ def run(
     seed: Optional[int] = None,
     threads: Optional[int] = None,
     progress: bool = False,
+    traces: bool = False,
 ) -> RunResult:
     """Runs the closed-loop ensemble of ``config`` in Rust (GIL released).
 
@@ -167,12 +259,24 @@ def run(
             on it.
         progress: show the CLI's progress bar on stderr (on a terminal, for
             runs longer than a second).
+        traces: also return every episode's trace in ``result.traces``
+            (:class:`Traces`: the numbers of ``lbmpc run --traces``, plus
+            the inputs), held in memory; a run whose traces would not fit
+            in the available memory raises ``ValueError`` naming
+            ``traces`` before it starts. The other results do not depend
+            on it.
     """
-    summary, columns, table = _lbmpc.run(
-        config, episodes=episodes, steps=steps, seed=seed, threads=threads, progress=progress
+    summary, columns, table, held = _lbmpc.run(
+        config, episodes=episodes, steps=steps, seed=seed, threads=threads, progress=progress, traces=traces
     )
     series = {name: table[:, i] for i, name in enumerate(columns)}
-    return RunResult(summary=json.loads(summary), series=series, table=table, columns=list(columns))
+    return RunResult(
+        summary=json.loads(summary),
+        series=series,
+        table=table,
+        columns=list(columns),
+        traces=None if held is None else Traces(**held),
+    )
 
 
 def bounds(config: ConfigLike) -> Dict[str, Any]:
