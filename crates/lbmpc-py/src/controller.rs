@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 
 use lbmpc_sim::limits;
 
-use crate::convert::{IntArg, check_dim, mat_out, opt_u64, opt_usize, read_mat, read_vec_into, vec_out};
+use crate::convert::{IntArg, check_dim, mat_out, opt_u64, opt_usize, read_mat, read_vec_into, rows_out, vec_out};
 use crate::errors::{crate_error, value_error};
 use crate::runs::{ConfigSource, load};
 use crate::work::guarded;
@@ -53,6 +53,8 @@ pub struct Controller {
     episode: usize,
     x: Vec<f64>,
     u: Vec<f64>,
+    /// x̄_τ, the state of the last decision (for [`Controller::plan`]).
+    decision_x: Vec<f64>,
 }
 
 impl Controller {
@@ -68,6 +70,7 @@ impl Controller {
             episode,
             x: Vec::with_capacity(n),
             u: vec![0.0; m],
+            decision_x: vec![0.0; n],
         })
     }
 }
@@ -152,7 +155,11 @@ impl Controller {
     fn input<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.inner.n();
         read_vec_into(x, "x", &mut self.x, Some(n))?;
+        let decides = self.inner.time() % self.inner.kappa() == 0;
         self.inner.input(&self.x, &mut self.rng, &mut self.u).map_err(crate_error)?;
+        if decides {
+            self.decision_x.copy_from_slice(&self.x);
+        }
         Ok(vec_out(py, &self.u))
     }
 
@@ -253,6 +260,34 @@ impl Controller {
         dict.set_item("iterations", d.solve.map(|s| s.iterations))?;
         dict.set_item("fallback", d.fallback)?;
         dict.set_item("shortcut", d.shortcut)?;
+        Ok(Some(dict))
+    }
+
+    /// The MPC plan of the last decision, or None before the first and
+    /// after a deadbeat one: a dict with `u` (N, κm), the predicted lifted
+    /// inputs û_0, …, û_{N−1} (û_0 = π_MPC(x̄_τ), the applied ū_τ before the
+    /// excitation); `x` (N+1, n), the predicted states x̂_0 = x̄_τ, …, x̂_N of
+    /// the lifted model under θ̂ of that decision (x̂_{i+1} = Â^κ x̂_i +
+    /// R_κ(Â, B̂) û_i); `value` and `log_value`, Y_MPC of `u` and its
+    /// logarithm.
+    #[getter]
+    fn plan<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let (Some(u), Some(d)) = (self.inner.planned_inputs(), self.inner.last_decision()) else { return Ok(None) };
+        let lifted = self.inner.problem().lifted();
+        let (n, p) = (self.inner.n(), lifted.input_dim());
+        let horizon = u.len() / p;
+        let zero = vec![0.0; lifted.kappa() * n];
+        let mut xs = vec![0.0; (horizon + 1) * n];
+        xs[..n].copy_from_slice(&self.decision_x);
+        for i in 0..horizon {
+            let (done, next) = xs.split_at_mut((i + 1) * n);
+            lifted.step_unchecked(&done[i * n..], &u[i * p..(i + 1) * p], &zero, &mut next[..n]);
+        }
+        let dict = PyDict::new(py);
+        dict.set_item("u", rows_out(py, u.to_vec(), p)?)?;
+        dict.set_item("x", rows_out(py, xs, n)?)?;
+        dict.set_item("value", d.y_mpc.map(CostValue::value))?;
+        dict.set_item("log_value", d.y_mpc.map(|c| c.log_value))?;
         Ok(Some(dict))
     }
 

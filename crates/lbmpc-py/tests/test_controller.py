@@ -138,3 +138,51 @@ def test_controllers_work_from_several_python_threads() -> None:
         t.join()
     for e in range(3):
         np.testing.assert_array_equal(results[e], hand_loop(config, e)["x"][-1])
+
+
+def test_the_plan_is_the_applied_mpc_input_and_rolls_out_under_the_estimate() -> None:
+    # A tiny excitation level, so that the applied input is π_MPC(x̄) to 1e-9.
+    c = 1e-9
+    config = short_paper(steps=600)
+    plant = lbmpc.Plant.from_config(config)
+    ctrl = lbmpc.Controller(np.eye(2), np.zeros((2, 2)), c=c, horizon=6, seed=3)
+    assert ctrl.plan is None
+    x, checked, deadbeat = plant.state, 0, 0
+    for _ in range(600):
+        u = ctrl.input(x)
+        plan, d = ctrl.plan, ctrl.last_decision
+        if d["mode"] == "deadbeat":
+            assert plan is None
+            deadbeat += 1
+        else:
+            checked += 1
+            assert plan["u"].shape == (6, 2) and plan["x"].shape == (7, 2)
+            assert np.abs(u - plan["u"][0]).max() <= c
+            np.testing.assert_array_equal(plan["x"][0], x)
+            a, b = ctrl.a_hat, ctrl.b_hat
+            for i in range(6):
+                np.testing.assert_allclose(plan["x"][i + 1], a @ plan["x"][i] + b @ plan["u"][i], rtol=1e-12, atol=1e-12)
+            assert plan["value"] == d["y_mpc"] and plan["log_value"] == d["log_y_mpc"]
+            assert np.abs(plan["u"]).max() <= 6.0 - c
+        x = plant.step(u)
+        ctrl.observe(x)
+    assert checked > 100 and deadbeat > 0
+
+
+def test_the_plan_of_a_lifted_decision_uses_the_lifted_model() -> None:
+    a = np.array([[1.0, 0.1], [0.0, 1.0]])
+    b = np.array([[0.0], [1.0]])
+    ctrl = lbmpc.Controller(a, b, kappa=2, r=0.1, horizon=4, seed=1)
+    x = np.array([0.3, -0.2])
+    ctrl.input(x)
+    plan = ctrl.plan
+    assert ctrl.last_decision["mode"] == "mpc" and plan is not None
+    lifted_b = np.hstack([a @ b, b])  # R_2(A, B) = [A B, B]: u_{κτ} first
+    assert plan["u"].shape == (4, 2)
+    for i in range(4):
+        np.testing.assert_allclose(plan["x"][i + 1], a @ a @ plan["x"][i] + lifted_b @ plan["u"][i],
+                                   rtol=1e-12, atol=1e-12)
+    # Mid-block (no decision) the plan stays that of the decision.
+    ctrl.observe(a @ x)
+    ctrl.input(a @ x)
+    np.testing.assert_array_equal(ctrl.plan["x"][0], x)

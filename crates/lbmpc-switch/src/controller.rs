@@ -271,6 +271,15 @@ impl Controller {
         self.mode = mode;
     }
 
+    /// The MPC plan of the last decision when it applied the MPC law: the
+    /// solver's N lifted inputs (N·κm, stage-major: û_0 = π_MPC(x̄_τ) first)
+    /// for the model of [`problem`](Self::problem); `None` before the first
+    /// decision and after a deadbeat one (fallbacks included).
+    pub fn planned_inputs(&self) -> Option<&[f64]> {
+        let d = self.last_decision.as_ref()?;
+        (d.mode == Mode::Mpc).then(|| self.solver.inputs())
+    }
+
     /// The current mode s (s_0 = DB; after a decision, s_{τ+1}).
     pub fn mode(&self) -> Mode {
         self.mode

@@ -330,10 +330,18 @@ fn small_y_db_switches_to_mpc_large_state_back_to_db_band_keeps_the_mode() {
     let d = decide(&mut ctrl, Mode::Deadbeat, reg.small);
     assert!(d.y_db.lt(100.0) && d.mode == Mode::Mpc && d.solve.is_some() && !d.fallback, "{d:?}");
     assert_eq!(ctrl.stats().switches, 1);
+    // The plan behind it: N lifted inputs, the first one applied (plus the
+    // excitation, |v| ≤ C).
+    let plan = ctrl.planned_inputs().expect("an MPC decision has a plan").to_vec();
+    assert_eq!(plan.len(), config.horizon * 2);
+    let c = config.switch.c;
+    assert!(ctrl.lifted_input().iter().zip(&plan).all(|(u, p)| (u - p).abs() <= c), "{plan:?}");
+    assert_eq!(ctrl.problem().cost_of(&at(reg.small), &plan).unwrap(), d.y_mpc.unwrap());
 
     // Qσ(x) ≥ c_MPC: MPC → DB by the lower-bound shortcut, no solve.
     let d = decide(&mut ctrl, Mode::Mpc, reg.large);
     assert!(d.mode == Mode::Deadbeat && d.shortcut && d.solve.is_none(), "{d:?}");
+    assert!(ctrl.planned_inputs().is_none());
     assert_eq!((ctrl.stats().shortcut_skips, ctrl.stats().solves), (1, 0));
     // Far beyond σ's f64 range the shortcut is still exact.
     let d = decide(&mut ctrl, Mode::Mpc, 1000.0);

@@ -210,6 +210,13 @@ class Controller:
         solve), ``status``, ``iterations`` (None without a solve),
         ``fallback``, ``shortcut``."""
     @property
+    def plan(self) -> Optional[Dict[str, Any]]:
+        """The MPC plan of the last decision, or None before the first and
+        after a deadbeat one: ``u`` (N, κm) the predicted lifted inputs
+        (``u[0]`` the applied ``lifted_input`` before the excitation), ``x``
+        (N+1, n) the predicted states under θ̂ from x̄_τ, ``value`` and
+        ``log_value`` (Y_MPC of ``u``)."""
+    @property
     def stats(self) -> Dict[str, int]: ...
 
 def platform() -> str: ...
