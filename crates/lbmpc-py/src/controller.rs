@@ -5,7 +5,7 @@ use faer::Mat;
 use lbmpc_mpc::{CostValue, SolverSettings};
 use lbmpc_rls::RlsSettings;
 use lbmpc_sim::{Stream, episode_rng};
-use lbmpc_switch::{ControllerConfig, SwitchSettings};
+use lbmpc_switch::{ControllerConfig, Mode, SwitchSettings};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -180,6 +180,29 @@ impl Controller {
         self.episode = episode.unwrap_or(self.episode);
         self.rng = episode_rng(self.seed, self.episode, Stream::Excitation);
         self.inner.reset();
+        Ok(())
+    }
+
+    /// None (Algorithm 1's switch, the default), or `"mpc"` / `"deadbeat"`:
+    /// every later decision takes that mode, for experiments (`"mpc"` solves
+    /// at each decision and still falls back to the deadbeat law, counted,
+    /// when a solve fails). Settable; kept by `reset`.
+    #[getter]
+    fn get_forced_mode(&self) -> Option<&'static str> {
+        self.inner.forced_mode().map(Mode::as_str)
+    }
+
+    #[setter]
+    fn set_forced_mode(&mut self, mode: Option<&str>) -> PyResult<()> {
+        let mode = match mode {
+            None => None,
+            Some("mpc") => Some(Mode::Mpc),
+            Some("deadbeat") => Some(Mode::Deadbeat),
+            Some(other) => {
+                return Err(value_error(format!("forced_mode: {other:?} is none of \"mpc\", \"deadbeat\", None")));
+            }
+        };
+        self.inner.force_mode(mode);
         Ok(())
     }
 

@@ -138,7 +138,7 @@ pub fn read_vec_into(obj: &Bound<'_, PyAny>, name: &str, out: &mut Vec<f64>, len
     let array = match fast {
         Ok(a) => a,
         Err(_) => {
-            owned = as_f64_array(obj, name)?;
+            owned = column_as_vector(as_f64_array(obj, name)?)?;
             let ndim: usize = owned.getattr("ndim")?.extract()?;
             if ndim != 1 {
                 let shape: Vec<usize> = owned.getattr("shape")?.extract()?;
@@ -167,6 +167,13 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyRes
     let mut v = Vec::new();
     read_vec_into(obj, name, &mut v, len)?;
     Ok(v)
+}
+
+/// A column (k, 1) array as its k-vector (do-mpc and python-control write
+/// vectors so); any other array as it is.
+fn column_as_vector(array: Bound<'_, PyAny>) -> PyResult<Bound<'_, PyAny>> {
+    let shape: Vec<usize> = array.getattr("shape")?.extract()?;
+    if let [_, 1] = shape[..] { array.call_method1("reshape", (-1,)) } else { Ok(array) }
 }
 
 /// A 2-d array as a faer matrix, of shape `(rows, cols)` where given.

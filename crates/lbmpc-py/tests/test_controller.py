@@ -186,3 +186,59 @@ def test_the_plan_of_a_lifted_decision_uses_the_lifted_model() -> None:
     ctrl.observe(a @ x)
     ctrl.input(a @ x)
     np.testing.assert_array_equal(ctrl.plan["x"][0], x)
+
+
+@pytest.mark.parametrize("forced", ["mpc", "deadbeat"])
+def test_a_forced_mode_holds_at_every_decision(forced) -> None:
+    config = short_paper(steps=300)
+    plant = lbmpc.Plant.from_config(config)
+    ctrl = lbmpc.Controller.from_config(config)
+    assert ctrl.forced_mode is None
+    ctrl.forced_mode = forced
+    ctrl.reset()
+    assert ctrl.forced_mode == forced
+    x = plant.state
+    for _ in range(300):
+        u = ctrl.input(x)
+        d = ctrl.last_decision
+        assert d["mode"] == ("deadbeat" if d["fallback"] else forced)
+        assert np.abs(u).max() <= 6.0
+        x = plant.step(u)
+        ctrl.observe(x)
+    s = ctrl.stats
+    assert s["solves"] == (300 if forced == "mpc" else 0)
+    assert s["mpc_decisions"] == (300 - s["solver_failures"] if forced == "mpc" else 0)
+    with pytest.raises(ValueError, match=r'^forced_mode: "auto" is none of "mpc", "deadbeat", None$'):
+        ctrl.forced_mode = "auto"
+
+
+def test_releasing_the_forced_mode_reproduces_the_run() -> None:
+    config = short_paper(steps=300)
+    result = lbmpc.run(config, threads=1, traces=True)
+    plant = lbmpc.Plant.from_config(config)
+    ctrl = lbmpc.Controller.from_config(config)
+    ctrl.forced_mode = "deadbeat"
+    ctrl.forced_mode = None
+    x = plant.state
+    for t in range(300):
+        u = ctrl.input(x)
+        np.testing.assert_array_equal(u, result.traces.u[0, t])
+        x = plant.step(u)
+        ctrl.observe(x)
+
+
+def test_column_vectors_are_taken_wherever_a_vector_is() -> None:
+    config = short_paper(steps=50)
+    flat = lbmpc.Controller.from_config(config)
+    column = lbmpc.Controller.from_config(config)
+    plant = lbmpc.Plant.from_config(config)
+    x = plant.state
+    for _ in range(50):
+        u = flat.input(x)
+        np.testing.assert_array_equal(column.input(x.reshape(-1, 1)), u)
+        x = plant.step(u.reshape(-1, 1))
+        flat.observe(x)
+        column.observe([[v] for v in x])
+    np.testing.assert_array_equal(flat.theta, column.theta)
+    with pytest.raises(ValueError, match=r"^x: expected shape \(2,\), got \(2, 2\)"):
+        flat.input(np.ones((2, 2)))

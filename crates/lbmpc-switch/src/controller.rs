@@ -63,6 +63,9 @@ pub struct Controller {
     /// Steps whose nominal input was saturated, and steps in MPC mode.
     saturated_steps: usize,
     mpc_steps: usize,
+    /// A mode every decision takes instead of eq. `eq:switch` (experiments;
+    /// `None`, the default, is Algorithm 1).
+    forced: Option<Mode>,
 }
 
 impl Controller {
@@ -102,6 +105,7 @@ impl Controller {
             nominal_saturated: false,
             saturated_steps: 0,
             mpc_steps: 0,
+            forced: None,
         })
     }
 
@@ -187,7 +191,12 @@ impl Controller {
             fallback: false,
             shortcut: false,
         };
-        let mpc = if y_db.lt(s.c_db) {
+        let mpc = if let Some(forced) = self.forced {
+            // An experiment's fixed mode: MPC still falls back to the
+            // deadbeat law when the solve fails (counted), so the input
+            // bound and the fallback accounting hold as in Algorithm 1.
+            forced == Mode::Mpc && self.solve(x, &mut d).is_some()
+        } else if y_db.lt(s.c_db) {
             // Line 1. Y_MPC ≤ Y_DB < c_DB < c_MPC, so line 2 cannot fire:
             // the solve is needed for π_MPC only.
             self.solve(x, &mut d).is_some()
@@ -267,7 +276,7 @@ impl Controller {
     /// Overrides the mode s_τ the next decision starts from (tests reach the
     /// s_τ = MPC branches at a fixed estimate this way).
     #[cfg(test)]
-    pub(crate) fn force_mode(&mut self, mode: Mode) {
+    pub(crate) fn set_mode(&mut self, mode: Mode) {
         self.mode = mode;
     }
 
@@ -278,6 +287,19 @@ impl Controller {
     pub fn planned_inputs(&self) -> Option<&[f64]> {
         let d = self.last_decision.as_ref()?;
         (d.mode == Mode::Mpc).then(|| self.solver.inputs())
+    }
+
+    /// Makes every later decision take `mode` (MPC: a solve each decision,
+    /// the deadbeat law only when the solve fails; DB: no solve) instead of
+    /// the switch of eq. `eq:switch`, for experiments; `None` (the default)
+    /// restores Algorithm 1. Kept across [`reset`](Self::reset).
+    pub fn force_mode(&mut self, mode: Option<Mode>) {
+        self.forced = mode;
+    }
+
+    /// The mode set by [`force_mode`](Self::force_mode), if any.
+    pub fn forced_mode(&self) -> Option<Mode> {
+        self.forced
     }
 
     /// The current mode s (s_0 = DB; after a decision, s_{τ+1}).

@@ -320,7 +320,7 @@ fn small_y_db_switches_to_mpc_large_state_back_to_db_band_keeps_the_mode() {
     let mut u = [0.0; 2];
     let mut decide = |ctrl: &mut Controller, start: Mode, r: f64| -> Decision {
         ctrl.reset();
-        ctrl.force_mode(start);
+        ctrl.set_mode(start);
         ctrl.input(&at(r), &mut rng, &mut u).unwrap();
         assert!(norm_inf(&u) <= U_MAX);
         *ctrl.last_decision().unwrap()
@@ -416,7 +416,7 @@ proptest! {
         let (a0, b0) = estimate(a_kind, b_kind, &e);
         let mut ctrl = Controller::new(ControllerConfig { a0, b0, ..ControllerConfig::paper() }).unwrap();
         if start_mpc {
-            ctrl.force_mode(Mode::Mpc);
+            ctrl.set_mode(Mode::Mpc);
         }
         let r = 10f64.powf(log_r);
         let x0 = [r * angle.cos(), r * angle.sin()];
@@ -715,7 +715,7 @@ fn a_failed_solve_falls_back_to_deadbeat() {
     let x = [0.5, -0.3];
     let mut ctrl =
         Controller::new(ControllerConfig { a0: a0.unwrap(), b0: b0.unwrap(), ..ControllerConfig::paper() }).unwrap();
-    ctrl.force_mode(Mode::Mpc);
+    ctrl.set_mode(Mode::Mpc);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut u = [0.0; 2];
     ctrl.input(&x, &mut rng, &mut u).unwrap();
@@ -747,4 +747,40 @@ fn controller_stats_add_every_counter() {
     let mut total = ControllerStats::default();
     total += &s;
     assert_eq!(total, s);
+}
+
+#[test]
+fn a_forced_mode_holds_at_every_decision_and_keeps_the_input_bound() {
+    let plant = paper_plant();
+    let config = config_for(&plant, 1);
+    for forced in [Mode::Mpc, Mode::Deadbeat] {
+        let mut ctrl = Controller::new(config.clone()).unwrap();
+        ctrl.force_mode(Some(forced));
+        ctrl.reset();
+        assert_eq!(ctrl.forced_mode(), Some(forced), "kept across reset");
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (records, _) = run(&mut ctrl, &plant, 1.0, &[20.0, -20.0], 600, &mut rng);
+        assert_in_box(&records, U_MAX);
+        let stats = *ctrl.stats();
+        for d in records.iter().filter_map(|r| r.decision) {
+            let expected = if d.fallback { Mode::Deadbeat } else { forced };
+            assert_eq!(d.mode, expected, "{d:?}");
+            assert!(!d.shortcut);
+        }
+        match forced {
+            Mode::Mpc => {
+                assert_eq!(stats.solves, 600);
+                assert_eq!(stats.mpc_decisions, 600 - stats.solver_failures);
+            }
+            Mode::Deadbeat => assert_eq!((stats.solves, stats.mpc_decisions), (0, 0)),
+        }
+    }
+    // Released, the controller follows eq:switch again: the same run as a fresh one.
+    let mut released = Controller::new(config.clone()).unwrap();
+    released.force_mode(Some(Mode::Mpc));
+    released.force_mode(None);
+    let mut fresh = Controller::new(config).unwrap();
+    let (a, _) = run(&mut released, &plant, 1.0, &[20.0, -20.0], 300, &mut ChaCha8Rng::seed_from_u64(6));
+    let (b, _) = run(&mut fresh, &plant, 1.0, &[20.0, -20.0], 300, &mut ChaCha8Rng::seed_from_u64(6));
+    assert!(a.iter().zip(&b).all(|(p, q)| p.u == q.u));
 }

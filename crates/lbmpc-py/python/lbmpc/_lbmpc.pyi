@@ -209,6 +209,10 @@ class Controller:
         ``y_db``, ``log_y_db``, ``y_mpc``, ``log_y_mpc`` (None without a
         solve), ``status``, ``iterations`` (None without a solve),
         ``fallback``, ``shortcut``."""
+    forced_mode: Optional[str]
+    """None (Algorithm 1's switch), or ``"mpc"`` / ``"deadbeat"``: every
+    later decision takes that mode (``"mpc"`` still falls back to the
+    deadbeat law when a solve fails). Kept by ``reset``."""
     @property
     def plan(self) -> Optional[Dict[str, Any]]:
         """The MPC plan of the last decision, or None before the first and
