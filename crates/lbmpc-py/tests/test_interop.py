@@ -128,3 +128,38 @@ def test_env_reset_options_apply_to_one_reset_and_the_run_is_reproduced_after_an
     with pytest.raises(ValueError, match=r"^max_steps = 0: must be an integer in 1\.\.="):
         LbmpcEnv(env.plant, max_steps=0)
 
+
+
+def test_gymnasium_make_builds_the_registered_environments() -> None:
+    gymnasium = pytest.importorskip("gymnasium")
+    # The module:id form imports lbmpc.gym, which registers the ids.
+    env = gymnasium.make("lbmpc.gym:lbmpc/Paper-v0")
+    assert "lbmpc/Config-v0" in gymnasium.registry
+    config = lbmpc.paper_config()
+    config["run"].update(steps=20, seed=3)
+    direct = lbmpc.gym.LbmpcEnv.from_config(config)
+    made = gymnasium.make("lbmpc/Config-v0", config=config)
+    x1, _ = direct.reset(seed=3)
+    x2, _ = made.reset(seed=3)
+    np.testing.assert_array_equal(x1, x2)
+    u = np.array([0.5, -0.25])
+    for t in range(20):
+        a, b = direct.step(u), made.step(u)
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+    assert b[3] is True  # truncated at run.steps
+    assert env.unwrapped.max_steps == 8000
+
+
+def test_a_state_space_inside_a_dict_config_is_its_system_table() -> None:
+    config = lbmpc.paper_config()
+    config["run"].update(steps=100, episodes=2)
+    a, b = np.array(config["system"]["a"]), np.array(config["system"]["b"])
+    by_matrices = lbmpc.run(config)
+    config["system"] = control.ss(a, b, np.eye(2), np.zeros((2, 2)), dt=True)
+    by_state_space = lbmpc.run(config)
+    assert by_state_space.table.tobytes() == by_matrices.table.tobytes()
+    assert lbmpc.load_config(config)["system"]["a"] == a.tolist()
+    config["system"] = control.ss(a, b, np.eye(2), np.zeros((2, 2)))  # continuous time
+    with pytest.raises(ValueError):
+        lbmpc.load_config(config)

@@ -2,7 +2,8 @@
 
 A config is either a path to a TOML file (``str`` or ``os.PathLike``) or a
 ``dict`` in the same schema (docs/spec.md §8): ``{"system": {"a": ..., "b":
-...}, "controller": {...}, ...}``. numpy arrays and scalars inside a dict are
+...}, "controller": {...}, ...}``; ``"system"`` may also be a discrete-time
+python-control ``StateSpace`` (C = I, D = 0). numpy arrays and scalars inside a dict are
 turned into plain lists and numbers; the Rust side turns the dict into a
 TOML table value by value (NaN and ±inf included), validates it as it does
 a file and raises :class:`lbmpc.ConfigError` naming the key path.
@@ -49,6 +50,13 @@ def paper_config() -> Dict[str, Any]:
 
 
 def _plain(value: Any, key: str) -> Any:
+    if key == "system" and not isinstance(value, dict) and hasattr(value, "A") and hasattr(value, "B"):
+        # A python-control StateSpace (discrete time, C = I, D = 0) as the
+        # [system] table: the same checks as Plant(StateSpace).
+        from ._interop import system_matrices
+
+        a, b = system_matrices(value)
+        return {"a": a.tolist(), "b": b.tolist()}
     if isinstance(value, dict):
         return {k: _plain(v, f"{key}.{k}" if key else str(k)) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -113,3 +113,27 @@ class LbmpcEnv(gymnasium.Env):  # type: ignore[misc]
         self._t += 1
         reward = self.reward_fn(x, u, x_next)
         return x_next, reward, False, self._t >= self.max_steps, {"t": self._t}
+
+
+def make_env(config: Optional[ConfigLike] = None, *, reward_fn: RewardFn = quadratic_cost_reward) -> LbmpcEnv:
+    """The environment of ``config`` (default: the paper's experiment,
+    :func:`lbmpc.paper_config`): the entry point of the registered ids."""
+    from . import paper_config
+
+    return LbmpcEnv.from_config(paper_config() if config is None else config, reward_fn=reward_fn)
+
+
+#: The ids this module registers with Gymnasium: ``lbmpc/Paper-v0`` (the
+#: paper's experiment) and ``lbmpc/Config-v0`` (``config=`` a TOML path or
+#: a dict is required), both ``gymnasium.make(id, reward_fn=...)``.
+ENV_IDS = ("lbmpc/Paper-v0", "lbmpc/Config-v0")
+
+
+def _register() -> None:
+    for env_id in ENV_IDS:
+        if env_id not in gymnasium.registry:
+            # The env truncates its own episodes at max_steps (run.steps).
+            gymnasium.register(id=env_id, entry_point="lbmpc.gym:make_env", disable_env_checker=False)
+
+
+_register()
