@@ -28,7 +28,9 @@ use crate::work::guarded;
 /// - `a0`, `b0`: the initial estimate θ̂_0 = [Â_0 B̂_0] (n×n, n×m with n, m
 ///   in 1..=64; the paper: I and 0). The controller never sees the true
 ///   model; it learns it by RLS.
-/// - `kappa`: the decision period κ in 1..=64 (one decision every κ steps);
+/// - `kappa`: the decision period κ in 1..=64 (one decision every κ steps),
+///   or `"auto"`: the reachability index of (a0, b0) (which must then be
+///   reachable; a config's `kappa = "auto"` uses the true system instead);
 ///   `u_max`: the hard input bound ‖u_t‖∞ ≤ u_max; `c`: the excitation
 ///   level C, v̄ ~ U[−C, C]^{κm}; `q`, `r`: the MPC weights (`r` a scalar, a
 ///   diagonal or a κm×κm matrix; None: 0.1·I); `horizon`: N in 2..=1000;
@@ -75,6 +77,17 @@ impl Controller {
     }
 }
 
+/// `kappa="auto"`: the reachability index of the initial estimate (a0, b0),
+/// as `controller.kappa = "auto"` is that of a config's `[system]`.
+fn auto_kappa(a0: &Mat<f64>, b0: &Mat<f64>) -> PyResult<usize> {
+    lbmpc_plant::reachability_index(a0.as_ref(), b0.as_ref()).map_err(crate_error)?.ok_or_else(|| {
+        value_error(
+            "kappa = 'auto': (a0, b0) is not reachable, so it has no reachability index; \
+             give kappa as an integer in 1..=64 (a config's kappa = \"auto\" uses its [system])",
+        )
+    })
+}
+
 #[pymethods]
 impl Controller {
     /// Keyword construction; see the Python class `lbmpc.Controller`.
@@ -104,7 +117,9 @@ impl Controller {
         seed: IntArg,
         episode: IntArg,
     ) -> PyResult<Self> {
-        let kappa = kappa.check_usize("kappa", limits::KAPPA)?;
+        // "auto" arrives as a non-integer (its repr); resolved below, once (a0, b0) are read.
+        let auto = matches!(&kappa, IntArg::NotInt(r) if r == "'auto'");
+        let kappa = if auto { 1 } else { kappa.check_usize("kappa", limits::KAPPA)? };
         let horizon = horizon.check_usize("horizon", limits::HORIZON)?;
         let refactor_every = refactor_every.check_usize("refactor_every", limits::REFACTOR_EVERY)?;
         let seed = seed.check("seed", limits::SEED)?;
@@ -117,6 +132,7 @@ impl Controller {
         check_dim("a0", "n", n)?;
         let b0 = read_mat(b0, "b0", Some(n), None)?;
         check_dim("b0", "m", b0.ncols())?;
+        let kappa = if auto { auto_kappa(&a0, &b0)? } else { kappa };
         let p = kappa * b0.ncols();
         let r = match r {
             Some(r) => crate::blocks::weight(r, p)?,

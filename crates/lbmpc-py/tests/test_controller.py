@@ -242,3 +242,18 @@ def test_column_vectors_are_taken_wherever_a_vector_is() -> None:
     np.testing.assert_array_equal(flat.theta, column.theta)
     with pytest.raises(ValueError, match=r"^x: expected shape \(2,\), got \(2, 2\)"):
         flat.input(np.ones((2, 2)))
+
+
+def test_kappa_auto_is_the_reachability_index_of_the_initial_estimate() -> None:
+    a = np.array([[1.0, 0.1], [0.0, 1.0]])
+    b = np.array([[0.0], [1.0]])  # reachable in 2 steps, not in 1
+    auto = lbmpc.Controller(a, b, kappa="auto")
+    assert auto.kappa == lbmpc.Plant(a, b).reachability_index() == 2
+    fixed = lbmpc.Controller(a, b, kappa=2)
+    x = np.array([0.3, -0.2])
+    np.testing.assert_array_equal(auto.input(x), fixed.input(x))
+    assert lbmpc.Controller(np.eye(2), np.eye(2), kappa="auto").kappa == 1
+    with pytest.raises(ValueError, match=r"^kappa = 'auto': \(a0, b0\) is not reachable"):
+        lbmpc.Controller(np.eye(2), np.zeros((2, 2)), kappa="auto")
+    with pytest.raises(ValueError, match=r"^kappa = 'fast': must be an integer in 1\.\.=64"):
+        lbmpc.Controller(a, b, kappa="fast")

@@ -1,6 +1,6 @@
 """Type stubs of the extension module ``lbmpc._lbmpc`` (the Rust binding)."""
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -165,7 +165,7 @@ class Controller:
         a0: ArrayLike,
         b0: ArrayLike,
         *,
-        kappa: int = 1,
+        kappa: Union[int, Literal["auto"]] = 1,
         u_max: float = 6.0,
         c: float = 3.0,
         q: float = 1.0,
