@@ -5,7 +5,7 @@ use faer::Mat;
 use lbmpc_mpc::{CostValue, SolverSettings};
 use lbmpc_rls::RlsSettings;
 use lbmpc_sim::{Stream, episode_rng};
-use lbmpc_switch::{ControllerConfig, SwitchSettings};
+use lbmpc_switch::{ControllerConfig, Mode, SwitchSettings};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 
 use lbmpc_sim::limits;
 
-use crate::convert::{IntArg, check_dim, mat_out, opt_u64, opt_usize, read_mat, read_vec_into, vec_out};
+use crate::convert::{IntArg, check_dim, mat_out, opt_u64, opt_usize, read_mat, read_vec_into, rows_out, vec_out};
 use crate::errors::{crate_error, value_error};
 use crate::runs::{ConfigSource, load};
 use crate::work::guarded;
@@ -28,7 +28,9 @@ use crate::work::guarded;
 /// - `a0`, `b0`: the initial estimate θ̂_0 = [Â_0 B̂_0] (n×n, n×m with n, m
 ///   in 1..=64; the paper: I and 0). The controller never sees the true
 ///   model; it learns it by RLS.
-/// - `kappa`: the decision period κ in 1..=64 (one decision every κ steps);
+/// - `kappa`: the decision period κ in 1..=64 (one decision every κ steps),
+///   or `"auto"`: the reachability index of (a0, b0) (which must then be
+///   reachable; a config's `kappa = "auto"` uses the true system instead);
 ///   `u_max`: the hard input bound ‖u_t‖∞ ≤ u_max; `c`: the excitation
 ///   level C, v̄ ~ U[−C, C]^{κm}; `q`, `r`: the MPC weights (`r` a scalar, a
 ///   diagonal or a κm×κm matrix; None: 0.1·I); `horizon`: N in 2..=1000;
@@ -53,6 +55,8 @@ pub struct Controller {
     episode: usize,
     x: Vec<f64>,
     u: Vec<f64>,
+    /// x̄_τ, the state of the last decision (for [`Controller::plan`]).
+    decision_x: Vec<f64>,
 }
 
 impl Controller {
@@ -68,8 +72,20 @@ impl Controller {
             episode,
             x: Vec::with_capacity(n),
             u: vec![0.0; m],
+            decision_x: vec![0.0; n],
         })
     }
+}
+
+/// `kappa="auto"`: the reachability index of the initial estimate (a0, b0),
+/// as `controller.kappa = "auto"` is that of a config's `[system]`.
+fn auto_kappa(a0: &Mat<f64>, b0: &Mat<f64>) -> PyResult<usize> {
+    lbmpc_plant::reachability_index(a0.as_ref(), b0.as_ref()).map_err(crate_error)?.ok_or_else(|| {
+        value_error(
+            "kappa = 'auto': (a0, b0) is not reachable, so it has no reachability index; \
+             give kappa as an integer in 1..=64 (a config's kappa = \"auto\" uses its [system])",
+        )
+    })
 }
 
 #[pymethods]
@@ -101,7 +117,9 @@ impl Controller {
         seed: IntArg,
         episode: IntArg,
     ) -> PyResult<Self> {
-        let kappa = kappa.check_usize("kappa", limits::KAPPA)?;
+        // "auto" arrives as a non-integer (its repr); resolved below, once (a0, b0) are read.
+        let auto = matches!(&kappa, IntArg::NotInt(r) if r == "'auto'");
+        let kappa = if auto { 1 } else { kappa.check_usize("kappa", limits::KAPPA)? };
         let horizon = horizon.check_usize("horizon", limits::HORIZON)?;
         let refactor_every = refactor_every.check_usize("refactor_every", limits::REFACTOR_EVERY)?;
         let seed = seed.check("seed", limits::SEED)?;
@@ -114,6 +132,7 @@ impl Controller {
         check_dim("a0", "n", n)?;
         let b0 = read_mat(b0, "b0", Some(n), None)?;
         check_dim("b0", "m", b0.ncols())?;
+        let kappa = if auto { auto_kappa(&a0, &b0)? } else { kappa };
         let p = kappa * b0.ncols();
         let r = match r {
             Some(r) => crate::blocks::weight(r, p)?,
@@ -152,7 +171,11 @@ impl Controller {
     fn input<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.inner.n();
         read_vec_into(x, "x", &mut self.x, Some(n))?;
+        let decides = self.inner.time() % self.inner.kappa() == 0;
         self.inner.input(&self.x, &mut self.rng, &mut self.u).map_err(crate_error)?;
+        if decides {
+            self.decision_x.copy_from_slice(&self.x);
+        }
         Ok(vec_out(py, &self.u))
     }
 
@@ -173,6 +196,29 @@ impl Controller {
         self.episode = episode.unwrap_or(self.episode);
         self.rng = episode_rng(self.seed, self.episode, Stream::Excitation);
         self.inner.reset();
+        Ok(())
+    }
+
+    /// None (Algorithm 1's switch, the default), or `"mpc"` / `"deadbeat"`:
+    /// every later decision takes that mode, for experiments (`"mpc"` solves
+    /// at each decision and still falls back to the deadbeat law, counted,
+    /// when a solve fails). Settable; kept by `reset`.
+    #[getter]
+    fn get_forced_mode(&self) -> Option<&'static str> {
+        self.inner.forced_mode().map(Mode::as_str)
+    }
+
+    #[setter]
+    fn set_forced_mode(&mut self, mode: Option<&str>) -> PyResult<()> {
+        let mode = match mode {
+            None => None,
+            Some("mpc") => Some(Mode::Mpc),
+            Some("deadbeat") => Some(Mode::Deadbeat),
+            Some(other) => {
+                return Err(value_error(format!("forced_mode: {other:?} is none of \"mpc\", \"deadbeat\", None")));
+            }
+        };
+        self.inner.force_mode(mode);
         Ok(())
     }
 
@@ -253,6 +299,34 @@ impl Controller {
         dict.set_item("iterations", d.solve.map(|s| s.iterations))?;
         dict.set_item("fallback", d.fallback)?;
         dict.set_item("shortcut", d.shortcut)?;
+        Ok(Some(dict))
+    }
+
+    /// The MPC plan of the last decision, or None before the first and
+    /// after a deadbeat one: a dict with `u` (N, κm), the predicted lifted
+    /// inputs û_0, …, û_{N−1} (û_0 = π_MPC(x̄_τ), the applied ū_τ before the
+    /// excitation); `x` (N+1, n), the predicted states x̂_0 = x̄_τ, …, x̂_N of
+    /// the lifted model under θ̂ of that decision (x̂_{i+1} = Â^κ x̂_i +
+    /// R_κ(Â, B̂) û_i); `value` and `log_value`, Y_MPC of `u` and its
+    /// logarithm.
+    #[getter]
+    fn plan<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let (Some(u), Some(d)) = (self.inner.planned_inputs(), self.inner.last_decision()) else { return Ok(None) };
+        let lifted = self.inner.problem().lifted();
+        let (n, p) = (self.inner.n(), lifted.input_dim());
+        let horizon = u.len() / p;
+        let zero = vec![0.0; lifted.kappa() * n];
+        let mut xs = vec![0.0; (horizon + 1) * n];
+        xs[..n].copy_from_slice(&self.decision_x);
+        for i in 0..horizon {
+            let (done, next) = xs.split_at_mut((i + 1) * n);
+            lifted.step_unchecked(&done[i * n..], &u[i * p..(i + 1) * p], &zero, &mut next[..n]);
+        }
+        let dict = PyDict::new(py);
+        dict.set_item("u", rows_out(py, u.to_vec(), p)?)?;
+        dict.set_item("x", rows_out(py, xs, n)?)?;
+        dict.set_item("value", d.y_mpc.map(CostValue::value))?;
+        dict.set_item("log_value", d.y_mpc.map(|c| c.log_value))?;
         Ok(Some(dict))
     }
 

@@ -109,6 +109,15 @@ pub fn ensemble_estimate(size: &Size, local_episodes: usize, threads: usize, sha
     Estimate { memory, in_flight, quantiles, disk }
 }
 
+/// Bytes of `episodes` traces held in memory rather than streamed to disk
+/// (Python's `run(..., traces=True)`): what `--traces` writes for them
+/// ([`estimate`]'s disk share) plus the inputs u_t (T·m doubles per
+/// episode).
+pub fn held_traces(exp: &Experiment, episodes: usize) -> u64 {
+    let inputs = (exp.run.steps as u64).saturating_mul(exp.m() as u64 * 8);
+    (episodes as u64).saturating_mul(Size::of(exp).trace_bytes().saturating_add(inputs))
+}
+
 /// Bytes of one controller's MPC workspace for state dimension `n`,
 /// lifted input dimension `p` = κm and horizon `horizon`: the fast
 /// solver's documented size (`lbmpc_mpc::FastSolver`: Nκm(2n + 7) +
@@ -433,6 +442,15 @@ mod tests {
         let k = knob.fitting(limit).unwrap();
         assert!(shards(k) <= limit && shards(k - 1) > limit && k > 1, "K = {k}");
         assert_eq!(knob.describe(k), format!("--shard i/K with K ≥ {k}"));
+    }
+
+    #[test]
+    fn held_traces_are_the_written_traces_plus_the_inputs() {
+        let e = exp(20, 8000);
+        let written = estimate(&e, 20, 1, false, true).disk - estimate(&e, 20, 1, false, false).disk;
+        // n = 2, m = 1: 8001 · (16 + 17) bytes written per episode, 8000 · 8 of inputs.
+        assert_eq!(written, 20 * 8001 * 33);
+        assert_eq!(held_traces(&e, 20), written + 20 * 8000 * 8);
     }
 
     #[test]

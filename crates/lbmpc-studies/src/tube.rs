@@ -343,6 +343,7 @@ mod tests {
             x: x_norm.clone(),
             est_err: vec![0.5; recorded],
             mpc: vec![false; recorded],
+            u: Vec::new(),
             x_norm,
             summary,
             stats: ControllerStats::default(),

@@ -1,6 +1,6 @@
 """Type stubs of the extension module ``lbmpc._lbmpc`` (the Rust binding)."""
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -165,7 +165,7 @@ class Controller:
         a0: ArrayLike,
         b0: ArrayLike,
         *,
-        kappa: int = 1,
+        kappa: Union[int, Literal["auto"]] = 1,
         u_max: float = 6.0,
         c: float = 3.0,
         q: float = 1.0,
@@ -209,6 +209,17 @@ class Controller:
         ``y_db``, ``log_y_db``, ``y_mpc``, ``log_y_mpc`` (None without a
         solve), ``status``, ``iterations`` (None without a solve),
         ``fallback``, ``shortcut``."""
+    forced_mode: Optional[str]
+    """None (Algorithm 1's switch), or ``"mpc"`` / ``"deadbeat"``: every
+    later decision takes that mode (``"mpc"`` still falls back to the
+    deadbeat law when a solve fails). Kept by ``reset``."""
+    @property
+    def plan(self) -> Optional[Dict[str, Any]]:
+        """The MPC plan of the last decision, or None before the first and
+        after a deadbeat one: ``u`` (N, κm) the predicted lifted inputs
+        (``u[0]`` the applied ``lifted_input`` before the excitation), ``x``
+        (N+1, n) the predicted states under θ̂ from x̄_τ, ``value`` and
+        ``log_value`` (Y_MPC of ``u``)."""
     @property
     def stats(self) -> Dict[str, int]: ...
 
@@ -221,7 +232,8 @@ def run(
     seed: Optional[int] = None,
     threads: Optional[int] = None,
     progress: bool = False,
-) -> Tuple[str, List[str], Array2]: ...
+    traces: bool = False,
+) -> Tuple[str, List[str], Array2, Optional[Dict[str, Any]]]: ...
 def bounds(config: ConfigLike) -> str: ...
 def check(config: ConfigLike, samples: Optional[int] = None, seed: Optional[int] = None) -> str: ...
 def evaluate(config: ConfigLike, state: ArrayLike, solver: Optional[str] = None) -> str: ...
