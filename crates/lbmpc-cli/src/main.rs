@@ -13,6 +13,7 @@ use lbmpc_mpc::SolverKind;
 use lbmpc_sim::Overrides;
 
 mod commands;
+mod suite;
 mod text;
 
 /// The largest accepted `--threads` (the library's bound, as clap wants it).
@@ -131,6 +132,13 @@ enum Command {
     /// one `run --shard i/K` into the run's outputs (byte-identical to an
     /// unsharded run; summary.json up to "timing").
     Merge(MergeArgs),
+    /// Run every config × every `compare` controller on common random
+    /// numbers and rank them: DIR/leaderboard.md, .csv, .json (premise
+    /// verdicts, regret against the oracle with its band, late mean |x|,
+    /// estimation error, divergences, saturation per system; ranks per
+    /// controller), timing.csv and regret_heatmap.svg. Sharded and
+    /// resumable like `sweep`. See docs/benchmarks.md.
+    Suite(suite::SuiteArgs),
 }
 
 /// The arguments of `lbmpc run`.
@@ -352,6 +360,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sweep(args) => commands::sweep(args),
         Command::Compare(args) => commands::compare(args),
         Command::Merge(args) => commands::merge(args),
+        Command::Suite(args) => suite::suite(args),
         Command::Region(args) => commands::region(args),
         Command::Tube(args) => commands::tube(args),
         Command::Platform => commands::platform(),

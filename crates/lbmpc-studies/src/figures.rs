@@ -11,6 +11,7 @@ use std::path::Path;
 use lbmpc_sim::{Experiment, FigureFiles, Figures, NoFigures, Result};
 
 use crate::compare::{Comparison, SweepPoint};
+use crate::suite::{Manifest as SuiteManifest, SystemResult};
 use crate::sweep::{Boundary, CombinationResult, Manifest, Metric, PremiseRow, SweepGrid};
 use crate::tube::Tube;
 
@@ -51,6 +52,15 @@ pub trait StudyFigures: Figures {
         dir: &Path,
     ) -> Result<Vec<(String, String)>> {
         let _ = (manifest, results, metric, dir);
+        Ok(Vec::new())
+    }
+
+    /// The figures of a complete suite as (file name, SVG text).
+    ///
+    /// # Errors
+    /// As for [`StudyFigures::compare`].
+    fn suite(&self, manifest: &SuiteManifest, results: &[SystemResult], dir: &Path) -> Result<Vec<(String, String)>> {
+        let _ = (manifest, results, dir);
         Ok(Vec::new())
     }
 

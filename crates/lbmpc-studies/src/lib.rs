@@ -8,6 +8,8 @@
 //! - [`sweep`]: `[sweep]` grids of ensembles — sharded, resumable, merged
 //!   into `sweep.csv` with the theorem verdicts of every combination — and
 //!   the theorem's region over a grid (`lbmpc region`).
+//! - [`suite`]: `lbmpc suite` — every config × every `compare` controller,
+//!   sharded and resumable, ranked in `leaderboard.{md,csv,json}`.
 //! - [`tube`]: the (1 − 3δ)-quantile of |x_t| across episodes over t with a
 //!   confidence band (`lbmpc tube`), the measurable shape of the theorem's tube.
 //! - [`theorem`]: the theorem constants (`lbmpc bounds`) and the numerical
@@ -23,6 +25,7 @@ pub mod compare;
 mod evaluate;
 pub mod figures;
 pub mod marked;
+pub mod suite;
 pub mod sweep;
 pub mod theorem;
 pub mod tube;

@@ -3,7 +3,7 @@
 //! f64): a finite value is a JSON number, +∞ and −∞ are strings that say
 //! why, NaN (undefined) is the string `"undefined"`.
 
-use serde::Serializer;
+use serde::{Deserialize, Deserializer, Serializer};
 
 /// +∞ of a cost beyond the range of f64 (its logarithm is given beside it).
 pub const OVERFLOW: &str = "+∞ (overflow)";
@@ -60,6 +60,29 @@ pub fn undefined_if_none<S: Serializer>(v: &Option<usize>, s: S) -> Result<S::Ok
     }
 }
 
+/// `deserialize_with` reading back what the serializers above write: a
+/// number, or one of the markers (NaN for [`UNDEFINED`]).
+pub fn read<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Marked {
+        Number(f64),
+        Marker(String),
+    }
+    match Marked::deserialize(d)? {
+        Marked::Number(v) => Ok(v),
+        Marked::Marker(m) => match m.as_str() {
+            OVERFLOW | DIVERGED => Ok(f64::INFINITY),
+            NEGATIVE_OVERFLOW | LOG_OF_ZERO => Ok(f64::NEG_INFINITY),
+            UNDEFINED => Ok(f64::NAN),
+            other => Err(serde::de::Error::custom(format!(
+                "{other:?} is neither a number nor one of the markers {OVERFLOW:?}, {DIVERGED:?}, \
+                 {NEGATIVE_OVERFLOW:?}, {LOG_OF_ZERO:?}, {UNDEFINED:?}"
+            ))),
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[derive(serde::Serialize)]
@@ -78,5 +101,21 @@ mod tests {
         assert_eq!((signed(-2.0).as_str(), signed(f64::NEG_INFINITY).as_str()), ("-2.0", "\"−∞ (overflow)\""));
         assert_eq!(signed(f64::INFINITY), "\"+∞ (overflow)\"");
         assert_eq!(super::text(f64::INFINITY, super::DIVERGED, |v| format!("{v}")), "+∞ (diverged)");
+    }
+
+    #[derive(serde::Deserialize)]
+    struct Read(#[serde(deserialize_with = "super::read")] f64);
+
+    #[test]
+    fn markers_read_back_as_the_numbers_they_stand_for() {
+        let read = |text: &str| serde_json::from_str::<Read>(text).map(|r| r.0);
+        assert_eq!(read("2.5").unwrap().to_bits(), 2.5f64.to_bits());
+        for v in [f64::INFINITY, f64::NEG_INFINITY, -3.0] {
+            let json = serde_json::to_string(&Regret(v)).unwrap();
+            assert_eq!(read(&json).unwrap().to_bits(), v.to_bits(), "{json}");
+        }
+        assert!(read("\"undefined\"").unwrap().is_nan());
+        assert_eq!(read("\"+∞ (diverged)\"").unwrap(), f64::INFINITY);
+        assert!(read("\"big\"").unwrap_err().to_string().contains("neither a number"));
     }
 }

@@ -65,7 +65,8 @@ pub use output::{
     LogRegret, compare_csv, compare_json, compare_md, notes, summary_metrics, summary_table, write_compare,
 };
 pub use run::{
-    Bands, CompareOptions, CompareSeries, Comparison, ControllerReport, Spread, fit_slope, run_compare, run_episode_all,
+    Bands, CompareOptions, CompareSeries, Comparison, ControllerReport, Spread, fit_slope, run_compare,
+    run_compare_reporting, run_episode_all,
 };
 pub use signed::{SignedLog, ln_add_exp, quantile_sorted_log};
 pub use sweep::{SweepPoint, c_sweep_csv, c_sweep_md, run_c_sweep, write_c_sweep};

@@ -271,14 +271,27 @@ fn progress_bar(total: u64, enabled: bool) -> ProgressBar {
 /// recorded times (episodes × controllers × points × 6 numbers), independent
 /// of T; no trace is kept.
 pub fn run_compare(exp: &Experiment, settings: &CompareSettings, options: &CompareOptions) -> Result<Comparison> {
-    let (pool, threads) = lbmpc_sim::thread_pool(options.threads)?;
+    let bar = progress_bar(exp.run.episodes as u64, options.progress);
+    let cmp = run_compare_reporting(exp, settings, options.threads, &bar);
+    bar.finish_and_clear();
+    cmp
+}
+
+/// [`run_compare`] advancing the caller's `bar` by one per episode done (a
+/// study of several comparisons shows one bar for all of them).
+pub fn run_compare_reporting(
+    exp: &Experiment,
+    settings: &CompareSettings,
+    threads: Option<usize>,
+    bar: &ProgressBar,
+) -> Result<Comparison> {
+    let (pool, threads) = lbmpc_sim::thread_pool(threads)?;
     let assumption2 = assumption2(exp.plant.a(), exp.plant.b(), exp.controller.kappa)
         .map_err(|e| SimError::config_key(&exp.file, "system", e.to_string()))?;
     let (episodes, steps) = (exp.run.episodes, exp.run.steps);
     let grid = time_grid(steps, settings.points);
     let order = settings.run_order();
     let mut accs: Vec<Acc> = order.iter().map(|&k| Acc::new(k, grid.len())).collect();
-    let bar = progress_bar(episodes as u64, options.progress);
     let start = Instant::now();
     let chunk = 4 * threads;
     for first in (0..episodes).step_by(chunk) {
@@ -301,7 +314,6 @@ pub fn run_compare(exp: &Experiment, settings: &CompareSettings, options: &Compa
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
-    bar.finish_and_clear();
     let mut reports: Vec<ControllerReport> =
         accs.into_iter().filter(|a| settings.controllers.contains(&a.kind)).map(|a| a.finish(&grid, steps)).collect();
     reports.sort_by_key(|r| r.kind);

@@ -310,25 +310,33 @@ pub struct CombinationResult {
 /// `region/`), and a link is refused, as everywhere
 /// ([`lbmpc_sim::outdir`]).
 pub(crate) fn claim_dir(dir: &Path, manifest_text: &str) -> Result<()> {
-    let path = manifest_path(dir);
+    claim_shared_dir(
+        dir,
+        "sweep.json",
+        manifest_text,
+        "holds a different sweep (another config, grid, --episodes/--steps or lbmpc version); \
+         choose another output directory or delete this one",
+    )
+}
+
+/// [`claim_dir`] for any study whose folder is shared by shards and
+/// resumed, marked by its manifest `dir/<manifest>` (`sweep.json`,
+/// `suite.json`); `different` is the refusal when the manifest there differs.
+pub(crate) fn claim_shared_dir(dir: &Path, manifest: &str, manifest_text: &str, different: &str) -> Result<()> {
+    let path = dir.join(manifest);
     if lbmpc_sim::outdir::refuse_link_or_file(dir)? && !path.is_file() {
-        // A shard sharing the folder may be writing its sweep.json now.
+        // A shard sharing the folder may be writing its manifest now.
         let foreign = lbmpc_sim::outdir::foreign_entries(dir, None)?;
-        if foreign.iter().any(|f| !(f.starts_with("sweep.json.") && f.ends_with(".tmp"))) {
+        if foreign.iter().any(|f| !(f.starts_with(&format!("{manifest}.")) && f.ends_with(".tmp"))) {
             lbmpc_sim::outdir::refuse_foreign(dir, None)?;
         }
     }
     std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, "cannot create the output directory", e))?;
     match std::fs::read_to_string(&path) {
         Ok(existing) if existing == manifest_text => Ok(()),
-        Ok(_) => Err(SimError::SweepDir {
-            dir: path,
-            reason: "holds a different sweep (another config, grid, --episodes/--steps or lbmpc version); \
-                     choose another output directory or delete this one"
-                .to_owned(),
-        }),
+        Ok(_) => Err(SimError::SweepDir { dir: path, reason: different.to_owned() }),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_shared(&path, manifest_text.as_bytes()),
-        Err(e) => Err(SimError::io(&path, "cannot read the sweep manifest", e)),
+        Err(e) => Err(SimError::io(&path, "cannot read the manifest", e)),
     }
 }
 
