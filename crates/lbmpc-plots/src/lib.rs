@@ -10,6 +10,7 @@
 //!   mode;
 //! - [`compare_figures`] and [`c_sweep_svg`]: `lbmpc compare`;
 //! - [`sweep_figures`] and [`region_svg`]: `lbmpc sweep` and `lbmpc region`;
+//! - [`suite_figures`]: `lbmpc suite` (`regret_heatmap.svg`);
 //! - [`tube_svg`]: `lbmpc tube`.
 //!
 //! [`Svg`] hands them to the runs of lbmpc-sim and the studies of
@@ -28,6 +29,7 @@ use std::path::Path;
 use lbmpc_sim::{Ensemble, Experiment, FigureFiles, Figures, Result};
 use lbmpc_studies::StudyFigures;
 use lbmpc_studies::compare::{Comparison, SweepPoint};
+use lbmpc_studies::suite::{Manifest as SuiteManifest, SystemResult};
 use lbmpc_studies::sweep::{Boundary, CombinationResult, Manifest, Metric, PremiseRow, SweepGrid};
 use lbmpc_studies::tube::Tube;
 
@@ -38,6 +40,7 @@ mod chart;
 mod compare;
 mod ensemble;
 mod region;
+mod suite;
 mod sweep;
 mod tube;
 
@@ -45,6 +48,7 @@ pub use c_sweep::c_sweep_svg;
 pub use compare::figures as compare_figures;
 pub use ensemble::figures;
 pub use region::region_svg;
+pub use suite::suite_figures;
 pub use sweep::figures as sweep_figures;
 pub use tube::tube_svg;
 
@@ -89,6 +93,10 @@ impl StudyFigures for Svg {
 
     fn tube(&self, tube: &Tube, name: &str, path: &Path) -> Result<Option<String>> {
         tube_svg(tube, name, path).map(Some)
+    }
+
+    fn suite(&self, manifest: &SuiteManifest, results: &[SystemResult], dir: &Path) -> Result<Vec<(String, String)>> {
+        suite_figures(manifest, results, dir)
     }
 }
 

@@ -51,7 +51,7 @@ pub fn figures(
 }
 
 /// A number for a tick label or a cell: up to 3 significant digits.
-fn short(v: f64) -> String {
+pub(crate) fn short(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 || !v.is_finite() {
         format!("{v}")
@@ -169,7 +169,7 @@ fn line_figure(
 }
 
 /// Viridis, piecewise linear through 9 of its colours; `t` ∈ [0, 1].
-fn viridis(t: f64) -> RGBColor {
+pub(crate) fn viridis(t: f64) -> RGBColor {
     const STOPS: [(u8, u8, u8); 9] = [
         (68, 1, 84),
         (71, 44, 122),
@@ -191,14 +191,23 @@ fn viridis(t: f64) -> RGBColor {
 }
 
 /// The colour scale of the heat map: value → t ∈ [0, 1].
-struct Scale {
+pub(crate) struct Scale {
     lo: f64,
     hi: f64,
     log: bool,
 }
 
 impl Scale {
-    fn of(values: &[f64]) -> Self {
+    pub(crate) fn of(values: &[f64]) -> Self {
+        Self::with_log(values, true)
+    }
+
+    /// A linear scale (for values already on a log-like axis).
+    pub(crate) fn linear(values: &[f64]) -> Self {
+        Self::with_log(values, false)
+    }
+
+    fn with_log(values: &[f64], allow_log: bool) -> Self {
         let (lo, hi) = values
             .iter()
             .filter(|v| v.is_finite())
@@ -206,7 +215,7 @@ impl Scale {
         if lo > hi {
             return Self { lo: 0.0, hi: 1.0, log: false };
         }
-        let log = lo > 0.0 && hi / lo >= 100.0;
+        let log = allow_log && lo > 0.0 && hi / lo >= 100.0;
         let (lo, hi) = if log { (lo.log10(), hi.log10()) } else { (lo, hi) };
         let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, hi + 0.5) };
         Self { lo, hi, log }
@@ -216,7 +225,7 @@ impl Scale {
         if self.log { v.log10() } else { v }
     }
 
-    fn t(&self, v: f64) -> f64 {
+    pub(crate) fn t(&self, v: f64) -> f64 {
         (self.coord(v) - self.lo) / (self.hi - self.lo)
     }
 }
@@ -308,7 +317,7 @@ fn heatmap(
     })
 }
 
-fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scale: &Scale) -> Res {
+pub(crate) fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scale: &Scale) -> Res {
     let mut chart = ChartBuilder::on(area)
         .margin_top(60)
         .margin_bottom(60)

@@ -8,6 +8,7 @@ mod cli;
 mod compare_cli;
 mod outdir;
 mod shard;
+mod suite;
 mod sweep;
 mod theorem_cli;
 mod theorem_region;
