@@ -115,7 +115,7 @@ mod tests {
             assert_eq!(read(&json).unwrap().to_bits(), v.to_bits(), "{json}");
         }
         assert!(read("\"undefined\"").unwrap().is_nan());
-        assert_eq!(read("\"+∞ (diverged)\"").unwrap(), f64::INFINITY);
+        assert_eq!(read("\"+∞ (diverged)\"").unwrap().to_bits(), f64::INFINITY.to_bits());
         assert!(read("\"big\"").unwrap_err().to_string().contains("neither a number"));
     }
 }

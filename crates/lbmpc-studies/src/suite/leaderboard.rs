@@ -162,11 +162,12 @@ fn premise_line(r: &SystemResult) -> String {
 /// `leaderboard.md`.
 pub fn leaderboard_md(manifest: &Manifest, results: &[SystemResult]) -> String {
     let mut out = format!(
-        "# Leaderboard: {} systems × {} controllers\n\n\
+        "# Leaderboard: {} system{} × {} controllers\n\n\
          Regret R_T against the known-model `oracle` on the same noise (quadratic cost; mean [5 %, 95 %] over \
          the episodes); normalized: mean R_T / the oracle's mean J_T. Ranks by (episodes diverged, mean R_T).\n\n\
          ## Ranks across systems\n\n| controller | mean rank | wins | systems with divergence |",
         results.len(),
+        if results.len() == 1 { "" } else { "s" },
         manifest.controllers.len()
     );
     for r in results {
@@ -401,4 +402,101 @@ pub fn finish(dir: &Path, figures: &dyn StudyFigures) -> Result<Completion> {
         files.push(path);
     }
     Ok(Completion::Complete { files, summary: summary_text(&manifest, &results) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::suite::premises::{Premises, Verdict};
+    use crate::suite::record::MarkedSpread;
+
+    fn cell(controller: ControllerKind, regret: f64, diverged_at: Option<usize>) -> Cell {
+        let spread = MarkedSpread { mean: regret, q05: regret, q50: regret, q95: regret };
+        Cell {
+            controller,
+            regret: spread,
+            normalized_regret: regret,
+            late_mean_state_norm: 1.0,
+            estimation_error: f64::NAN,
+            diverged: usize::from(diverged_at.is_some()),
+            diverged_at,
+            saturated_fraction: 0.0,
+            solver_failures: 0,
+        }
+    }
+
+    fn system(name: &str, cells: Vec<Cell>) -> SystemResult {
+        let premises = Premises {
+            a_norm: 1.5,
+            a_norm_ok: false,
+            kappa: 1,
+            sigma_min: 1.0,
+            full_rank: true,
+            assumption2: Verdict::Fails,
+            condition_iss: Verdict::NotComputable,
+            horizon: Verdict::NotComputable,
+            corollary: Verdict::NotComputable,
+            theorem_note: "theorem constants: no".into(),
+        };
+        let time_per_step_s = vec![1e-6; cells.len()];
+        SystemResult {
+            index: 0,
+            name: name.into(),
+            n: 1,
+            m: 1,
+            episodes: 2,
+            steps: 10,
+            seed: 1,
+            premises,
+            oracle_cost: f64::INFINITY,
+            cells,
+            time_per_step_s,
+            wall_s: 0.1,
+            threads: 1,
+            platform: "p".into(),
+        }
+    }
+
+    #[test]
+    fn ranks_put_divergence_first_then_regret_and_share_ties() {
+        use ControllerKind::*;
+        let r = system(
+            "s",
+            vec![
+                cell(Algorithm1, 5.0, None),
+                cell(Oracle, 0.0, None),
+                cell(OracleMpc, -1.0, Some(3)),
+                cell(CeMpc, 5.0, None),
+                cell(CeLqr, 2.0, None),
+                cell(DeadbeatOnly, f64::INFINITY, None),
+            ],
+        );
+        assert_eq!(ranks(&r), [Some(2), None, Some(5), Some(2), Some(1), Some(4)]);
+        let s = standings(&[r.clone(), r], &[Algorithm1, Oracle, CeLqr]);
+        let names: Vec<(ControllerKind, usize)> = s.iter().map(|s| (s.controller, s.wins)).collect();
+        assert_eq!(names, [(CeLqr, 2), (Algorithm1, 0)]);
+    }
+
+    #[test]
+    fn non_finite_numbers_are_markers_and_divergence_is_named() {
+        let r = system("s", vec![cell(ControllerKind::Oracle, 0.0, None), cell(ControllerKind::CeLqr, 1.0, Some(7))]);
+        let manifest =
+            Manifest::new(Vec::new(), vec![ControllerKind::Oracle, ControllerKind::CeLqr], &Default::default());
+        let json = leaderboard_json(&manifest, std::slice::from_ref(&r)).unwrap();
+        assert!(
+            !json.contains("null") && json.contains("\"undefined\"") && json.contains("\"+∞ (overflow)\""),
+            "{json}"
+        );
+        let md = leaderboard_md(&manifest, std::slice::from_ref(&r));
+        assert!(
+            md.contains("diverged at 7 (1 of 2)") && md.contains("corollary not computable (theorem constants: no)"),
+            "{md}"
+        );
+        let csv = leaderboard_csv(std::slice::from_ref(&r));
+        assert!(csv.lines().nth(2).is_some_and(|l| l.contains(",1,7,")), "{csv}");
+        // The result file reads back as written, markers included.
+        let text = serde_json::to_string(&r).unwrap();
+        let back: SystemResult = serde_json::from_str(&text).unwrap();
+        assert_eq!(serde_json::to_string(&back).unwrap(), text);
+    }
 }
