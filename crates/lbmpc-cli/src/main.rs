@@ -136,8 +136,9 @@ enum Command {
     /// numbers and rank them: DIR/leaderboard.md, .csv, .json (premise
     /// verdicts, regret against the oracle with its band, late mean |x|,
     /// estimation error, divergences, saturation per system; ranks per
-    /// controller), timing.csv and regret_heatmap.svg. Sharded and
-    /// resumable like `sweep`. See docs/benchmarks.md.
+    /// controller), timing.csv, regret_heatmap.svg and each system's
+    /// comparison figures in DIR/systems/<i>/. Sharded and resumable like
+    /// `sweep`. See docs/benchmarks.md.
     Suite(suite::SuiteArgs),
 }
 

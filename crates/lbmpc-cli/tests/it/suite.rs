@@ -94,7 +94,9 @@ fn suite_is_complete_and_the_same_bytes_for_any_thread_count_sharding_and_resump
     suite(&configs, &sharded, &["--shard", "1/2", "--threads", "1"]);
     let resumed = suite(&configs, &sharded, &[]);
     assert!(resumed.contains("3 already complete, 0 run"), "{resumed}");
-    for f in FILES {
+    let per_system: Vec<String> =
+        (0..3).flat_map(|i| ["regret.svg", "states.svg"].map(|f| format!("systems/{i}/{f}"))).collect();
+    for f in FILES.iter().copied().chain(per_system.iter().map(String::as_str)) {
         let reference = read(&one.join(f));
         for other in [&two, &sharded] {
             assert!(read(&other.join(f)) == reference, "{f} differs in {}", other.display());

@@ -9,8 +9,9 @@
 //!   the shard's systems that are not complete: each is
 //!   [`crate::compare::run_compare_reporting`] with every controller of
 //!   [`ControllerKind::ALL`](crate::compare::ControllerKind::ALL) and the
-//!   config's `run.seed`, under one progress bar. Each system's
-//!   `DIR/systems/<i>/result.json` ([`record`]) is written last and
+//!   config's `run.seed`, under one progress bar. Each system's figures
+//!   (the comparison's, from the [`StudyFigures`](crate::StudyFigures)) go to
+//!   `DIR/systems/<i>/`, and its `result.json` ([`record`]) is written last and
 //!   atomically, so a killed suite resumes, and shards (`--shard i/K`, the
 //!   sweep's [`Shard`](lbmpc_sim::shard::Shard)) share one folder, which
 //!   its manifest marks as a sweep's `sweep.json` does.

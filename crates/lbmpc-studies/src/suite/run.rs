@@ -213,7 +213,7 @@ pub fn run_suite(
     let bar = progress_bar(total as u64, options.progress);
     let start = Instant::now();
     for p in &pending {
-        run_system(p, dir, options.threads, &bar)?;
+        run_system(p, dir, options.threads, &bar, figures)?;
     }
     let wall_s = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
@@ -229,7 +229,16 @@ pub fn run_suite(
     })
 }
 
-fn run_system(p: &Prepared, dir: &Path, threads: Option<usize>, bar: &ProgressBar) -> Result<()> {
+/// Runs system `p` and writes its figures (those of `lbmpc compare`:
+/// the regret over t of every controller, …) into `systems/<index>/`, then
+/// its `result.json`, last.
+fn run_system(
+    p: &Prepared,
+    dir: &Path,
+    threads: Option<usize>,
+    bar: &ProgressBar,
+    figures: &dyn StudyFigures,
+) -> Result<()> {
     let cmp = run_compare_reporting(&p.exp, &p.settings, threads, bar)?;
     let oracle_cost = cmp
         .controllers
@@ -258,6 +267,9 @@ fn run_system(p: &Prepared, dir: &Path, threads: Option<usize>, bar: &ProgressBa
     let path = result_path(dir, p.index);
     let parent = crate::suite::record::system_dir(dir, p.index);
     std::fs::create_dir_all(&parent).map_err(|e| SimError::io(&parent, "cannot create the directory", e))?;
+    for (name, svg) in figures.compare(&p.exp, &cmp, &parent)? {
+        write_atomic(&parent.join(name), svg.as_bytes())?;
+    }
     let mut json = serde_json::to_string_pretty(&result)
         .map_err(|e| SimError::Render { path: path.clone(), message: e.to_string() })?;
     json.push('\n');
