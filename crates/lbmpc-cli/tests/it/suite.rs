@@ -7,7 +7,6 @@ use crate::common::{lbmpc, stderr, stdout};
 use std::path::{Path, PathBuf};
 
 const FILES: [&str; 4] = ["leaderboard.md", "leaderboard.csv", "leaderboard.json", "regret_heatmap.svg"];
-const CONTROLLERS: usize = 7;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -54,9 +53,13 @@ fn suite_is_complete_and_the_same_bytes_for_any_thread_count_sharding_and_resump
     let text = suite(&configs, &one, &["--threads", "1"]);
     assert!(text.contains("suite: 3 systems; 0 already complete, 3 run") && text.contains("mean rank"), "{text}");
 
+    let json: serde_json::Value = serde_json::from_slice(&read(&one.join("leaderboard.json"))).unwrap();
+    // Every controller of `compare`: Algorithm 1, the oracle and the baselines.
+    let controllers = json["controllers"].as_array().unwrap().len();
+    assert!(controllers >= 7 && json["controllers"][0] == "algorithm1", "{}", json["controllers"]);
     let csv = String::from_utf8(read(&one.join("leaderboard.csv"))).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 1 + 3 * CONTROLLERS, "{csv}");
+    assert_eq!(lines.len(), 1 + 3 * controllers, "{csv}");
     let columns = lines[0].split(',').count();
     for line in &lines {
         assert_eq!(line.split(',').count(), columns, "{line}");
@@ -64,20 +67,19 @@ fn suite_is_complete_and_the_same_bytes_for_any_thread_count_sharding_and_resump
             assert!(!line.contains(bad), "{line}");
         }
     }
-    let json: serde_json::Value = serde_json::from_slice(&read(&one.join("leaderboard.json"))).unwrap();
     let systems = json["systems"].as_array().unwrap();
     let names: Vec<&str> = systems.iter().map(|s| s["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["integrator", "paper", "rotation3"]);
     for system in systems {
         let cells = system["controllers"].as_array().unwrap();
-        assert_eq!(cells.len(), CONTROLLERS);
+        assert_eq!(cells.len(), controllers);
         let oracle = cells.iter().find(|c| c["controller"] == "oracle").unwrap();
         // The reference against itself on the same noise: exactly zero.
         assert_eq!(oracle["regret"]["mean"], 0.0);
         assert!(oracle.get("rank").is_none());
         assert!(system["premises"]["a_norm"].is_number());
     }
-    assert_eq!(json["standings"].as_array().unwrap().len(), CONTROLLERS - 1);
+    assert_eq!(json["standings"].as_array().unwrap().len(), controllers - 1);
     let md = String::from_utf8(read(&one.join("leaderboard.md"))).unwrap();
     for name in names {
         assert!(md.contains(&format!("\n## {name}\n")), "{md}");
