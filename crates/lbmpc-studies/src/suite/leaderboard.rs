@@ -142,13 +142,20 @@ pub fn regret_text(c: &Cell, episodes: usize) -> String {
 fn premise_line(r: &SystemResult) -> String {
     let p = &r.premises;
     let mut line = format!(
-        "Assumption 2 {} (‖A‖₂ = {:.6}{}; σ_min(R_κ) = {} at κ = {}{}); condition_ISS {}; N > 1 + γ² {}; corollary {}",
+        "Assumption 2 {} (‖A‖₂ = {:.6}{}; σ_min(R_κ) = {} at κ = {}{}); ρ(A) = {:.6}, {}; condition_ISS {}; \
+         N > 1 + γ² {}; corollary {}",
         p.assumption2.text(),
         p.a_norm,
         if p.a_norm_ok { " ≤ 1" } else { " > 1" },
         short(p.sigma_min),
         p.kappa,
         if p.full_rank { "" } else { ", rank deficient" },
+        p.spectral_radius,
+        if p.contractive_in_some_coordinates {
+            format!("contractive in some coordinates (‖P^½AP^−½‖₂ = {:.6})", p.contraction_norm)
+        } else {
+            "contractive in no coordinates".to_owned()
+        },
         p.condition_iss.text(),
         p.horizon.text(),
         p.corollary.text()
@@ -222,7 +229,7 @@ pub fn leaderboard_md(manifest: &Manifest, results: &[SystemResult]) -> String {
 
 /// The columns of `leaderboard.csv`.
 pub const CSV_HEADER: &str = "system,n,m,episodes,steps,assumption2,a_norm,a_norm_ok,sigma_min,full_rank,\
-condition_iss,horizon,corollary,controller,rank,regret_mean,regret_q05,regret_q50,regret_q95,normalized_regret,\
+spectral_radius,contractive_in_some_coordinates,condition_iss,horizon,corollary,controller,rank,regret_mean,regret_q05,regret_q50,regret_q95,normalized_regret,\
 late_mean_state_norm,estimation_error,diverged,diverged_at,saturated_fraction,solver_failures";
 
 /// What `lbmpc suite` prints once the suite is complete: per system its
@@ -276,6 +283,8 @@ pub fn leaderboard_csv(results: &[SystemResult]) -> String {
                 p.a_norm_ok.to_string(),
                 exact(p.sigma_min),
                 p.full_rank.to_string(),
+                exact(p.spectral_radius),
+                p.contractive_in_some_coordinates.to_string(),
                 p.condition_iss.text().to_owned(),
                 p.horizon.text().to_owned(),
                 p.corollary.text().to_owned(),
@@ -432,6 +441,9 @@ mod tests {
             kappa: 1,
             sigma_min: 1.0,
             full_rank: true,
+            spectral_radius: 1.5,
+            contractive_in_some_coordinates: false,
+            contraction_norm: 1.5,
             assumption2: Verdict::Fails,
             condition_iss: Verdict::NotComputable,
             horizon: Verdict::NotComputable,

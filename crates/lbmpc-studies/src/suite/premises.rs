@@ -1,6 +1,7 @@
-//! The premise verdicts of one system: Assumption 2 (lbmpc-plant's
-//! `assumption2`) and the theorem's conditions (lbmpc-bounds'
-//! `theorem_report`, as `lbmpc bounds` and the sweep report them).
+//! The premise verdicts of one system: Assumption 2 and how far the plant
+//! is from it (lbmpc-bounds' `premises`, as `lbmpc bounds --json` reports
+//! them) and the theorem's conditions (lbmpc-bounds' `theorem_report`, as
+//! `lbmpc bounds` and the sweep report them).
 //!
 //! [`premises`] is the one place the suite asks for them; a new premise
 //! (say, whether A is contractive in some coordinates) is a new field here
@@ -56,6 +57,17 @@ pub struct Premises {
     pub sigma_min: f64,
     /// rank R_κ(A, B) = n (Assumption 2, second part).
     pub full_rank: bool,
+    /// ρ(A).
+    #[serde(serialize_with = "marked::overflow", deserialize_with = "marked::read")]
+    pub spectral_radius: f64,
+    /// A P ≻ 0 with AᵀPA ⪯ P exists (ρ(A) < 1, or ρ(A) = 1 with
+    /// semisimple unit-circle eigenvalues); the learner does not know that
+    /// change of coordinates, so the guarantee does not transfer
+    /// (docs/spec.md §6).
+    pub contractive_in_some_coordinates: bool,
+    /// The smallest ‖P^{1/2} A P^{−1/2}‖₂ lbmpc-bounds found.
+    #[serde(serialize_with = "marked::overflow", deserialize_with = "marked::read")]
+    pub contraction_norm: f64,
     /// Both parts of Assumption 2.
     pub assumption2: Verdict,
     /// Condition `condition_ISS` as stated.
@@ -79,6 +91,8 @@ pub struct Premises {
 pub fn premises(exp: &Experiment) -> Result<Premises> {
     let a2 = assumption2(exp.plant.a(), exp.plant.b(), exp.controller.kappa)
         .map_err(|e| SimError::config_key(&exp.file, "system", e.to_string()))?;
+    let facts = lbmpc_bounds::premises(exp.plant.a(), exp.plant.b(), exp.controller.kappa)
+        .map_err(|e| SimError::config_key(&exp.file, "system", e.to_string()))?;
     let (condition_iss, horizon, corollary, theorem_note) = match theorem(exp) {
         Ok(r) => (
             Verdict::of(r.condition_iss.holds),
@@ -94,6 +108,9 @@ pub fn premises(exp: &Experiment) -> Result<Premises> {
         kappa: a2.kappa,
         sigma_min: a2.sigma_min,
         full_rank: a2.full_rank,
+        spectral_radius: facts.spectral_radius,
+        contractive_in_some_coordinates: facts.contractive_in_some_coordinates,
+        contraction_norm: facts.contraction_norm,
         assumption2: Verdict::of(a2.holds),
         condition_iss,
         horizon,
