@@ -10,6 +10,7 @@ mod compare_cli;
 mod outdir;
 mod premises_cli;
 mod shard;
+mod suite;
 mod sweep;
 mod theorem_cli;
 mod theorem_region;

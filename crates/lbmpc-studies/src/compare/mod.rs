@@ -67,7 +67,7 @@ pub use output::{
 };
 pub use run::{
     Bands, CompareOptions, CompareSeries, CompareSize, Comparison, ControllerReport, Spread, check_compare_memory,
-    compare_memory, fit_slope, run_compare, run_episode_all,
+    compare_memory, fit_slope, run_compare, run_compare_reporting, run_episode_all,
 };
 pub use signed::{SignedLog, ln_add_exp, quantile_sorted_log};
 pub use sweep::{SweepPoint, c_sweep_csv, c_sweep_md, run_c_sweep, write_c_sweep};
