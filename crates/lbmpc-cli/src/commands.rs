@@ -8,6 +8,7 @@ use lbmpc_plots::Svg;
 use lbmpc_sim::outdir::{OutputKind, Staging};
 use lbmpc_sim::{Experiment, RunOptions, run_ensemble, write_outputs_into};
 
+use crate::out::{out, outln};
 use crate::text::{diverged_note, print_run};
 use crate::{
     BoundsArgs, CheckArgs, CompareArgs, EvaluateArgs, MergeArgs, RegionArgs, RunArgs, SweepArgs, TubeArgs, to_usize,
@@ -36,7 +37,7 @@ pub(crate) fn run(RunArgs { config, out, size, seed, threads, shard, traces, qui
     if let Some(s) = shard {
         let done = lbmpc_sim::shard::run_shard_with(&exp, s, &options, staging)?;
         if !quiet {
-            println!(
+            outln!(
                 "{}: shard {s}, episodes {}..{} × {} steps in {:.3} s{}",
                 exp.name,
                 done.episodes.start,
@@ -46,7 +47,7 @@ pub(crate) fn run(RunArgs { config, out, size, seed, threads, shard, traces, qui
                 diverged_note(done.diverged, done.episodes.len())
             );
         }
-        println!("shard outputs in {}/", done.dir.display());
+        outln!("shard outputs in {}/", done.dir.display());
         return Ok(());
     }
     let ens = if traces {
@@ -64,9 +65,9 @@ pub(crate) fn run(RunArgs { config, out, size, seed, threads, shard, traces, qui
     if !quiet {
         print_run(&exp, &ens);
     }
-    println!("outputs in {}/", dir.display());
+    outln!("outputs in {}/", dir.display());
     for f in &names {
-        println!("  {}", dir.join(f).display());
+        outln!("  {}", dir.join(f).display());
     }
     Ok(())
 }
@@ -81,9 +82,9 @@ pub(crate) fn bounds(BoundsArgs { config, json }: BoundsArgs) -> anyhow::Result<
     let exp = Experiment::load(&config)?;
     let report = lbmpc_studies::theorem::bounds_report(&exp)?;
     if json {
-        println!("{}", lbmpc_studies::theorem::bounds_json(&exp, &report)?);
+        outln!("{}", lbmpc_studies::theorem::bounds_json(&exp, &report)?);
     } else {
-        print!("{}", lbmpc_studies::theorem::bounds_table(&report));
+        out!("{}", lbmpc_studies::theorem::bounds_table(&report));
     }
     Ok(())
 }
@@ -93,9 +94,9 @@ pub(crate) fn check(CheckArgs { config, json, samples, seed }: CheckArgs) -> any
     let exp = Experiment::load(&config)?;
     let report = lbmpc_studies::theorem::check_report(&exp, to_usize(samples), seed)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print!("{}", lbmpc_studies::theorem::check_table(&report));
+        out!("{}", lbmpc_studies::theorem::check_table(&report));
     }
     Ok(())
 }
@@ -111,7 +112,7 @@ pub(crate) fn sweep(SweepArgs { config, out, shard, size, threads, metric, quiet
         overrides: size.overrides(None),
         metric,
     };
-    print!("{}", lbmpc_studies::sweep::run_sweep(&grid, &dir, &options, &Svg)?.text(quiet));
+    out!("{}", lbmpc_studies::sweep::run_sweep(&grid, &dir, &options, &Svg)?.text(quiet));
     Ok(())
 }
 
@@ -124,7 +125,7 @@ pub(crate) fn compare(CompareArgs { config, out, size, seed, threads, quiet }: C
     lbmpc_studies::compare::check_compare_memory(&exp, &settings, workers(threads.get()))?;
     // Before the first step: an unusable --out is refused now.
     let staging = Staging::begin(&dir, OutputKind::Compare)?;
-    print!("{}", compare_outputs(&exp, staging, threads.get(), quiet)?);
+    out!("{}", compare_outputs(&exp, staging, threads.get(), quiet)?);
     Ok(())
 }
 
@@ -170,17 +171,17 @@ pub(crate) fn merge(MergeArgs { dirs, out, metric, quiet, allow_mixed_platforms 
             );
         }
         if !quiet {
-            println!("merged {} shards", dirs.len());
+            outln!("merged {} shards", dirs.len());
             print_run(&merged.experiment, &merged.ensemble);
         }
-        println!("outputs in {}/", merged.outputs.dir.display());
+        outln!("outputs in {}/", merged.outputs.dir.display());
         for f in &merged.outputs.files {
-            println!("  {}", f.display());
+            outln!("  {}", f.display());
         }
         return Ok(());
     }
     let out = out.or_else(|| dirs.first().cloned()).unwrap_or_default();
-    print!("{}", lbmpc_studies::sweep::merge(&dirs, &out, metric, &Svg)?.text(quiet));
+    out!("{}", lbmpc_studies::sweep::merge(&dirs, &out, metric, &Svg)?.text(quiet));
     Ok(())
 }
 
@@ -202,7 +203,7 @@ pub(crate) fn region(RegionArgs { config, out, rtol, threads, quiet }: RegionArg
     let files = committed(staging, &files)?;
     if !quiet {
         let all = rows.iter().filter(|r| r.get(lbmpc_studies::sweep::Premise::All)).count();
-        println!(
+        outln!(
             "{}: {} combinations, {all} with every premise; {} boundaries bisected to rtol {rtol}",
             grid.name(),
             rows.len(),
@@ -210,7 +211,7 @@ pub(crate) fn region(RegionArgs { config, out, rtol, threads, quiet }: RegionArg
         );
     }
     for f in files {
-        println!("  {}", f.display());
+        outln!("  {}", f.display());
     }
     Ok(())
 }
@@ -229,17 +230,17 @@ pub(crate) fn tube(TubeArgs { config, out, size, delta, threads, quiet }: TubeAr
     let files = lbmpc_studies::tube::write_tube(&tube, &exp.name, staging.path(), &Svg)?;
     let files = committed(staging, &files)?;
     if !quiet {
-        print!("{}", tube.text(&exp.name));
+        out!("{}", tube.text(&exp.name));
     }
     for f in files {
-        println!("  {}", f.display());
+        outln!("  {}", f.display());
     }
     Ok(())
 }
 
 /// `lbmpc platform`.
 pub(crate) fn platform() -> anyhow::Result<()> {
-    println!("{}", lbmpc_sim::platform::platform());
+    outln!("{}", lbmpc_sim::platform::platform());
     Ok(())
 }
 
@@ -248,9 +249,9 @@ pub(crate) fn evaluate(EvaluateArgs { config, state, solver, json }: EvaluateArg
     let exp = Experiment::load(&config)?;
     let eval = lbmpc_studies::evaluate(&exp, &state, solver)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&eval)?);
+        outln!("{}", serde_json::to_string_pretty(&eval)?);
     } else {
-        print!("{}", eval.table());
+        out!("{}", eval.table());
     }
     Ok(())
 }

@@ -13,6 +13,7 @@ use lbmpc_mpc::SolverKind;
 use lbmpc_sim::Overrides;
 
 mod commands;
+mod out;
 mod suite;
 mod text;
 

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use lbmpc_plots::Svg;
 use lbmpc_studies::suite::{SuiteOptions, config_files, run_suite};
 
+use crate::out::out;
 use crate::{SizeArgs, ThreadArgs};
 
 /// The arguments of `lbmpc suite`.
@@ -42,6 +43,6 @@ pub(crate) fn suite(SuiteArgs { inputs, out, shard, size, threads, quiet }: Suit
         progress: !quiet && std::io::stderr().is_terminal(),
         overrides: size.overrides(None),
     };
-    print!("{}", run_suite(&files, &dir, &options, &Svg)?.text(quiet));
+    out!("{}", run_suite(&files, &dir, &options, &Svg)?.text(quiet));
     Ok(())
 }

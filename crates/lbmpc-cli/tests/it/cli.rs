@@ -297,3 +297,19 @@ fn a_name_with_markup_characters_is_escaped_in_every_figure_and_kept_in_json() {
         assert!(svgs >= 1, "{cmd} wrote no figure");
     }
 }
+
+/// A reader that has gone before lbmpc writes (`lbmpc … | head -1`) ends it
+/// quietly with the shell's SIGPIPE status, not with a panic.
+#[test]
+fn a_closed_stdout_pipe_ends_the_command_quietly() {
+    let bin = env!("CARGO_BIN_EXE_lbmpc");
+    // `true` exits at once; lbmpc starts writing 0.3 s later into a pipe
+    // with no reader.
+    let script = format!(
+        "set -o pipefail; {{ sleep 0.3; exec '{bin}' platform; }} | true; echo \"status=${{PIPESTATUS[0]}}\" >&2"
+    );
+    let o = std::process::Command::new("bash").args(["-c", &script]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("status=141"), "{err}");
+    assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
+}
