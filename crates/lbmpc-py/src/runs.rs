@@ -173,15 +173,32 @@ fn overrides(episodes: Option<&IntArg>, steps: Option<&IntArg>, seed: Option<&In
 /// With `traces`, the traces held in memory are added to the estimate
 /// (what `--traces` writes, plus the inputs: [`resources::held_traces`]).
 fn check_memory(exp: &Experiment, threads: Option<usize>, traces: bool) -> PyResult<()> {
+    use resources::{Knob, Size, ensemble_estimate};
     let workers = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let mut estimate = resources::estimate(exp, exp.run.episodes, workers, false, false);
-    estimate.disk = 0;
-    resources::check(&estimate, Path::new("."), workers).map_err(sim_error)?;
-    if traces {
-        let bytes = estimate.memory + resources::held_traces(exp, exp.run.episodes);
-        resources::check_workspace_memory("traces", "the run with every episode's trace", bytes).map_err(sim_error)?;
-    }
-    Ok(())
+    let size = Size::of(exp);
+    // What the run holds: the CLI's estimate without files, plus the traces
+    // when they are returned.
+    let need = |size: &Size, workers: usize| {
+        let memory = ensemble_estimate(size, size.episodes, workers, false, false).memory;
+        let held = if traces {
+            let inputs = (size.steps as u64).saturating_mul(exp.m() as u64 * 8);
+            (size.episodes as u64).saturating_mul(size.trace_bytes().saturating_add(inputs))
+        } else {
+            0
+        };
+        memory.saturating_add(held)
+    };
+    let by_threads = |v: u64| need(&size, v as usize);
+    let by_steps = |v: u64| need(&Size { steps: v as usize, ..size }, workers);
+    let by_episodes = |v: u64| need(&Size { episodes: v as usize, ..size }, workers);
+    // The hints name the Python arguments (the CLI's name its flags).
+    let knobs = [
+        Knob { flag: "threads", value: workers as u64, best: 1, need: &by_threads },
+        Knob { flag: "steps", value: size.steps as u64, best: 1, need: &by_steps },
+        Knob { flag: "episodes", value: size.episodes as u64, best: 1, need: &by_episodes },
+    ];
+    let what = if traces { "the run with every episode's trace" } else { "the run" };
+    resources::check_memory(what, need(&size, workers), &knobs).map_err(sim_error)
 }
 
 /// Every episode's trace, filled episode by episode as the ensemble folds

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import select
 import signal
 import subprocess
 import sys
@@ -21,8 +22,14 @@ import pytest
 LATENCY_S = 0.5
 
 CHILD = r"""
-import json, sys, time
+import json, signal, sys, time
 import lbmpc
+
+# Python's own Ctrl-C handler, also when this process was started with
+# SIGINT ignored (a background job of a non-interactive shell, as CI may
+# run the tests): the ignored disposition is inherited and Python would
+# then install no handler at all.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 which, out = sys.argv[1], sys.argv[2]
 config = lbmpc.paper_config()
@@ -65,7 +72,10 @@ def test_sigint_raises_keyboard_interrupt_promptly(which: str, tmp_path: pathlib
         assert child.poll() is None, "the call ended before the signal"
         sent = time.monotonic()
         os.kill(child.pid, signal.SIGINT)
-        line = child.stdout.readline().strip()
+        # Bounded: a child that ignores the signal fails the test, it does
+        # not hang it.
+        readable, _, _ = select.select([child.stdout], [], [], 30.0)
+        line = child.stdout.readline().strip() if readable else "(no answer within 30 s)"
         latency = time.monotonic() - sent
         rest, err = child.communicate(timeout=60)
     finally:

@@ -134,7 +134,10 @@ def test_a_run_beyond_the_machines_memory_is_refused_not_aborted() -> None:
     )
     done = run_in_subprocess(code)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.startswith("refused: threads: the run needs about"), done.stdout
+    # The hint names the Python argument that alone makes it fit (one trace
+    # of 10⁹ steps does not fit on one worker either: only fewer steps do).
+    assert done.stdout.startswith("refused: steps: the run needs about"), done.stdout
+    assert "it would fit with steps ≤" in done.stdout, done.stdout
     assert "--" not in done.stdout
 
 
