@@ -80,9 +80,13 @@ def test_traces_change_no_other_result() -> None:
 
 
 def test_traces_that_do_not_fit_in_memory_are_refused_naming_the_option() -> None:
-    # 2000 episodes of 10⁶ steps: about 98 TB of traces, while the run
+    # 2000 episodes of 10⁶ steps: about 98 GB of traces, while the run
     # without them fits (tens of MB: one trace in flight, capped quantiles).
-    with pytest.raises(ValueError, match=r"^traces: the run with every episode's trace needs about"):
+    # The refusal names each argument that alone would make it fit.
+    with pytest.raises(
+        ValueError,
+        match=r"^steps: the run with every episode's trace needs about .*; it would fit with steps ≤ \d+, or episodes ≤ \d+",
+    ):
         lbmpc.run(PAPER, episodes=2000, steps=1_000_000, traces=True, threads=1)
 
 
